@@ -1,0 +1,198 @@
+//! The current controllers of MODEL.md section 5: FT-C, ECN-C, DFT-C and PI-C.
+//!
+//! Each converter has a d and a q channel. With error `e = i - i*` the nonlinear laws are
+//! `u = R_hat i - c + v_t - mu e - rho g_m sgn(e) - beta sig^alpha(e)` (the last term only
+//! for the finite-time laws), which leaves the nominal closed loop
+//! `L_hat de/dt = -mu e - rho g_m sgn(e) - beta sig^alpha(e)`.
+
+use crate::dq::j;
+use crate::params::{ControllerKind, Parameters};
+use nalgebra::Vector2;
+
+/// The nominal data of one converter's coupling inductor and its PI gains.
+#[derive(Debug, Clone, Copy)]
+pub struct Converter {
+    pub r_hat: f64,
+    pub l_hat: f64,
+    pub w: f64,
+    pub kp: f64,
+    pub ki: f64,
+}
+
+/// `sig^alpha(e) = |e|^alpha sign(e)` (paper Eq. 23).
+pub fn sig_pow(e: f64, alpha: f64) -> f64 {
+    if e == 0.0 {
+        0.0
+    } else {
+        e.abs().powf(alpha).copysign(e)
+    }
+}
+
+/// The switching function: tanh(eps e) (chattering-free, Eq. 28) or sign (DFT-C).
+fn switching(kind: ControllerKind, eps: f64, e: f64) -> f64 {
+    match kind {
+        ControllerKind::DiscontinuousFiniteTime => {
+            if e == 0.0 {
+                0.0
+            } else {
+                e.signum()
+            }
+        }
+        _ => (eps * e).tanh(),
+    }
+}
+
+/// Voltage correction `mu e + rho g_m sgn(e) + beta sig^alpha(e)` of one channel of the
+/// nonlinear laws (Eqs. 14, 23, 28).
+pub fn nonlinear_correction(kind: ControllerKind, p: &Parameters, e: f64) -> f64 {
+    let mut v = p.mu * e + p.rho * p.g_m * switching(kind, p.eps, e);
+    if kind != ControllerKind::ExponentialConvergent {
+        v += p.beta * sig_pow(e, p.alpha);
+    }
+    v
+}
+
+/// Unlimited terminal voltage of a converter with current `i`, reference `i_ref`, terminal
+/// voltage `v_t` and PI integrator state `x_pi` (used by PI-C only).
+pub fn converter_voltage(
+    kind: ControllerKind,
+    p: &Parameters,
+    conv: &Converter,
+    i: &Vector2<f64>,
+    i_ref: &Vector2<f64>,
+    v_t: &Vector2<f64>,
+    x_pi: &Vector2<f64>,
+) -> Vector2<f64> {
+    let e = i - i_ref;
+    // Cross term c = (w L_hat i_q, -w L_hat i_d) = -w L_hat j(i).
+    let cross = -conv.w * conv.l_hat * j(i);
+    match kind {
+        ControllerKind::ProportionalIntegral => v_t - cross - conv.kp * e - conv.ki * x_pi,
+        _ => {
+            let corr = Vector2::new(
+                nonlinear_correction(kind, p, e.x),
+                nonlinear_correction(kind, p, e.y),
+            );
+            conv.r_hat * i - cross + v_t - corr
+        }
+    }
+}
+
+/// Applies the converter voltage limit `|u| <= u_max` (0: none) by scaling the vector, and
+/// returns whether it was active.
+pub fn limit_voltage(u: Vector2<f64>, u_max: f64) -> (Vector2<f64>, bool) {
+    let mag = u.norm();
+    if u_max > 0.0 && mag > u_max {
+        (u * (u_max / mag), true)
+    } else {
+        (u, false)
+    }
+}
+
+/// PI integrator rate with conditional integration as anti-windup: while the converter is
+/// limited, a channel stops integrating in the direction that would push it further out.
+pub fn pi_integrator_rate(
+    e: &Vector2<f64>,
+    u_unlimited: &Vector2<f64>,
+    limited: bool,
+) -> Vector2<f64> {
+    if !limited {
+        return *e;
+    }
+    // u contains -Ki x, so integrating e moves u by -Ki e: it winds up when u and -e agree.
+    let keep = |ek: f64, uk: f64| if uk * ek < 0.0 { 0.0 } else { ek };
+    Vector2::new(keep(e.x, u_unlimited.x), keep(e.y, u_unlimited.y))
+}
+
+/// Settling time of one channel under the pure finite-time law (mu = rho = 0), exact:
+/// `T = L_hat |e0|^(1-alpha) / (beta (1-alpha))` (MODEL.md section 5).
+pub fn finite_time_bound(l_hat: f64, e0: f64, beta: f64, alpha: f64) -> f64 {
+    l_hat * e0.abs().powf(1.0 - alpha) / (beta * (1.0 - alpha))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::solver::rk4_step;
+    use nalgebra::SVector;
+
+    /// One VSC channel (nominal inductor, plant = nominal) tracking a constant reference under
+    /// FT-C with mu = rho = 0 settles exactly at the analytic finite time.
+    #[test]
+    fn pure_finite_time_term_settles_at_the_analytic_time() {
+        let p = Parameters {
+            mu: 0.0,
+            rho: 0.0,
+            ..Parameters::default()
+        };
+        let w = 2.0 * std::f64::consts::PI * p.f_nominal;
+        let conv = Converter {
+            r_hat: p.nominal.r_sh1,
+            l_hat: p.nominal.x_sh1 / w,
+            w,
+            kp: 0.0,
+            ki: 0.0,
+        };
+        let v_t = Vector2::new(1.0, 0.0);
+        let i_ref = Vector2::new(0.3, -0.2);
+        let e0 = 0.1;
+        // Only the d channel starts off its reference; q starts on it.
+        let y0 = SVector::<f64, 2>::new(i_ref.x + e0, i_ref.y);
+        let f = |y: &SVector<f64, 2>| {
+            let i = Vector2::new(y[0], y[1]);
+            let u = converter_voltage(
+                ControllerKind::FiniteTime,
+                &p,
+                &conv,
+                &i,
+                &i_ref,
+                &v_t,
+                &Vector2::zeros(),
+            );
+            // Plant equation of VSC1 with the nominal parameters.
+            let di = (u - v_t - conv.r_hat * i + conv.w * conv.l_hat * Vector2::new(i.y, -i.x))
+                / conv.l_hat;
+            SVector::<f64, 2>::new(di.x, di.y)
+        };
+        let t_bound = finite_time_bound(conv.l_hat, e0, p.beta, p.alpha);
+        let h = t_bound / 20_000.0;
+        let (mut y, mut t) = (y0, 0.0);
+        let mut settled_at = None;
+        while t < 1.5 * t_bound {
+            y = rk4_step(&f, &y, h);
+            t += h;
+            let e = (y[0] - i_ref.x).abs().max((y[1] - i_ref.y).abs());
+            if settled_at.is_none() && e < 1e-9 {
+                settled_at = Some(t);
+            }
+            if t < 0.9 * t_bound {
+                assert!(
+                    e > 1e-9,
+                    "settled too early: e = {e:e} at t = {t:e} (T = {t_bound:e})"
+                );
+            }
+        }
+        let ts = settled_at.expect("never settled");
+        assert!(
+            (ts - t_bound).abs() < 0.05 * t_bound,
+            "settled at {ts:e}, bound {t_bound:e}"
+        );
+    }
+
+    #[test]
+    fn anti_windup_freezes_only_the_winding_direction() {
+        let e = Vector2::new(0.1, -0.1);
+        let u = Vector2::new(-2.0, -2.0);
+        let r = pi_integrator_rate(&e, &u, true);
+        assert_eq!(r, Vector2::new(0.0, -0.1));
+        assert_eq!(pi_integrator_rate(&e, &u, false), e);
+    }
+
+    #[test]
+    fn limit_scales_the_vector() {
+        let (u, on) = limit_voltage(Vector2::new(3.0, 4.0), 1.0);
+        assert!(on && (u.norm() - 1.0).abs() < 1e-15 && (u.x / u.y - 0.75).abs() < 1e-15);
+        let (u, on) = limit_voltage(Vector2::new(3.0, 4.0), 0.0);
+        assert!(!on && u == Vector2::new(3.0, 4.0));
+    }
+}

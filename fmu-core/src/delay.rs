@@ -1,0 +1,112 @@
+//! The communication delay of the centralised mode: a ring buffer of v_r samples.
+
+use nalgebra::Vector2;
+use serde::{Deserialize, Serialize};
+
+/// Samples at most this many points per delay, so that long delays stay small in memory.
+const MAX_SAMPLES: f64 = 4096.0;
+
+/// v_r(t - tau_c) for an input that is piecewise constant between communication points.
+/// Samples are spaced `dt = max(h, tau_c / 4096)`; the delay is resolved to `dt`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DelayLine {
+    delay: f64,
+    dt: f64,
+    /// Sample k of time `k dt` lives at `k mod len`.
+    samples: Vec<[f64; 2]>,
+    /// Next sample index to be written.
+    next: i64,
+    /// v_r(0), returned while `t < tau_c`.
+    initial: [f64; 2],
+}
+
+impl DelayLine {
+    pub fn new(delay: f64, solver_step: f64, initial: Vector2<f64>) -> DelayLine {
+        let (dt, len) = if delay > 0.0 {
+            let dt = solver_step.max(delay / MAX_SAMPLES);
+            (dt, (delay / dt).ceil() as usize + 3)
+        } else {
+            (solver_step, 0)
+        };
+        DelayLine {
+            delay,
+            dt,
+            samples: vec![[initial.x, initial.y]; len],
+            next: 0,
+            initial: [initial.x, initial.y],
+        }
+    }
+
+    pub fn is_active(&self) -> bool {
+        self.delay > 0.0
+    }
+
+    /// Records that v_r held the value `v` over `[t0, t1)`.
+    pub fn record(&mut self, t0: f64, t1: f64, v: &Vector2<f64>) {
+        if !self.is_active() {
+            return;
+        }
+        let len = self.samples.len() as i64;
+        let first = self.next.max((t0 / self.dt - 1e-9).ceil() as i64);
+        let last = (t1 / self.dt - 1e-9).ceil() as i64; // exclusive
+        for k in first..last {
+            self.samples[k.rem_euclid(len) as usize] = [v.x, v.y];
+        }
+        self.next = self.next.max(last);
+    }
+
+    /// The value of v_r one delay before `t`; `current` when there is no delay.
+    pub fn delayed(&self, t: f64, current: &Vector2<f64>) -> Vector2<f64> {
+        if !self.is_active() {
+            return *current;
+        }
+        let tau = t - self.delay;
+        if tau < -1e-12 {
+            return Vector2::new(self.initial[0], self.initial[1]);
+        }
+        let k = (tau / self.dt + 1e-9).floor() as i64;
+        let k = k.min(self.next - 1).max(0);
+        let s = self.samples[k.rem_euclid(self.samples.len() as i64) as usize];
+        Vector2::new(s[0], s[1])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn returns_the_value_one_delay_ago() {
+        let h = 1e-5;
+        let mut d = DelayLine::new(1e-3, h, Vector2::new(1.0, 0.0));
+        let mut t = 0.0;
+        let v_at = |t: f64| {
+            if t < 2e-3 {
+                Vector2::new(1.0, 0.0)
+            } else {
+                Vector2::new(0.9, 0.1)
+            }
+        };
+        for k in 0..500 {
+            let t1 = (k + 1) as f64 * h;
+            let got = d.delayed(t, &v_at(t));
+            let want = if t < 1e-3 {
+                Vector2::new(1.0, 0.0)
+            } else {
+                v_at(t - 1e-3 + 1e-12)
+            };
+            assert_eq!(got, want, "t = {t}");
+            d.record(t, t1, &v_at(t));
+            t = t1;
+        }
+    }
+
+    #[test]
+    fn without_delay_passes_through() {
+        let d = DelayLine::new(0.0, 1e-5, Vector2::new(1.0, 0.0));
+        assert_eq!(
+            d.delayed(0.3, &Vector2::new(0.5, 0.5)),
+            Vector2::new(0.5, 0.5)
+        );
+    }
+}

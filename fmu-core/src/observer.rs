@@ -1,0 +1,420 @@
+//! The adaptive observer of the decentralised mode (MODEL.md section 6, paper Eqs. 29-31) and
+//! the low-pass filter on its estimate.
+//!
+//! It estimates theta = v_r from the local line current z = i and node voltage v_2. Its 2x2
+//! matrices (S_x, Lambda, S_theta) obey ODEs that do not depend on the measurements, so they
+//! settle to a fixed point within tens of microseconds at the paper's gains. Until then the
+//! whole observer is integrated with classical RK4 sub-steps sized to its stiffness. Once
+//! the matrices stop moving (relative change per step below 1e-12, near round-off) they are frozen, and the
+//! remaining observer (z_hat, theta_hat, filter) is linear time-invariant: it is then
+//! advanced exactly by a matrix exponential, with the measurements taken as linear over the
+//! step (first-order hold). Its ~1 us time constants therefore cost nothing in accuracy or
+//! step size.
+
+use crate::plant::Circuit;
+use nalgebra::{Matrix2, SMatrix, SVector, Vector2};
+use serde::{Deserialize, Serialize};
+
+/// Observer block states in the frozen phase: z_hat (2), theta_hat (2), filtered v_r^u (2).
+const NO: usize = 6;
+/// Measurements: z = i (2), v_2 (2).
+const NW: usize = 4;
+const NAUG: usize = NO + 2 * NW;
+
+/// The constant data of Eqs. 29-31.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ObserverGains {
+    /// A_z = [[-R/L, w], [-w, -R/L]] with the nominal line.
+    pub az: Matrix2<f64>,
+    /// 1 / L_hat of the line.
+    pub inv_l: f64,
+    pub m: f64,
+    pub rho_x: f64,
+    pub rho_th: f64,
+    /// Filter time constant tau_f (0: no filter, v_r^u = theta_hat).
+    pub tau_f: f64,
+}
+
+impl ObserverGains {
+    pub fn new(nominal: &Circuit, m: f64, rho_x: f64, rho_th: f64, tau_f: f64) -> ObserverGains {
+        let a = -nominal.r_line / nominal.l_line;
+        ObserverGains {
+            az: Matrix2::new(a, nominal.w, -nominal.w, a),
+            inv_l: 1.0 / nominal.l_line,
+            m,
+            rho_x,
+            rho_th,
+            tau_f,
+        }
+    }
+
+    fn phi(&self) -> Matrix2<f64> {
+        -self.inv_l * Matrix2::identity()
+    }
+}
+
+/// Exact one-step map of the frozen observer: `o1 = phi o0 + gamma0 w0 + gamma1 (w1 - w0) / h`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+struct Propagator {
+    h: f64,
+    phi: SMatrix<f64, NO, NO>,
+    gamma0: SMatrix<f64, NO, NW>,
+    gamma1: SMatrix<f64, NO, NW>,
+}
+
+/// Observer state. Plain data: cloning it saves it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AdaptiveObserver {
+    pub s_x: Matrix2<f64>,
+    pub lambda: Matrix2<f64>,
+    pub s_th: Matrix2<f64>,
+    pub z_hat: Vector2<f64>,
+    pub theta_hat: Vector2<f64>,
+    /// The filtered estimate v_r^u that the reference calculator uses.
+    pub v_ru: Vector2<f64>,
+    frozen: bool,
+    /// Propagators for the full internal step and for the most recent partial step.
+    full: Option<Propagator>,
+    partial: Option<Propagator>,
+}
+
+/// Full observer state for the RK4 phase, packed: S_x, Lambda, S_th (column-major), z_hat,
+/// theta_hat, v_r^u.
+type Packed = SVector<f64, 18>;
+
+impl AdaptiveObserver {
+    /// Initial state of Table 3: identity matrices, z_hat = z(0), theta_hat = (V_nom, 0).
+    pub fn new(z0: Vector2<f64>, theta0: Vector2<f64>) -> AdaptiveObserver {
+        AdaptiveObserver {
+            s_x: Matrix2::identity(),
+            lambda: Matrix2::identity(),
+            s_th: Matrix2::identity(),
+            z_hat: z0,
+            theta_hat: theta0,
+            v_ru: theta0,
+            frozen: false,
+            full: None,
+            partial: None,
+        }
+    }
+
+    /// Whether the gain matrices have reached their fixed point.
+    pub fn is_frozen(&self) -> bool {
+        self.frozen
+    }
+
+    /// Forgets cached propagators (after the gains changed).
+    pub fn invalidate(&mut self) {
+        self.full = None;
+        self.partial = None;
+    }
+
+    /// The filter's rate at the start of a step, for the reference calculator's prediction.
+    pub fn v_ru_rate(&self, g: &ObserverGains) -> Vector2<f64> {
+        if g.tau_f > 0.0 {
+            (self.theta_hat - self.v_ru) / g.tau_f
+        } else {
+            Vector2::zeros()
+        }
+    }
+
+    /// Advances by `h` with the measurements moving linearly from `w0` to `w1`
+    /// (`w = [i_d, i_q, v_2d, v_2q]`). `full_step` is the solver's regular step length, whose
+    /// propagator is kept.
+    pub fn advance(
+        &mut self,
+        g: &ObserverGains,
+        h: f64,
+        full_step: f64,
+        w0: &SVector<f64, NW>,
+        w1: &SVector<f64, NW>,
+    ) {
+        if self.frozen {
+            self.advance_frozen(g, h, full_step, w0, w1);
+        } else {
+            self.advance_rk4(g, h, w0, w1);
+            self.frozen = self.matrices_settled(g, full_step);
+        }
+        if g.tau_f == 0.0 {
+            self.v_ru = self.theta_hat;
+        }
+    }
+
+    fn matrices_settled(&self, g: &ObserverGains, h: f64) -> bool {
+        let (dsx, dl, dst) = matrix_rates(g, &self.s_x, &self.lambda, &self.s_th);
+        let tiny = |d: &Matrix2<f64>, m: &Matrix2<f64>| d.norm() * h <= 1e-12 * m.norm();
+        tiny(&dsx, &self.s_x) && tiny(&dl, &self.lambda) && tiny(&dst, &self.s_th)
+    }
+
+    fn pack(&self) -> Packed {
+        let mut p = Packed::zeros();
+        p.fixed_rows_mut::<4>(0)
+            .copy_from_slice(self.s_x.as_slice());
+        p.fixed_rows_mut::<4>(4)
+            .copy_from_slice(self.lambda.as_slice());
+        p.fixed_rows_mut::<4>(8)
+            .copy_from_slice(self.s_th.as_slice());
+        p.fixed_rows_mut::<2>(12).copy_from(&self.z_hat);
+        p.fixed_rows_mut::<2>(14).copy_from(&self.theta_hat);
+        p.fixed_rows_mut::<2>(16).copy_from(&self.v_ru);
+        p
+    }
+
+    fn unpack(&mut self, p: &Packed) {
+        self.s_x = Matrix2::from_column_slice(&p.as_slice()[0..4]);
+        self.lambda = Matrix2::from_column_slice(&p.as_slice()[4..8]);
+        self.s_th = Matrix2::from_column_slice(&p.as_slice()[8..12]);
+        self.z_hat = p.fixed_rows::<2>(12).into();
+        self.theta_hat = p.fixed_rows::<2>(14).into();
+        self.v_ru = p.fixed_rows::<2>(16).into();
+    }
+
+    /// Stiffness estimate of the full observer, to size the RK4 sub-steps (h lambda <= 1).
+    fn stiffness(&self, g: &ObserverGains) -> f64 {
+        let sx_inv = self.s_x.try_inverse().map_or(f64::INFINITY, |m| m.norm());
+        let sth_inv = self.s_th.try_inverse().map_or(f64::INFINITY, |m| m.norm());
+        let lam = self.lambda.norm();
+        let filt = if g.tau_f > 0.0 { 1.0 / g.tau_f } else { 0.0 };
+        g.az.norm()
+            + g.rho_x
+            + g.rho_th
+            + g.m * (sx_inv + lam * lam * sth_inv)
+            + (g.m * sth_inv * lam * g.inv_l).sqrt()
+            + filt
+    }
+
+    fn advance_rk4(
+        &mut self,
+        g: &ObserverGains,
+        h: f64,
+        w0: &SVector<f64, NW>,
+        w1: &SVector<f64, NW>,
+    ) {
+        let mut done = 0.0;
+        while done < h {
+            let dt = (1.0 / self.stiffness(g)).min(h - done);
+            let s0 = done;
+            let f = |s: f64, p: &Packed| {
+                let w = w0 + (w1 - w0) * ((s0 + s) / h);
+                packed_rate(g, p, &w)
+            };
+            let p = crate::solver::rk4_step_t(&f, &self.pack(), dt);
+            self.unpack(&p);
+            done = if h - done - dt <= 1e-12 * h {
+                h
+            } else {
+                done + dt
+            };
+        }
+    }
+
+    fn advance_frozen(
+        &mut self,
+        g: &ObserverGains,
+        h: f64,
+        full_step: f64,
+        w0: &SVector<f64, NW>,
+        w1: &SVector<f64, NW>,
+    ) {
+        // Grid steps k h - (k-1) h differ from h by rounding that grows with k.
+        let is_full = (h - full_step).abs() <= 1e-9 * full_step;
+        let cached = if is_full { self.full } else { self.partial };
+        let prop = match cached {
+            Some(p) if is_full || p.h == h => p,
+            _ => {
+                let p = self.propagator(g, h);
+                if is_full {
+                    self.full = Some(p);
+                } else {
+                    self.partial = Some(p);
+                }
+                p
+            }
+        };
+        let mut o = SVector::<f64, NO>::zeros();
+        o.fixed_rows_mut::<2>(0).copy_from(&self.z_hat);
+        o.fixed_rows_mut::<2>(2).copy_from(&self.theta_hat);
+        o.fixed_rows_mut::<2>(4).copy_from(&self.v_ru);
+        let o1 = prop.phi * o + prop.gamma0 * w0 + prop.gamma1 * ((w1 - w0) / h);
+        self.z_hat = o1.fixed_rows::<2>(0).into();
+        self.theta_hat = o1.fixed_rows::<2>(2).into();
+        self.v_ru = o1.fixed_rows::<2>(4).into();
+    }
+
+    /// Exact discretisation of the frozen observer `o' = F o + G w` for `w` linear in time.
+    fn propagator(&self, g: &ObserverGains, h: f64) -> Propagator {
+        let (k1, k2) = self.gains(g);
+        let mut f = SMatrix::<f64, NO, NO>::zeros();
+        let mut gm = SMatrix::<f64, NO, NW>::zeros();
+        f.fixed_view_mut::<2, 2>(0, 0).copy_from(&(g.az - k1));
+        f.fixed_view_mut::<2, 2>(0, 2).copy_from(&g.phi());
+        f.fixed_view_mut::<2, 2>(2, 0).copy_from(&(-k2));
+        if g.tau_f > 0.0 {
+            let a = Matrix2::identity() / g.tau_f;
+            f.fixed_view_mut::<2, 2>(4, 2).copy_from(&a);
+            f.fixed_view_mut::<2, 2>(4, 4).copy_from(&(-a));
+        }
+        gm.fixed_view_mut::<2, 2>(0, 0).copy_from(&k1);
+        gm.fixed_view_mut::<2, 2>(0, 2)
+            .copy_from(&(g.inv_l * Matrix2::identity()));
+        gm.fixed_view_mut::<2, 2>(2, 0).copy_from(&k2);
+        let mut aug = SMatrix::<f64, NAUG, NAUG>::zeros();
+        aug.fixed_view_mut::<NO, NO>(0, 0).copy_from(&(f * h));
+        aug.fixed_view_mut::<NO, NW>(0, NO).copy_from(&(gm * h));
+        aug.fixed_view_mut::<NW, NW>(NO, NO + NW)
+            .copy_from(&(SMatrix::<f64, NW, NW>::identity() * h));
+        let e = aug.exp();
+        Propagator {
+            h,
+            phi: e.fixed_view::<NO, NO>(0, 0).into(),
+            gamma0: e.fixed_view::<NO, NW>(0, NO).into(),
+            gamma1: e.fixed_view::<NO, NW>(0, NO + NW).into(),
+        }
+    }
+
+    /// Output injection gains `K1 = m (Lam S_th^-1 Lam^T + S_x^-1)` and `K2 = m S_th^-1 Lam^T`.
+    fn gains(&self, g: &ObserverGains) -> (Matrix2<f64>, Matrix2<f64>) {
+        gains(g, &self.s_x, &self.lambda, &self.s_th)
+    }
+}
+
+fn inverse(m: &Matrix2<f64>) -> Matrix2<f64> {
+    // S_x and S_theta stay symmetric positive definite for positive m, so they are invertible.
+    m.try_inverse()
+        .unwrap_or_else(|| Matrix2::from_element(f64::NAN))
+}
+
+fn gains(
+    g: &ObserverGains,
+    s_x: &Matrix2<f64>,
+    lam: &Matrix2<f64>,
+    s_th: &Matrix2<f64>,
+) -> (Matrix2<f64>, Matrix2<f64>) {
+    let sth_inv = inverse(s_th);
+    let k1 = g.m * (lam * sth_inv * lam.transpose() + inverse(s_x));
+    let k2 = g.m * sth_inv * lam.transpose();
+    (k1, k2)
+}
+
+/// Rates of S_x, Lambda and S_theta (Eqs. 30-31).
+fn matrix_rates(
+    g: &ObserverGains,
+    s_x: &Matrix2<f64>,
+    lam: &Matrix2<f64>,
+    s_th: &Matrix2<f64>,
+) -> (Matrix2<f64>, Matrix2<f64>, Matrix2<f64>) {
+    let i2 = Matrix2::identity();
+    let dsx = -g.rho_x * s_x - g.az.transpose() * s_x - s_x * g.az + g.m * i2;
+    let dl = (g.az - g.m * inverse(s_x)) * lam + g.phi();
+    let dst = -g.rho_th * s_th + g.m * lam.transpose() * lam;
+    (dsx, dl, dst)
+}
+
+fn packed_rate(g: &ObserverGains, p: &Packed, w: &SVector<f64, NW>) -> Packed {
+    let s_x = Matrix2::from_column_slice(&p.as_slice()[0..4]);
+    let lam = Matrix2::from_column_slice(&p.as_slice()[4..8]);
+    let s_th = Matrix2::from_column_slice(&p.as_slice()[8..12]);
+    let z_hat: Vector2<f64> = p.fixed_rows::<2>(12).into();
+    let theta: Vector2<f64> = p.fixed_rows::<2>(14).into();
+    let v_ru: Vector2<f64> = p.fixed_rows::<2>(16).into();
+    let z: Vector2<f64> = w.fixed_rows::<2>(0).into();
+    let v_2: Vector2<f64> = w.fixed_rows::<2>(2).into();
+
+    let (dsx, dl, dst) = matrix_rates(g, &s_x, &lam, &s_th);
+    let (k1, k2) = gains(g, &s_x, &lam, &s_th);
+    let innovation = z - z_hat;
+    let dz = g.az * z_hat + g.inv_l * v_2 + g.phi() * theta + k1 * innovation;
+    let dth = k2 * innovation;
+    let dv = if g.tau_f > 0.0 {
+        (theta - v_ru) / g.tau_f
+    } else {
+        Vector2::zeros()
+    };
+
+    let mut d = Packed::zeros();
+    d.fixed_rows_mut::<4>(0).copy_from_slice(dsx.as_slice());
+    d.fixed_rows_mut::<4>(4).copy_from_slice(dl.as_slice());
+    d.fixed_rows_mut::<4>(8).copy_from_slice(dst.as_slice());
+    d.fixed_rows_mut::<2>(12).copy_from(&dz);
+    d.fixed_rows_mut::<2>(14).copy_from(&dth);
+    d.fixed_rows_mut::<2>(16).copy_from(&dv);
+    d
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::BranchParams;
+
+    fn gains() -> ObserverGains {
+        ObserverGains::new(
+            &Circuit::new(&BranchParams::NOMINAL, 50.0),
+            100.0,
+            1e6,
+            1e6,
+            1e-3,
+        )
+    }
+
+    /// Feeds the observer the exact line dynamics with a constant v_r and checks that
+    /// theta_hat converges and the matrices reach the analytic fixed point.
+    #[test]
+    fn estimates_a_constant_receiving_voltage() {
+        let g = gains();
+        let v_r = Vector2::new(0.99, 0.087);
+        let v_2 = Vector2::new(1.02, 0.25);
+        // Steady line current for these voltages: (R + jwL) i = v_2 - v_r.
+        let c = Circuit::new(&BranchParams::NOMINAL, 50.0);
+        let zl = nalgebra::Complex::new(c.r_line, c.w * c.l_line);
+        let dv = nalgebra::Complex::new(v_2.x - v_r.x, v_2.y - v_r.y);
+        let i = dv / zl;
+        let z = Vector2::new(i.re, i.im);
+        let w = SVector::<f64, 4>::new(z.x, z.y, v_2.x, v_2.y);
+        let mut obs = AdaptiveObserver::new(z, Vector2::new(1.0, 0.0));
+        let h = 5e-6;
+        for _ in 0..200 {
+            obs.advance(&g, h, h, &w, &w);
+        }
+        assert!(obs.is_frozen());
+        assert!(
+            (obs.theta_hat - v_r).norm() < 1e-9,
+            "theta_hat {:?}",
+            obs.theta_hat
+        );
+        // S_x fixed point: rho_x S + Az^T S + S Az = m I.
+        let res = g.rho_x * obs.s_x + g.az.transpose() * obs.s_x + obs.s_x * g.az
+            - g.m * Matrix2::identity();
+        assert!(res.norm() < 1e-9 * g.m, "{res:?}");
+        assert!((obs.s_x[(0, 0)] - 1e-4).abs() < 1e-6, "S_x {:?}", obs.s_x);
+        assert!(
+            obs.s_th[(0, 0)] > 1e-11 && obs.s_th[(0, 0)] < 1e-9,
+            "S_th {:?}",
+            obs.s_th
+        );
+    }
+
+    /// The exact frozen propagator agrees with fine RK4 sub-steps of the same equations.
+    #[test]
+    fn frozen_propagator_matches_fine_integration() {
+        let g = gains();
+        let z = Vector2::new(0.5, -0.3);
+        let w = SVector::<f64, 4>::new(z.x, z.y, 1.0, 0.2);
+        let mut obs = AdaptiveObserver::new(z, Vector2::new(1.0, 0.0));
+        for _ in 0..100 {
+            obs.advance(&g, 5e-6, 5e-6, &w, &w);
+        }
+        assert!(obs.is_frozen());
+        let w1 = SVector::<f64, 4>::new(0.52, -0.29, 1.01, 0.18);
+        let mut fine = obs.clone();
+        fine.frozen = false;
+        obs.advance(&g, 5e-6, 5e-6, &w, &w1);
+        fine.advance_rk4(&g, 5e-6, &w, &w1);
+        assert!(
+            (obs.theta_hat - fine.theta_hat).norm() < 1e-6,
+            "{:?} vs {:?}",
+            obs.theta_hat,
+            fine.theta_hat
+        );
+        assert!((obs.v_ru - fine.v_ru).norm() < 1e-9);
+    }
+}

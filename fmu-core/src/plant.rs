@@ -1,0 +1,151 @@
+//! The 9-state average model of the HPFC (MODEL.md sections 2-3, paper Eqs. 1-3 and 9).
+
+use crate::dq::j;
+use crate::params::BranchParams;
+use nalgebra::Vector2;
+use serde::{Deserialize, Serialize};
+
+/// Inductances and capacitances of one [`BranchParams`] set at the nominal frequency.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Circuit {
+    /// Frame speed w = 2 pi f0 (rad/s).
+    pub w: f64,
+    pub r_sh1: f64,
+    pub l_sh1: f64,
+    pub r_sh2: f64,
+    pub l_sh2: f64,
+    pub r_line: f64,
+    pub l_line: f64,
+    pub c_series: f64,
+    pub c_dc: f64,
+}
+
+impl Circuit {
+    pub fn new(b: &BranchParams, f_nominal: f64) -> Circuit {
+        let w = 2.0 * std::f64::consts::PI * f_nominal;
+        Circuit {
+            w,
+            r_sh1: b.r_sh1,
+            l_sh1: b.x_sh1 / w,
+            r_sh2: b.r_sh2,
+            l_sh2: b.x_sh2 / w,
+            r_line: b.r_line,
+            l_line: b.x_line / w,
+            c_series: b.c_series,
+            c_dc: 1.0 / (b.x_dc * w),
+        }
+    }
+
+    /// Stored DC-link energy `C_dc v_dc^2 / 2` for a DC voltage.
+    pub fn dc_energy(&self, v_dc: f64) -> f64 {
+        0.5 * self.c_dc * v_dc * v_dc
+    }
+
+    /// DC voltage for a stored energy (the caller guarantees `energy > 0`).
+    pub fn dc_voltage(&self, energy: f64) -> f64 {
+        (2.0 * energy / self.c_dc).sqrt()
+    }
+}
+
+/// The plant's states. The DC link is held as its energy W, so that `dW/dt = -(P_sh1 + P_sh2)`
+/// is linear in the currents; v_dc is derived from it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlantState {
+    /// Line current i, node 2 to bus r.
+    pub line_current: Vector2<f64>,
+    /// VSC1 current, from VSC1 into bus s.
+    pub shunt1_current: Vector2<f64>,
+    /// VSC2 current, from VSC2 into node 2.
+    pub shunt2_current: Vector2<f64>,
+    /// Series capacitor voltage v_c = v_s - v_2.
+    pub capacitor_voltage: Vector2<f64>,
+    /// DC-link energy W = C_dc v_dc^2 / 2 (pu s).
+    pub dc_energy: f64,
+}
+
+impl PlantState {
+    /// Node 2 voltage v_2 = v_s - v_c.
+    pub fn node2_voltage(&self, v_s: &Vector2<f64>) -> Vector2<f64> {
+        v_s - self.capacitor_voltage
+    }
+
+    /// Series capacitor current i_c = i - i_sh2 (KCL at node 2).
+    pub fn capacitor_current(&self) -> Vector2<f64> {
+        self.line_current - self.shunt2_current
+    }
+}
+
+/// `L di/dt` of an inductor with resistance `r` driven by voltage `v`, in the rotating frame.
+fn inductor(w: f64, r: f64, l: f64, i: &Vector2<f64>, v: &Vector2<f64>) -> Vector2<f64> {
+    (v - r * i - w * l * j(i)) / l
+}
+
+/// Converter terminal power `1.5 u.i` (paper Eq. 9).
+pub fn converter_power(u: &Vector2<f64>, i: &Vector2<f64>) -> f64 {
+    1.5 * u.dot(i)
+}
+
+/// Time derivative of the plant (MODEL.md section 3) for converter voltages `u1`, `u2`.
+pub fn derivative(
+    c: &Circuit,
+    x: &PlantState,
+    v_s: &Vector2<f64>,
+    v_r: &Vector2<f64>,
+    u1: &Vector2<f64>,
+    u2: &Vector2<f64>,
+) -> PlantState {
+    let v_2 = x.node2_voltage(v_s);
+    let i_c = x.capacitor_current();
+    PlantState {
+        line_current: inductor(c.w, c.r_line, c.l_line, &x.line_current, &(v_2 - v_r)),
+        shunt1_current: inductor(c.w, c.r_sh1, c.l_sh1, &x.shunt1_current, &(u1 - v_s)),
+        shunt2_current: inductor(c.w, c.r_sh2, c.l_sh2, &x.shunt2_current, &(u2 - v_2)),
+        capacitor_voltage: (i_c - c.w * c.c_series * j(&x.capacitor_voltage)) / c.c_series,
+        dc_energy: -(converter_power(u1, &x.shunt1_current)
+            + converter_power(u2, &x.shunt2_current)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::BranchParams;
+
+    #[test]
+    fn cross_coupling_signs_follow_model_md() {
+        // L di_d/dt = ... + w L i_q and L di_q/dt = ... - w L i_d, with R = 0 and no drive.
+        let c = Circuit::new(&BranchParams::NOMINAL, 50.0);
+        let i = Vector2::new(0.0, 1.0);
+        let d = inductor(c.w, 0.0, c.l_line, &i, &Vector2::zeros());
+        assert!((d.x - c.w).abs() < 1e-9 && d.y.abs() < 1e-12, "{d:?}");
+        // C dv_d/dt = i_d + w C v_q.
+        let x = PlantState {
+            line_current: Vector2::zeros(),
+            shunt1_current: Vector2::zeros(),
+            shunt2_current: Vector2::zeros(),
+            capacitor_voltage: Vector2::new(0.0, 1.0),
+            dc_energy: c.dc_energy(1.0),
+        };
+        let v = Vector2::new(1.0, 0.0);
+        let dx = derivative(
+            &c,
+            &x,
+            &v,
+            &(v - x.capacitor_voltage),
+            &Vector2::zeros(),
+            &Vector2::zeros(),
+        );
+        assert!(
+            (dx.capacitor_voltage.x - c.w).abs() < 1e-6 * c.w,
+            "{:?}",
+            dx.capacitor_voltage
+        );
+    }
+
+    #[test]
+    fn resonance_of_series_capacitor_and_line_is_near_3_3_khz() {
+        let c = Circuit::new(&BranchParams::NOMINAL, 50.0);
+        let f = 1.0 / (2.0 * std::f64::consts::PI * (c.l_line * c.c_series).sqrt());
+        assert!((f - 3.26e3).abs() < 0.05e3, "{f}");
+    }
+}

@@ -1,0 +1,361 @@
+#!/usr/bin/env python3
+"""Run one FMI 2.0 co-simulation FMU with Ecos (ecospy) and record variables.
+
+    python run_ecos.py FMU --step H --stop T --out OUT.csv
+        [--set NAME=VALUE ...] [--input-csv CSV] --record NAME [--record NAME ...]
+
+- --set NAME=VALUE  start value (Real, Integer, Boolean or String; the type comes from
+  modelDescription.xml). Ecos applies it as a parameter set in initialization mode
+  (after fmi2EnterInitializationMode).
+- --input-csv CSV   fmpy-style table: first column "time", other columns named after input
+  variables. Piecewise constant: at communication point t the value of the last row with
+  time <= t is used (so two rows with the same time are a step change at that time).
+  The value at t=0 is also part of the initial parameter set (seen during initialization).
+- OUT.csv gets "time,NAME1,..." with one row per communication point 0, H, ..., T
+  (t=0 is the state after fmi2ExitInitializationMode).
+
+ecospy's native library needs libtbb.so.12. This script preloads it from the venv's
+lib directory (the `tbb` wheel puts it in sys.prefix/lib); if that does not help it
+re-executes itself with LD_LIBRARY_PATH=sys.prefix/lib.
+
+Exit status 0 on success; otherwise 1 with a message on stderr.
+"""
+
+import argparse
+import csv
+import ctypes
+import math
+import os
+import sys
+import xml.etree.ElementTree as ET
+import zipfile
+
+PROG = "run_ecos"
+INSTANCE = "fmu"
+_REEXEC_FLAG = "RUN_ECOS_REEXECED"
+
+
+class Failure(Exception):
+    pass
+
+
+# ----------------------------------------------------------------------------- common helpers
+# (duplicated from run_libcosim.py on purpose: each script is standalone)
+
+def read_model_variables(fmu_path):
+    """name -> dict(vr, type, causality, variability) from modelDescription.xml."""
+    try:
+        with zipfile.ZipFile(fmu_path) as z:
+            xml = z.read("modelDescription.xml")
+    except (OSError, KeyError, zipfile.BadZipFile) as e:
+        raise Failure(f"cannot read modelDescription.xml from {fmu_path}: {e}")
+    root = ET.fromstring(xml)
+    if root.get("fmiVersion") != "2.0":
+        raise Failure(f"{fmu_path}: fmiVersion is {root.get('fmiVersion')!r}, expected '2.0'")
+    if root.find("CoSimulation") is None:
+        raise Failure(f"{fmu_path}: no <CoSimulation> element")
+    variables = {}
+    mv = root.find("ModelVariables")
+    for sv in (mv if mv is not None else []):
+        kind = next((c.tag for c in sv if c.tag in
+                     ("Real", "Integer", "Boolean", "String", "Enumeration")), None)
+        variables[sv.get("name")] = dict(
+            vr=int(sv.get("valueReference")), type=kind,
+            causality=sv.get("causality", "local"),
+            variability=sv.get("variability", "continuous"))
+    return variables
+
+
+def convert(value, kind, name):
+    try:
+        if kind == "Real":
+            return float(value)
+        if kind in ("Integer", "Enumeration"):
+            f = float(value)
+            if f != int(f):
+                raise ValueError
+            return int(f)
+        if kind == "Boolean":
+            v = str(value).strip().lower()
+            if v in ("1", "true", "1.0"):
+                return True
+            if v in ("0", "false", "0.0"):
+                return False
+            raise ValueError
+        if kind == "String":
+            return str(value)
+    except ValueError:
+        pass
+    raise Failure(f"invalid {kind} value {value!r} for {name}")
+
+
+def parse_sets(items, variables):
+    out = []
+    for item in items or []:
+        if "=" not in item:
+            raise Failure(f"--set expects NAME=VALUE, got {item!r}")
+        name, value = item.split("=", 1)
+        name = name.strip()
+        if name not in variables:
+            raise Failure(f"--set: no variable {name!r} in the FMU")
+        kind = variables[name]["type"]
+        out.append((name, kind, convert(value.strip(), kind, name)))
+    return out
+
+
+class InputTable:
+    """Piecewise-constant input signals from an fmpy-style CSV."""
+
+    def __init__(self, path, variables):
+        with open(path, newline="") as f:
+            rows = [r for r in csv.reader(f) if r and any(c.strip() for c in r)]
+        if not rows:
+            raise Failure(f"{path}: empty input CSV")
+        header = [h.strip() for h in rows[0]]
+        if not header or header[0] != "time":
+            raise Failure(f"{path}: first column must be 'time'")
+        self.names = header[1:]
+        self.kinds = []
+        for n in self.names:
+            if n not in variables:
+                raise Failure(f"{path}: column {n!r} is not a variable of the FMU")
+            v = variables[n]
+            if v["causality"] != "input" and v["variability"] != "tunable":
+                raise Failure(f"{path}: column {n!r} is neither an input nor a tunable parameter")
+            if v["type"] not in ("Real", "Integer", "Boolean"):
+                raise Failure(f"{path}: column {n!r} has unsupported type {v['type']}")
+            self.kinds.append(v["type"])
+        self.times, self.values = [], []
+        for lineno, r in enumerate(rows[1:], start=2):
+            if len(r) != len(header):
+                raise Failure(f"{path}:{lineno}: expected {len(header)} columns, got {len(r)}")
+            try:
+                t = float(r[0])
+            except ValueError:
+                raise Failure(f"{path}:{lineno}: bad time {r[0]!r}")
+            if self.times and t < self.times[-1]:
+                raise Failure(f"{path}:{lineno}: time goes backwards")
+            self.times.append(t)
+            self.values.append([convert(c.strip(), k, n)
+                                for c, k, n in zip(r[1:], self.kinds, self.names)])
+        if not self.times:
+            raise Failure(f"{path}: no data rows")
+
+    def at(self, t):
+        """Values at time t: last row with time <= t (first row before the table starts)."""
+        eps = 1e-12 + 1e-9 * abs(t)
+        # linear scan from a cached position (communication points are increasing)
+        j = getattr(self, "_pos", 0)
+        if j >= len(self.times) or self.times[j] > t + eps:
+            j = 0
+        while j + 1 < len(self.times) and self.times[j + 1] <= t + eps:
+            j += 1
+        self._pos = j
+        return self.values[j]
+
+
+def comm_grid(step, stop):
+    if not (step > 0 and math.isfinite(step)):
+        raise Failure("--step must be > 0")
+    if not (stop >= 0 and math.isfinite(stop)):
+        raise Failure("--stop must be >= 0")
+    n = int(round(stop / step))
+    if abs(n * step - stop) > 1e-9 * max(step, stop):
+        raise Failure(f"--stop {stop} is not a multiple of --step {step}")
+    return n
+
+
+def fmt_time(t):
+    return repr(float(f"{t:.12g}"))
+
+
+def fmt_value(v):
+    if isinstance(v, bool):
+        return "1" if v else "0"
+    if isinstance(v, float):
+        return repr(v)
+    return str(v)
+
+
+def write_csv(path, names, rows):
+    d = os.path.dirname(os.path.abspath(path))
+    os.makedirs(d, exist_ok=True)
+    with open(path, "w", newline="") as f:
+        f.write("time," + ",".join(names) + "\n")
+        for t, vals in rows:
+            f.write(fmt_time(t) + "," + ",".join(fmt_value(v) for v in vals) + "\n")
+
+
+def parse_args(argv):
+    p = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n")[0])
+    p.add_argument("fmu")
+    p.add_argument("--step", type=float, required=True, help="communication step size H [s]")
+    p.add_argument("--stop", type=float, required=True, help="stop time T [s] (start is 0)")
+    p.add_argument("--out", required=True, help="output CSV")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
+    p.add_argument("--input-csv")
+    p.add_argument("--record", action="append", required=True, metavar="NAME")
+    p.add_argument("--log-level", default="warn",
+                   choices=["trace", "debug", "info", "warn", "err", "critical", "off"],
+                   help="ecos console log level (default: warn)")
+    return p.parse_args(argv)
+
+
+
+# ----------------------------------------------------------------------------- ecos
+
+def import_ecospy():
+    """Import ecospy, making libtbb.so.12 findable first."""
+    libdir = os.path.join(sys.prefix, "lib")
+    tbb = os.path.join(libdir, "libtbb.so.12")
+    if os.path.exists(tbb):
+        try:
+            # A library already loaded under its SONAME satisfies later DT_NEEDED lookups.
+            ctypes.CDLL(tbb, mode=ctypes.RTLD_GLOBAL)
+        except OSError:
+            pass
+    try:
+        import ecospy  # noqa: F401
+        from ecospy import EcosLib, EcosSimulation, EcosSimulationStructure
+        from ecospy.EcosParameterSet import EcosParameterSet
+        return EcosLib, EcosSimulation, EcosSimulationStructure, EcosParameterSet
+    except OSError as e:
+        ld = os.environ.get("LD_LIBRARY_PATH", "")
+        if os.environ.get(_REEXEC_FLAG) or libdir in ld.split(os.pathsep):
+            raise Failure(f"cannot load ecospy's native library ({e}); "
+                          "install the 'tbb' wheel or Debian's libtbb12")
+        env = dict(os.environ)
+        env["LD_LIBRARY_PATH"] = libdir + (os.pathsep + ld if ld else "")
+        env[_REEXEC_FLAG] = "1"
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os.execve(sys.executable, [sys.executable, os.path.abspath(__file__)] + sys.argv[1:], env)
+
+
+def run(args):
+    fmu_path = os.path.abspath(args.fmu)
+    if not os.path.isfile(fmu_path):
+        raise Failure(f"no such FMU: {args.fmu}")
+    md_vars = read_model_variables(fmu_path)
+    n_steps = comm_grid(args.step, args.stop)
+    sets = parse_sets(args.set, md_vars)
+    table = InputTable(args.input_csv, md_vars) if args.input_csv else None
+    rec = []
+    for n in args.record:
+        if n not in md_vars:
+            raise Failure(f"--record: no variable {n!r} in the FMU")
+        kind = md_vars[n]["type"]
+        if kind not in ("Real", "Integer", "Boolean", "Enumeration"):
+            raise Failure(f"--record {n}: {kind} variables are not supported")
+        rec.append((n, kind))
+
+    EcosLib, EcosSimulation, EcosSimulationStructure, EcosParameterSet = import_ecospy()
+    EcosLib.set_log_level(args.log_level)
+
+    def ident(name):
+        return f"{INSTANCE}::{name}"
+
+    def err(what, e=None):
+        msg = str(e) if e else ""
+        if not msg:
+            try:
+                msg = EcosLib.get_last_error()
+            except Exception:  # noqa: BLE001
+                msg = ""
+        return Failure(f"{what}: {msg}" if msg else what)
+
+    # Start values (and inputs at t=0) go into one parameter set, applied by ecos in
+    # initialization mode. Typed explicitly: ecospy would pick the setter from the
+    # Python type of the value.
+    params = EcosParameterSet()
+    initial = list(sets)
+    if table is not None:
+        initial += [(n, k, v) for n, k, v in zip(table.names, table.kinds, table.at(0.0))]
+    for name, kind, value in initial:
+        if kind == "Real":
+            params.add_real(ident(name), float(value))
+        elif kind in ("Integer", "Enumeration"):
+            params.add_int(ident(name), int(value))
+        elif kind == "Boolean":
+            params.add_bool(ident(name), bool(value))
+        else:
+            params.add_string(ident(name), str(value))
+
+    structure = EcosSimulationStructure()
+    try:
+        structure.add_model(INSTANCE, fmu_path)
+    except Exception as e:  # noqa: BLE001
+        raise err(f"cannot load FMU {fmu_path}", e)
+    if not structure.add_parameter_set("initial", params):
+        raise err("cannot add parameter set")
+
+    try:
+        sim = EcosSimulation(structure=structure, step_size=args.step)
+    except Exception as e:  # noqa: BLE001
+        raise err("cannot create simulation", e)
+
+    getters = {"Real": sim.get_real, "Integer": sim.get_integer,
+               "Enumeration": sim.get_integer, "Boolean": sim.get_bool}
+    setters = {"Real": lambda i, v: sim.set_real(i, float(v)),
+               "Integer": lambda i, v: sim.set_integer(i, int(v)),
+               "Boolean": lambda i, v: sim.set_bool(i, bool(v))}
+
+    def read():
+        try:
+            return [getters[kind](ident(name)) for name, kind in rec]
+        except Exception as e:  # noqa: BLE001
+            raise err("cannot read recorded variables", e)
+
+    rows = []
+    terminated = False
+    try:
+        if not sim.init(0.0, "initial"):
+            raise err("initialization failed")
+        rows.append((0.0, read()))
+        for n in range(n_steps):
+            t = n * args.step
+            if table is not None:
+                for name, kind, value in zip(table.names, table.kinds, table.at(t)):
+                    try:
+                        setters[kind](ident(name), value)
+                    except Exception as e:  # noqa: BLE001
+                        raise err(f"cannot set {name} at t={fmt_time(t)}", e)
+            t_new = sim.step(1)
+            expect = (n + 1) * args.step
+            if not (isinstance(t_new, float) and math.isfinite(t_new)) or \
+                    abs(t_new - expect) > 1e-6 * args.step:
+                raise err(f"step from t={fmt_time(t)} failed (ecos time now {t_new})")
+            rows.append((expect, read()))
+        try:
+            sim.terminate()
+        except Exception as e:  # noqa: BLE001
+            raise err("terminate failed", e)
+        terminated = True
+    finally:
+        if not terminated:
+            try:
+                sim.terminate()
+            except Exception:  # noqa: BLE001
+                pass
+        sim.free()
+        structure.free()
+        params.free()
+
+    write_csv(args.out, [n for n, _k in rec], rows)
+
+
+def main(argv=None):
+    args = parse_args(sys.argv[1:] if argv is None else argv)
+    try:
+        run(args)
+    except Failure as e:
+        print(f"{PROG}: error: {e}", file=sys.stderr)
+        return 1
+    except Exception as e:  # noqa: BLE001 - report anything as a failure
+        print(f"{PROG}: error: {type(e).__name__}: {e}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

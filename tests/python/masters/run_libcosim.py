@@ -1,0 +1,437 @@
+#!/usr/bin/env python3
+"""Run one FMI 2.0 co-simulation FMU with DNV libcosim (libcosimpy) and record variables.
+
+    python run_libcosim.py FMU --step H --stop T --out OUT.csv
+        [--set NAME=VALUE ...] [--input-csv CSV] --record NAME [--record NAME ...]
+
+- --set NAME=VALUE  start value (Real, Integer, Boolean or String; the type comes from
+  the FMU). libcosim applies it before fmi2SetupExperiment and again in initialization mode.
+- --input-csv CSV   fmpy-style table: first column "time", other columns named after input
+  variables. Piecewise constant: at communication point t the value of the last row with
+  time <= t is used (so two rows with the same time are a step change at that time).
+  The value at t=0 is also given to the FMU as start value (seen during initialization).
+- OUT.csv gets "time,NAME1,..." with one row per communication point 0, H, ..., T
+  (t=0 is the state after fmi2ExitInitializationMode).
+
+Exit status 0 on success; otherwise 1 with a message on stderr.
+"""
+
+import argparse
+import csv
+import ctypes
+import math
+import os
+import shutil
+import sys
+import tempfile
+import xml.etree.ElementTree as ET
+import zipfile
+
+PROG = "run_libcosim"
+INSTANCE = "fmu"
+
+
+class Failure(Exception):
+    pass
+
+
+# ----------------------------------------------------------------------------- common helpers
+# (duplicated in run_ecos.py on purpose: each script is standalone)
+
+def read_model_variables(fmu_path):
+    """name -> dict(vr, type, causality, variability) from modelDescription.xml."""
+    try:
+        with zipfile.ZipFile(fmu_path) as z:
+            xml = z.read("modelDescription.xml")
+    except (OSError, KeyError, zipfile.BadZipFile) as e:
+        raise Failure(f"cannot read modelDescription.xml from {fmu_path}: {e}")
+    root = ET.fromstring(xml)
+    if root.get("fmiVersion") != "2.0":
+        raise Failure(f"{fmu_path}: fmiVersion is {root.get('fmiVersion')!r}, expected '2.0'")
+    if root.find("CoSimulation") is None:
+        raise Failure(f"{fmu_path}: no <CoSimulation> element")
+    variables = {}
+    mv = root.find("ModelVariables")
+    for sv in (mv if mv is not None else []):
+        kind = next((c.tag for c in sv if c.tag in
+                     ("Real", "Integer", "Boolean", "String", "Enumeration")), None)
+        variables[sv.get("name")] = dict(
+            vr=int(sv.get("valueReference")), type=kind,
+            causality=sv.get("causality", "local"),
+            variability=sv.get("variability", "continuous"))
+    return variables
+
+
+def convert(value, kind, name):
+    try:
+        if kind == "Real":
+            return float(value)
+        if kind in ("Integer", "Enumeration"):
+            f = float(value)
+            if f != int(f):
+                raise ValueError
+            return int(f)
+        if kind == "Boolean":
+            v = str(value).strip().lower()
+            if v in ("1", "true", "1.0"):
+                return True
+            if v in ("0", "false", "0.0"):
+                return False
+            raise ValueError
+        if kind == "String":
+            return str(value)
+    except ValueError:
+        pass
+    raise Failure(f"invalid {kind} value {value!r} for {name}")
+
+
+def parse_sets(items, variables):
+    out = []
+    for item in items or []:
+        if "=" not in item:
+            raise Failure(f"--set expects NAME=VALUE, got {item!r}")
+        name, value = item.split("=", 1)
+        name = name.strip()
+        if name not in variables:
+            raise Failure(f"--set: no variable {name!r} in the FMU")
+        kind = variables[name]["type"]
+        out.append((name, kind, convert(value.strip(), kind, name)))
+    return out
+
+
+class InputTable:
+    """Piecewise-constant input signals from an fmpy-style CSV."""
+
+    def __init__(self, path, variables):
+        with open(path, newline="") as f:
+            rows = [r for r in csv.reader(f) if r and any(c.strip() for c in r)]
+        if not rows:
+            raise Failure(f"{path}: empty input CSV")
+        header = [h.strip() for h in rows[0]]
+        if not header or header[0] != "time":
+            raise Failure(f"{path}: first column must be 'time'")
+        self.names = header[1:]
+        self.kinds = []
+        for n in self.names:
+            if n not in variables:
+                raise Failure(f"{path}: column {n!r} is not a variable of the FMU")
+            v = variables[n]
+            if v["causality"] != "input" and v["variability"] != "tunable":
+                raise Failure(f"{path}: column {n!r} is neither an input nor a tunable parameter")
+            if v["type"] not in ("Real", "Integer", "Boolean"):
+                raise Failure(f"{path}: column {n!r} has unsupported type {v['type']}")
+            self.kinds.append(v["type"])
+        self.times, self.values = [], []
+        for lineno, r in enumerate(rows[1:], start=2):
+            if len(r) != len(header):
+                raise Failure(f"{path}:{lineno}: expected {len(header)} columns, got {len(r)}")
+            try:
+                t = float(r[0])
+            except ValueError:
+                raise Failure(f"{path}:{lineno}: bad time {r[0]!r}")
+            if self.times and t < self.times[-1]:
+                raise Failure(f"{path}:{lineno}: time goes backwards")
+            self.times.append(t)
+            self.values.append([convert(c.strip(), k, n)
+                                for c, k, n in zip(r[1:], self.kinds, self.names)])
+        if not self.times:
+            raise Failure(f"{path}: no data rows")
+
+    def at(self, t):
+        """Values at time t: last row with time <= t (first row before the table starts)."""
+        eps = 1e-12 + 1e-9 * abs(t)
+        # linear scan from a cached position (communication points are increasing)
+        j = getattr(self, "_pos", 0)
+        if j >= len(self.times) or self.times[j] > t + eps:
+            j = 0
+        while j + 1 < len(self.times) and self.times[j + 1] <= t + eps:
+            j += 1
+        self._pos = j
+        return self.values[j]
+
+
+def comm_grid(step, stop):
+    if not (step > 0 and math.isfinite(step)):
+        raise Failure("--step must be > 0")
+    if not (stop >= 0 and math.isfinite(stop)):
+        raise Failure("--stop must be >= 0")
+    n = int(round(stop / step))
+    if abs(n * step - stop) > 1e-9 * max(step, stop):
+        raise Failure(f"--stop {stop} is not a multiple of --step {step}")
+    return n
+
+
+def fmt_time(t):
+    return repr(float(f"{t:.12g}"))
+
+
+def fmt_value(v):
+    if isinstance(v, bool):
+        return "1" if v else "0"
+    if isinstance(v, float):
+        return repr(v)
+    return str(v)
+
+
+def write_csv(path, names, rows):
+    d = os.path.dirname(os.path.abspath(path))
+    os.makedirs(d, exist_ok=True)
+    with open(path, "w", newline="") as f:
+        f.write("time," + ",".join(names) + "\n")
+        for t, vals in rows:
+            f.write(fmt_time(t) + "," + ",".join(fmt_value(v) for v in vals) + "\n")
+
+
+def parse_args(argv):
+    p = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n")[0])
+    p.add_argument("fmu")
+    p.add_argument("--step", type=float, required=True, help="communication step size H [s]")
+    p.add_argument("--stop", type=float, required=True, help="stop time T [s] (start is 0)")
+    p.add_argument("--out", required=True, help="output CSV")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
+    p.add_argument("--input-csv")
+    p.add_argument("--record", action="append", required=True, metavar="NAME")
+    p.add_argument("--log-level", default="warning",
+                   choices=["trace", "debug", "info", "warning", "error", "fatal"],
+                   help="libcosim console log level (default: warning)")
+    return p.parse_args(argv)
+
+
+# ----------------------------------------------------------------------------- libcosim
+
+def run(args):
+    fmu_path = os.path.abspath(args.fmu)
+    if not os.path.isfile(fmu_path):
+        raise Failure(f"no such FMU: {args.fmu}")
+    md_vars = read_model_variables(fmu_path)
+    n_steps = comm_grid(args.step, args.stop)
+    step_ns = int(round(args.step * 1e9))
+    if step_ns <= 0 or abs(step_ns - args.step * 1e9) > 1e-6 * step_ns:
+        raise Failure(f"--step {args.step} is not a whole number of nanoseconds "
+                      "(libcosim counts time in integer ns)")
+    sets = parse_sets(args.set, md_vars)
+    table = InputTable(args.input_csv, md_vars) if args.input_csv else None
+    for n in args.record:
+        if n not in md_vars:
+            raise Failure(f"--record: no variable {n!r} in the FMU")
+
+    from libcosimpy.CosimEnums import CosimVariableType
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimManipulator import CosimManipulator
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+    from libcosimpy._internal import get_last_error_message, libcosimc, wrap_function
+
+    log_output_level(CosimLogLevel[args.log_level.upper()])
+    lib = libcosimc()
+
+    def err(what):
+        msg = get_last_error_message()
+        return Failure(f"{what}: {msg}" if msg else what)
+
+    execution = CosimExecution.from_step_size(step_ns)  # start time 0
+    slave = CosimLocalSlave(fmu_path, INSTANCE)
+    if not slave.ptr():
+        raise err(f"cannot load FMU {fmu_path}")
+    idx = execution.add_local_slave(slave)
+    if idx < 0:
+        raise err(f"cannot add FMU {fmu_path} to the execution")
+
+    # libcosim's own view of the variables (it ignores e.g. Enumeration variables)
+    T = CosimVariableType
+    cvars = {}
+    for v in execution.slave_variables(idx):
+        cvars[v.name.decode()] = (v.reference, T(v.type))
+
+    def lookup(name):
+        if name not in cvars:
+            raise Failure(f"libcosim does not expose variable {name!r} "
+                          f"(type {md_vars[name]['type']} unsupported?)")
+        return cvars[name]
+
+    def set_initial(name, value):
+        vr, t = lookup(name)
+        if t == T.REAL:
+            ok = execution.real_initial_value(idx, vr, float(value))
+        elif t == T.INTEGER:
+            ok = execution.integer_initial_value(idx, vr, int(value))
+        elif t == T.BOOLEAN:
+            ok = execution.boolean_initial_value(idx, vr, bool(value))
+        else:
+            ok = execution.string_initial_value(idx, vr, str(value))
+        if not ok:
+            raise err(f"cannot set start value of {name}")
+
+    for name, _kind, value in sets:
+        set_initial(name, value)
+
+    manipulator = None
+    in_vars = []
+    if table is not None:
+        manipulator = CosimManipulator.create_override()
+        if not execution.add_manipulator(manipulator):
+            raise err("cannot add override manipulator")
+        in_vars = [(n,) + lookup(n) for n in table.names]
+        # the value at t=0 is also the start value, so initialization sees it
+        for (name, _vr, _t), value in zip(in_vars, table.at(0.0)):
+            set_initial(name, value)
+
+    def apply_inputs(t):
+        by_type = {}
+        for (name, vr, typ), value in zip(in_vars, table.at(t)):
+            by_type.setdefault(typ, ([], []))
+            by_type[typ][0].append(vr)
+            by_type[typ][1].append(value)
+        for typ, (vrs, vals) in by_type.items():
+            if typ == T.REAL:
+                ok = manipulator.slave_real_values(idx, vrs, [float(x) for x in vals])
+            elif typ == T.INTEGER:
+                ok = manipulator.slave_integer_values(idx, vrs, [int(x) for x in vals])
+            else:
+                ok = manipulator.slave_boolean_values(idx, vrs, [bool(x) for x in vals])
+            if not ok:
+                raise err(f"cannot set inputs at t={t}")
+
+    rec = [(n,) + lookup(n) for n in args.record]
+    for name, _vr, typ in rec:
+        if typ == T.STRING:
+            raise Failure(f"--record {name}: String variables are not supported")
+
+    # Last-value observer: values after each step.
+    last = CosimObserver.create_last_value()
+    if not execution.add_observer(last):
+        raise err("cannot add last-value observer")
+
+    # Values at t=0 (after initialization): libcosim initializes inside the first step() and
+    # there is no separate "initialize" call, so the t=0 sample is taken from a time-series
+    # observer (Real, Integer) and, for Booleans, from a file observer that logs step 0 only.
+    ts = CosimObserver.create_time_series()
+    if not execution.add_observer(ts):
+        raise err("cannot add time-series observer")
+    for name, vr, typ in rec:
+        if typ in (T.REAL, T.INTEGER) and not ts.start_time_series(idx, vr, typ):
+            raise err(f"cannot observe {name}")
+    bool_names = [name for name, _vr, typ in rec if typ == T.BOOLEAN]
+    file_obs = None
+    tmpdir = None
+    if bool_names:
+        tmpdir = tempfile.mkdtemp(prefix="run_libcosim_")
+        cfg = os.path.join(tmpdir, "LogConfig.xml")
+        with open(cfg, "w") as f:
+            f.write('<?xml version="1.0" encoding="UTF-8"?>\n<simulators>\n'
+                    f'  <simulator name="{INSTANCE}" decimationFactor="{2**62}">\n')
+            for b in bool_names:
+                f.write(f'    <variable name="{b}"/>\n')
+            f.write("  </simulator>\n</simulators>\n")
+        create_cfg = wrap_function(lib, "cosim_file_observer_create_from_cfg",
+                                   ctypes.c_void_p, [ctypes.c_char_p, ctypes.c_char_p])
+        file_obs = create_cfg(os.path.join(tmpdir, "log").encode(), cfg.encode())
+        if not file_obs:
+            raise err("cannot create file observer")
+        add_obs = wrap_function(lib, "cosim_execution_add_observer",
+                                ctypes.c_int, [ctypes.c_void_p, ctypes.c_void_p])
+        exec_ptr = ctypes.cast(execution._CosimExecution__ptr, ctypes.c_void_p)
+        if add_obs(exec_ptr, file_obs) != 0:
+            raise err("cannot add file observer")
+
+    get_real_samples = wrap_function(
+        lib, "cosim_observer_slave_get_real_samples", ctypes.c_int64,
+        [ctypes.c_void_p, ctypes.c_int, ctypes.c_uint32, ctypes.c_int64, ctypes.c_size_t,
+         ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_int64),
+         ctypes.POINTER(ctypes.c_int64)])
+    get_int_samples = wrap_function(
+        lib, "cosim_observer_slave_get_integer_samples", ctypes.c_int64,
+        [ctypes.c_void_p, ctypes.c_int, ctypes.c_uint32, ctypes.c_int64, ctypes.c_size_t,
+         ctypes.POINTER(ctypes.c_int), ctypes.POINTER(ctypes.c_int64),
+         ctypes.POINTER(ctypes.c_int64)])
+
+    def initial_sample(name, vr, typ):
+        step_no, tp = ctypes.c_int64(-1), ctypes.c_int64(-1)
+        if typ == T.REAL:
+            val, fn = ctypes.c_double(), get_real_samples
+        else:
+            val, fn = ctypes.c_int(), get_int_samples
+        n = fn(ctypes.cast(ts.ptr(), ctypes.c_void_p), idx, vr, 0, 1,
+               ctypes.byref(val), ctypes.byref(step_no), ctypes.byref(tp))
+        if n != 1 or step_no.value != 0 or tp.value != 0:
+            raise err(f"no t=0 sample for {name}")
+        return val.value
+
+    def read_last():
+        by_type = {}
+        for k, (name, vr, typ) in enumerate(rec):
+            by_type.setdefault(typ, []).append((k, vr))
+        out = [None] * len(rec)
+        for typ, items in by_type.items():
+            vrs = [vr for _k, vr in items]
+            if typ == T.REAL:
+                vals = last.last_real_values(idx, vrs)
+            elif typ == T.INTEGER:
+                vals = last.last_integer_values(idx, vrs)
+            else:
+                vals = [bool(x) for x in last.last_boolean_values(idx, vrs)]
+            for (k, _vr), v in zip(items, vals):
+                out[k] = v
+        return out
+
+    rows = []
+    try:
+        if n_steps == 0:
+            raise Failure("--stop must be at least one step (libcosim initializes in its first step)")
+        for n in range(n_steps):
+            t = n * args.step
+            if table is not None:
+                apply_inputs(t)
+            if not execution.step(1):
+                raise err(f"step from t={fmt_time(t)} failed")
+            if n == 0:
+                row0 = [None] * len(rec)
+                for k, (name, vr, typ) in enumerate(rec):
+                    if typ != T.BOOLEAN:
+                        row0[k] = initial_sample(name, vr, typ)
+                rows.append((0.0, row0))
+            rows.append(((n + 1) * args.step, read_last()))
+        status = execution.status()
+        if status.current_time != n_steps * step_ns:
+            raise Failure(f"libcosim time is {status.current_time} ns, expected {n_steps * step_ns} ns")
+    finally:
+        del execution  # fmi2Terminate + fmi2FreeInstance happen here
+        if file_obs:
+            destroy = wrap_function(lib, "cosim_observer_destroy", ctypes.c_int, [ctypes.c_void_p])
+            destroy(file_obs)  # flushes the log file
+
+    if bool_names:
+        logs = [os.path.join(tmpdir, "log", f) for f in os.listdir(os.path.join(tmpdir, "log"))
+                if f.endswith(".csv")]
+        if len(logs) != 1:
+            raise Failure("file observer wrote no log")
+        with open(logs[0], newline="") as f:
+            r = list(csv.reader(f))
+        hdr = [h.strip() for h in r[0]]
+        first = r[1]
+        if float(first[hdr.index("Time")]) != 0.0 or int(first[hdr.index("StepCount")]) != 0:
+            raise Failure("file observer: first row is not step 0")
+        for k, (name, _vr, typ) in enumerate(rec):
+            if typ == T.BOOLEAN:
+                rows[0][1][k] = convert(first[hdr.index(name)], "Boolean", name)
+        shutil.rmtree(tmpdir, ignore_errors=True)
+
+    write_csv(args.out, args.record, rows)
+
+
+def main(argv=None):
+    args = parse_args(sys.argv[1:] if argv is None else argv)
+    try:
+        run(args)
+    except Failure as e:
+        print(f"{PROG}: error: {e}", file=sys.stderr)
+        return 1
+    except Exception as e:  # noqa: BLE001 - report anything as a failure
+        print(f"{PROG}: error: {type(e).__name__}: {e}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
