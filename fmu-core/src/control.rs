@@ -28,8 +28,9 @@ pub fn sig_pow(e: f64, alpha: f64) -> f64 {
     }
 }
 
-/// The switching function: tanh(eps e) (chattering-free, Eq. 28) or sign (DFT-C).
-fn switching(kind: ControllerKind, eps: f64, e: f64) -> f64 {
+/// The switching function `sgn(e)`: tanh(eps e) (chattering-free, Eq. 28) or, for DFT-C,
+/// the plain sign with sign(0) = 0.
+pub fn switching(kind: ControllerKind, eps: f64, e: f64) -> f64 {
     match kind {
         ControllerKind::DiscontinuousFiniteTime => {
             if e == 0.0 {
@@ -42,10 +43,10 @@ fn switching(kind: ControllerKind, eps: f64, e: f64) -> f64 {
     }
 }
 
-/// Voltage correction `mu e + rho g_m sgn(e) + beta sig^alpha(e)` of one channel of the
-/// nonlinear laws (Eqs. 14, 23, 28).
-pub fn nonlinear_correction(kind: ControllerKind, p: &Parameters, e: f64) -> f64 {
-    let mut v = p.mu * e + p.rho * p.g_m * switching(kind, p.eps, e);
+/// Voltage correction `mu e + rho g_m s + beta sig^alpha(e)` of one channel of the
+/// nonlinear laws (Eqs. 14, 23, 28), with `s` the switching value `sgn(e)`.
+pub fn nonlinear_correction(kind: ControllerKind, p: &Parameters, e: f64, s: f64) -> f64 {
+    let mut v = p.mu * e + p.rho * p.g_m * s;
     if kind != ControllerKind::ExponentialConvergent {
         v += p.beta * sig_pow(e, p.alpha);
     }
@@ -53,7 +54,9 @@ pub fn nonlinear_correction(kind: ControllerKind, p: &Parameters, e: f64) -> f64
 }
 
 /// Unlimited terminal voltage of a converter with current `i`, reference `i_ref`, terminal
-/// voltage `v_t` and PI integrator state `x_pi` (used by PI-C only).
+/// voltage `v_t` and PI integrator state `x_pi` (used by PI-C only). `held` is DFT-C's
+/// sampled sign of the error (see [`crate::model`]); the smooth laws ignore it.
+#[allow(clippy::too_many_arguments)]
 pub fn converter_voltage(
     kind: ControllerKind,
     p: &Parameters,
@@ -62,6 +65,7 @@ pub fn converter_voltage(
     i_ref: &Vector2<f64>,
     v_t: &Vector2<f64>,
     x_pi: &Vector2<f64>,
+    held: &Vector2<f64>,
 ) -> Vector2<f64> {
     let e = i - i_ref;
     // Cross term c = (w L_hat i_q, -w L_hat i_d) = -w L_hat j(i).
@@ -69,9 +73,13 @@ pub fn converter_voltage(
     match kind {
         ControllerKind::ProportionalIntegral => v_t - cross - conv.kp * e - conv.ki * x_pi,
         _ => {
+            let s = match kind {
+                ControllerKind::DiscontinuousFiniteTime => *held,
+                _ => e.map(|ek| switching(kind, p.eps, ek)),
+            };
             let corr = Vector2::new(
-                nonlinear_correction(kind, p, e.x),
-                nonlinear_correction(kind, p, e.y),
+                nonlinear_correction(kind, p, e.x, s.x),
+                nonlinear_correction(kind, p, e.y, s.y),
             );
             conv.r_hat * i - cross + v_t - corr
         }
@@ -147,6 +155,7 @@ mod tests {
                 &i,
                 &i_ref,
                 &v_t,
+                &Vector2::zeros(),
                 &Vector2::zeros(),
             );
             // Plant equation of VSC1 with the nominal parameters.

@@ -232,6 +232,11 @@ pub struct Hpfc {
     nominal_c: Circuit,
     obs_gains: ObserverGains,
     steps: u64,
+    /// DFT-C's sign of the four channel errors (sh1 d/q, sh2 d/q), sampled on the solver
+    /// grid and held in between, as a digital controller at 1/h would apply it. A sign that
+    /// flipped inside RK4's stages would make the chattering - and so every measure - hinge
+    /// on rounding and on where the master puts its communication points.
+    dft_sign: [f64; 4],
     outputs: Outputs,
     outputs_fresh: bool,
 }
@@ -281,6 +286,7 @@ impl Hpfc {
             nominal_c,
             obs_gains,
             steps: 0,
+            dft_sign: [0.0; 4],
             outputs: Outputs::default(),
             outputs_fresh: false,
             params,
@@ -422,6 +428,7 @@ impl Hpfc {
             &refs.shunt1,
             &f.v_s,
             &v2(y, ix::XPI1),
+            &Vector2::new(self.dft_sign[0], self.dft_sign[1]),
         );
         let u2_unlimited = control::converter_voltage(
             kind,
@@ -431,6 +438,7 @@ impl Hpfc {
             &refs.shunt2,
             &v_2,
             &v2(y, ix::XPI2),
+            &Vector2::new(self.dft_sign[2], self.dft_sign[3]),
         );
         let (u1, limited1) = control::limit_voltage(u1_unlimited, self.params.u_max);
         let (u2, limited2) = control::limit_voltage(u2_unlimited, self.params.u_max);
@@ -583,11 +591,13 @@ impl Hpfc {
                     &i_ref,
                     &v_t,
                     &Vector2::zeros(),
+                    &Vector2::zeros(),
                 );
                 put(&mut y, at, &((unintegrated - u_ss) / conv.ki));
             }
         }
         self.y = y;
+        self.sample_dft_sign(&f);
         self.phase = Phase::Running;
         self.outputs_fresh = false;
         self.refresh_outputs()
@@ -624,9 +634,28 @@ impl Hpfc {
         self.refresh_outputs()
     }
 
+    /// Samples DFT-C's error signs from the current state.
+    fn sample_dft_sign(&mut self, f: &Frame) {
+        if self.params.controller != ControllerKind::DiscontinuousFiniteTime {
+            return;
+        }
+        let v_ru = self.v_ru_now(f);
+        let refs = self.closed_loop(f, &self.y, &v_ru).refs;
+        let e1 = v2(&self.y, ix::SH1) - refs.shunt1;
+        let e2 = v2(&self.y, ix::SH2) - refs.shunt2;
+        let sgn = |e: f64| control::switching(ControllerKind::DiscontinuousFiniteTime, 0.0, e);
+        self.dft_sign = [sgn(e1.x), sgn(e1.y), sgn(e2.x), sgn(e2.y)];
+    }
+
     /// One internal step to `t1`.
     fn step(&mut self, f: &Frame, t1: f64) -> Result<(), CoreError> {
         let t0 = self.time;
+        let grid = Grid {
+            h: self.params.solver_step,
+        };
+        if grid.snap(t0) == (t0 / grid.h).round() * grid.h {
+            self.sample_dft_sign(f);
+        }
         let h = t1 - t0;
         let p = &self.params;
         let belief = if p.observer {
@@ -816,4 +845,272 @@ fn first_fixed_change(a: &Parameters, b: &Parameters) -> Option<&'static str> {
         return Some("observer");
     }
     None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::BranchParams;
+    use crate::scenario::{SCENARIO1_EVENTS, run_scenario1, scenario1_inputs};
+    use rand::{Rng, SeedableRng};
+
+    fn with(kind: ControllerKind, observer: bool) -> Hpfc {
+        Hpfc::new(Parameters {
+            controller: kind,
+            observer,
+            ..Parameters::default()
+        })
+    }
+
+    #[test]
+    fn operating_point_is_a_fixed_point_without_mismatch() {
+        for kind in ControllerKind::ALL {
+            let mut m = Hpfc::new(Parameters {
+                controller: kind,
+                observer: false,
+                plant: BranchParams::NOMINAL,
+                ..Parameters::default()
+            });
+            m.initialize(0.0).unwrap();
+            let d = m.state_rate();
+            for (k, v) in d.iter().enumerate() {
+                assert!(
+                    v.abs() < 1e-9,
+                    "{}: d{}/dt = {v:e}",
+                    kind.label(),
+                    STATE_NAMES[k]
+                );
+            }
+        }
+    }
+
+    /// Runs scenario 1 and returns (t, P_r, P*) samples and the final outputs.
+    fn scenario(kind: ControllerKind, observer: bool) -> (Vec<(f64, f64, f64)>, Outputs) {
+        let mut m = with(kind, observer);
+        let mut trace = Vec::new();
+        run_scenario1(&mut m, 1e-4, |m| {
+            trace.push((m.time(), m.outputs().p_r, m.inputs().p_ref))
+        })
+        .unwrap();
+        (trace, *m.outputs())
+    }
+
+    #[test]
+    fn scenario1_centralised_reproduces_the_paper_ordering() {
+        let o: Vec<Outputs> = ControllerKind::ALL
+            .iter()
+            .map(|&k| scenario(k, false).1)
+            .collect();
+        let (ft, ecn, dft, pi) = (&o[0], &o[1], &o[2], &o[3]);
+        type Pick = fn(&Outputs) -> f64;
+        let picks: [(&str, Pick); 2] = [("MISE_P", |o| o.mise_p), ("MISE_Q", |o| o.mise_q)];
+        for (what, f) in picks {
+            let (a, b, c, d) = (f(ft), f(ecn), f(dft), f(pi));
+            assert!(
+                a < b && a < c,
+                "{what}: FT-C {a:e} must beat ECN-C {b:e} and DFT-C {c:e}"
+            );
+            assert!(
+                b < d && c < d,
+                "{what}: PI-C {d:e} must be worst (ECN-C {b:e}, DFT-C {c:e})"
+            );
+        }
+        assert!(
+            pi.mise_p >= 5.0 * ft.mise_p,
+            "PI-C {:e} vs FT-C {:e}",
+            pi.mise_p,
+            ft.mise_p
+        );
+    }
+
+    #[test]
+    fn ft_c_tracks_p_within_one_percent_20_ms_after_each_step() {
+        let (trace, _) = scenario(ControllerKind::FiniteTime, false);
+        let mut starts = vec![0.0];
+        starts.extend(SCENARIO1_EVENTS);
+        for (k, &t0) in starts.iter().enumerate() {
+            let t1 = starts.get(k + 1).copied().unwrap_or(0.7);
+            let from = if t0 == 0.0 { 0.0 } else { t0 + 0.02 };
+            let samples: Vec<_> = trace
+                .iter()
+                .filter(|(t, _, _)| *t >= from && *t < t1)
+                .collect();
+            assert!(!samples.is_empty());
+            for &&(t, p, p_ref) in &samples {
+                assert!(
+                    (p - p_ref).abs() < 0.01 * p_ref.abs(),
+                    "t = {t}: P_r = {p}, P* = {p_ref}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn decentralised_mode_tracks_without_measuring_v_r() {
+        let (trace, o) = scenario(ControllerKind::FiniteTime, true);
+        for &(t, p, p_ref) in trace.iter().filter(|(t, _, _)| {
+            SCENARIO1_EVENTS
+                .iter()
+                .any(|e| *t >= e + 0.02 && *t < e + 0.1)
+        }) {
+            assert!(
+                (p - p_ref).abs() < 0.02 * p_ref.abs(),
+                "t = {t}: P_r = {p}, P* = {p_ref}"
+            );
+        }
+        assert!(
+            o.vr_error[0].abs() < 0.05 && o.vr_error[1].abs() < 0.05,
+            "{:?}",
+            o.vr_error
+        );
+    }
+
+    #[test]
+    fn observer_converges_to_v_r_within_5_ms_without_mismatch() {
+        let mut m = Hpfc::new(Parameters {
+            plant: BranchParams::NOMINAL,
+            ..Parameters::default()
+        });
+        m.initialize(0.0).unwrap();
+        let before = m.outputs().vr_error;
+        assert!(
+            before[1].abs() > 0.08,
+            "theta_hat(0) = (1, 0) is off by sin 5 deg: {before:?}"
+        );
+        m.advance_to(5e-3).unwrap();
+        let e = m.outputs().vr_error;
+        assert!(
+            e[0].abs() < 1e-3 && e[1].abs() < 1e-3,
+            "estimation error after 5 ms: {e:?}"
+        );
+        assert!(m.observer_settled());
+    }
+
+    fn final_p_r(kind: ControllerKind, splits: &[f64]) -> Outputs {
+        let mut m = with(kind, true);
+        m.initialize(0.0).unwrap();
+        for &t in splits {
+            m.advance_to(t).unwrap();
+        }
+        assert_eq!(m.time(), 0.7);
+        *m.outputs()
+    }
+
+    #[test]
+    fn result_does_not_depend_on_how_the_interval_is_split() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+        let mut random = Vec::new();
+        let mut t: f64 = 0.0;
+        while t < 0.7 {
+            t = (t + rng.random_range(1e-6..3e-3)).min(0.7);
+            random.push(t);
+        }
+        let fine: Vec<f64> = (1..=7000).map(|k| k as f64 * 1e-4).collect();
+        for kind in ControllerKind::ALL {
+            let one = final_p_r(kind, &[0.7]);
+            let many = final_p_r(kind, &fine);
+            let rand = final_p_r(kind, &random);
+            if kind == ControllerKind::DiscontinuousFiniteTime {
+                for o in [&many, &rand] {
+                    assert!(
+                        (o.mise_p - one.mise_p).abs() <= 0.01 * one.mise_p,
+                        "{}: MISE {} vs {}",
+                        kind.label(),
+                        o.mise_p,
+                        one.mise_p
+                    );
+                }
+            } else {
+                for o in [&many, &rand] {
+                    let rel = (o.p_r - one.p_r).abs() / one.p_r.abs();
+                    assert!(
+                        rel < 1e-6,
+                        "{}: P_r {} vs {} (rel {rel:e})",
+                        kind.label(),
+                        o.p_r,
+                        one.p_r
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_clone_continues_bit_identically() {
+        let mut a = with(ControllerKind::FiniteTime, true);
+        a.initialize(0.0).unwrap();
+        a.advance_to(0.05).unwrap();
+        let mut b = a.clone();
+        for m in [&mut a, &mut b] {
+            m.set_inputs(|i| *i = scenario1_inputs(0.15)).unwrap();
+            m.advance_to(0.2).unwrap();
+        }
+        assert_eq!(a, b);
+        assert_eq!(a.outputs().p_r.to_bits(), b.outputs().p_r.to_bits());
+    }
+
+    #[test]
+    fn bad_values_are_typed_errors() {
+        let mut m = Hpfc::default();
+        assert!(matches!(
+            m.set_params(|p| p.plant.r_line = -1.0),
+            Err(CoreError::InvalidParameter {
+                name: "plant.R_line",
+                ..
+            })
+        ));
+        assert!(matches!(
+            m.set_params(|p| p.alpha = 1.5),
+            Err(CoreError::InvalidParameter { name: "alpha", .. })
+        ));
+        assert_eq!(
+            m.params().alpha,
+            7.0 / 9.0,
+            "a rejected value must not be taken"
+        );
+        assert!(matches!(
+            m.set_inputs(|i| i.p_ref = f64::NAN),
+            Err(CoreError::InvalidInput { name: "P_ref", .. })
+        ));
+        assert!(matches!(
+            m.set_inputs(|i| i.vr_mag = 0.0),
+            Err(CoreError::InvalidInput { name: "Vr_mag", .. })
+        ));
+        m.initialize(0.0).unwrap();
+        assert!(matches!(
+            m.set_params(|p| p.plant.x_line = 0.3),
+            Err(CoreError::NotTunable {
+                name: "plant.X_line"
+            })
+        ));
+        m.set_params(|p| p.mu = 2.0).unwrap();
+        assert!(matches!(
+            m.advance_to(-1.0),
+            Err(CoreError::TimeReversal { .. })
+        ));
+    }
+
+    #[test]
+    fn an_unstable_loop_stops_with_an_error_not_a_nan() {
+        let mut m = Hpfc::new(Parameters {
+            controller: ControllerKind::ProportionalIntegral,
+            kp1: 1e3,
+            kp2: 1e3,
+            ..Parameters::default()
+        });
+        m.initialize(0.0).unwrap();
+        let err = m
+            .advance_to(0.7)
+            .expect_err("Kp = 1000 must not be stable at h = 5 us");
+        assert!(
+            matches!(
+                err,
+                CoreError::Diverged { .. } | CoreError::DcLinkCollapsed { .. }
+            ),
+            "{err}"
+        );
+        assert_eq!(m.phase(), Phase::Failed);
+        let o = m.outputs();
+        assert!(o.p_r.is_finite() && o.v_dc.is_finite());
+    }
 }

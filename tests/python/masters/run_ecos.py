@@ -26,7 +26,9 @@ import csv
 import ctypes
 import math
 import os
+import re
 import sys
+import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
 
@@ -232,6 +234,78 @@ def import_ecospy():
         os.execve(sys.executable, [sys.executable, os.path.abspath(__file__)] + sys.argv[1:], env)
 
 
+ECOS_LEVELS = ["trace", "debug", "info", "warn", "err", "critical", "off"]
+# spdlog's names as printed in "[ecos] [LEVEL] ..." lines
+_PRINTED_LEVEL = {"trace": 0, "debug": 1, "info": 2, "warning": 3, "error": 4, "critical": 5}
+_LINE = re.compile(r"^\[[^\]]*\] \[ecos\] \[(\w+)\] (.*)$")
+_FMU_MSG = re.compile(r"^\[(.*?)\] (fmi2(?:OK|Warning|Discard|Error|Fatal|Pending)) ?(.*)$", re.S)
+
+
+class EcosLog:
+    """Capture what ecos prints on the process's stdout (fd 1).
+
+    Ecos ignores the fmi2Status of every FMI call (fmi2DoStep, fmi2ExitInitializationMode,
+    ...). The only trace of an FMU failure is the message the FMU passes to its logger
+    callback, which ecos prints at debug level as "[instance] fmi2Error message". So the
+    ecos log level is lowered to debug, fd 1 is redirected to a file, and every new line
+    is checked after each FMI-calling operation.
+    """
+
+    def __init__(self, ecos_lib, level):
+        self.show = ECOS_LEVELS.index(level)
+        ecos_lib.set_log_level(level if self.show <= 1 else "debug")
+        self._libc = ctypes.CDLL(None)
+        sys.stdout.flush()
+        self._file = tempfile.TemporaryFile()
+        self._saved = os.dup(1)
+        os.dup2(self._file.fileno(), 1)
+        self._pos = 0
+        self._partial = b""
+        self.errors = []
+
+    def _emit(self, line):
+        m = _LINE.match(line)
+        if not m:
+            if line.strip() and self.show <= 1:
+                print(line, file=sys.stderr)
+            return
+        lvl, text = m.group(1), m.group(2)
+        f = _FMU_MSG.match(text)
+        if f:
+            status = f.group(2)
+            if status in ("fmi2Error", "fmi2Fatal"):
+                self.errors.append(f"{status}: {f.group(3).strip()}")
+            important = status not in ("fmi2OK", "fmi2Pending")
+            if important or self.show <= 1:
+                print(f"[FMU {status}] {f.group(3).strip()}", file=sys.stderr)
+            return
+        if _PRINTED_LEVEL.get(lvl, 5) >= self.show:
+            print(line, file=sys.stderr)
+
+    def poll(self):
+        """Process new output; return the FMU error messages seen so far."""
+        self._libc.fflush(None)
+        self._file.seek(self._pos)
+        data = self._file.read()
+        self._pos += len(data)
+        data = self._partial + data
+        lines = data.split(b"\n")
+        self._partial = lines.pop()
+        for raw in lines:
+            self._emit(raw.decode("utf-8", "replace").rstrip("\r"))
+        return self.errors
+
+    def close(self):
+        self.poll()
+        if self._partial:
+            self._emit(self._partial.decode("utf-8", "replace"))
+            self._partial = b""
+        self._libc.fflush(None)
+        os.dup2(self._saved, 1)
+        os.close(self._saved)
+        self._file.close()
+
+
 def run(args):
     fmu_path = os.path.abspath(args.fmu)
     if not os.path.isfile(fmu_path):
@@ -250,7 +324,17 @@ def run(args):
         rec.append((n, kind))
 
     EcosLib, EcosSimulation, EcosSimulationStructure, EcosParameterSet = import_ecospy()
-    EcosLib.set_log_level(args.log_level)
+    log = EcosLog(EcosLib, args.log_level)
+    try:
+        rows = simulate(args, fmu_path, md_vars, n_steps, sets, table, rec, log,
+                        EcosLib, EcosSimulation, EcosSimulationStructure, EcosParameterSet)
+    finally:
+        log.close()
+    write_csv(args.out, [n for n, _k in rec], rows)
+
+
+def simulate(args, fmu_path, md_vars, n_steps, sets, table, rec, log,
+             EcosLib, EcosSimulation, EcosSimulationStructure, EcosParameterSet):
 
     def ident(name):
         return f"{INSTANCE}::{name}"
@@ -306,12 +390,20 @@ def run(args):
         except Exception as e:  # noqa: BLE001
             raise err("cannot read recorded variables", e)
 
+    def check(what):
+        errors = log.poll()
+        if errors:
+            raise Failure(f"{what}: FMU reported " + "; ".join(errors))
+
     rows = []
     terminated = False
     try:
-        if not sim.init(0.0, "initial"):
+        ok = sim.init(0.0, "initial")
+        check("initialization failed")
+        if not ok:
             raise err("initialization failed")
         rows.append((0.0, read()))
+        check("initialization failed")
         for n in range(n_steps):
             t = n * args.step
             if table is not None:
@@ -321,16 +413,20 @@ def run(args):
                     except Exception as e:  # noqa: BLE001
                         raise err(f"cannot set {name} at t={fmt_time(t)}", e)
             t_new = sim.step(1)
+            check(f"step from t={fmt_time(t)} failed")
             expect = (n + 1) * args.step
             if not (isinstance(t_new, float) and math.isfinite(t_new)) or \
                     abs(t_new - expect) > 1e-6 * args.step:
                 raise err(f"step from t={fmt_time(t)} failed (ecos time now {t_new})")
-            rows.append((expect, read()))
+            values = read()
+            check(f"step from t={fmt_time(t)} failed")
+            rows.append((expect, values))
         try:
             sim.terminate()
         except Exception as e:  # noqa: BLE001
             raise err("terminate failed", e)
         terminated = True
+        check("terminate failed")
     finally:
         if not terminated:
             try:
@@ -340,8 +436,7 @@ def run(args):
         sim.free()
         structure.free()
         params.free()
-
-    write_csv(args.out, [n for n, _k in rec], rows)
+    return rows
 
 
 def main(argv=None):
