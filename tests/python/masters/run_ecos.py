@@ -217,7 +217,6 @@ def import_ecospy():
         except OSError:
             pass
     try:
-        import ecospy  # noqa: F401
         from ecospy import EcosLib, EcosSimulation, EcosSimulationStructure
         from ecospy.EcosParameterSet import EcosParameterSet
         return EcosLib, EcosSimulation, EcosSimulationStructure, EcosParameterSet
@@ -319,9 +318,13 @@ def run(args):
         if n not in md_vars:
             raise Failure(f"--record: no variable {n!r} in the FMU")
         kind = md_vars[n]["type"]
-        if kind not in ("Real", "Integer", "Boolean", "Enumeration"):
+        if kind not in ("Real", "Integer", "Boolean"):
             raise Failure(f"--record {n}: {kind} variables are not supported")
         rec.append((n, kind))
+    # ecos (fmi4c) does not expose Enumeration variables at all
+    for name, kind, _v in sets:
+        if kind == "Enumeration":
+            raise Failure(f"--set {name}: ecos does not support Enumeration variables")
 
     EcosLib, EcosSimulation, EcosSimulationStructure, EcosParameterSet = import_ecospy()
     log = EcosLog(EcosLib, args.log_level)
@@ -358,7 +361,7 @@ def simulate(args, fmu_path, md_vars, n_steps, sets, table, rec, log,
     for name, kind, value in initial:
         if kind == "Real":
             params.add_real(ident(name), float(value))
-        elif kind in ("Integer", "Enumeration"):
+        elif kind == "Integer":
             params.add_int(ident(name), int(value))
         elif kind == "Boolean":
             params.add_bool(ident(name), bool(value))
@@ -378,8 +381,7 @@ def simulate(args, fmu_path, md_vars, n_steps, sets, table, rec, log,
     except Exception as e:  # noqa: BLE001
         raise err("cannot create simulation", e)
 
-    getters = {"Real": sim.get_real, "Integer": sim.get_integer,
-               "Enumeration": sim.get_integer, "Boolean": sim.get_bool}
+    getters = {"Real": sim.get_real, "Integer": sim.get_integer, "Boolean": sim.get_bool}
     setters = {"Real": lambda i, v: sim.set_real(i, float(v)),
                "Integer": lambda i, v: sim.set_integer(i, int(v)),
                "Boolean": lambda i, v: sim.set_bool(i, bool(v))}

@@ -29,6 +29,7 @@ import zipfile
 
 PROG = "run_libcosim"
 INSTANCE = "fmu"
+_TMPDIRS = []  # removed by main() whatever happens
 
 
 class Failure(Exception):
@@ -317,6 +318,7 @@ def run(args):
     tmpdir = None
     if bool_names:
         tmpdir = tempfile.mkdtemp(prefix="run_libcosim_")
+        _TMPDIRS.append(tmpdir)
         cfg = os.path.join(tmpdir, "LogConfig.xml")
         with open(cfg, "w") as f:
             f.write('<?xml version="1.0" encoding="UTF-8"?>\n<simulators>\n'
@@ -396,7 +398,7 @@ def run(args):
         if status.current_time != n_steps * step_ns:
             raise Failure(f"libcosim time is {status.current_time} ns, expected {n_steps * step_ns} ns")
     finally:
-        del execution  # fmi2Terminate + fmi2FreeInstance happen here
+        execution = None  # destroys the execution: fmi2Terminate + fmi2FreeInstance
         if file_obs:
             destroy = wrap_function(lib, "cosim_observer_destroy", ctypes.c_int, [ctypes.c_void_p])
             destroy(file_obs)  # flushes the log file
@@ -415,7 +417,6 @@ def run(args):
         for k, (name, _vr, typ) in enumerate(rec):
             if typ == T.BOOLEAN:
                 rows[0][1][k] = convert(first[hdr.index(name)], "Boolean", name)
-        shutil.rmtree(tmpdir, ignore_errors=True)
 
     write_csv(args.out, args.record, rows)
 
@@ -430,6 +431,9 @@ def main(argv=None):
     except Exception as e:  # noqa: BLE001 - report anything as a failure
         print(f"{PROG}: error: {type(e).__name__}: {e}", file=sys.stderr)
         return 1
+    finally:
+        for d in _TMPDIRS:
+            shutil.rmtree(d, ignore_errors=True)
     return 0
 
 

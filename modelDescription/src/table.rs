@@ -1,0 +1,122 @@
+//! The types of a variable table and the narrow interface a model offers to FMI.
+
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+use std::fmt::Display;
+
+/// FMI 2.0 causality of a variable.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Causality {
+    Parameter,
+    Input,
+    Output,
+}
+
+impl Causality {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Causality::Parameter => "parameter",
+            Causality::Input => "input",
+            Causality::Output => "output",
+        }
+    }
+}
+
+/// FMI 2.0 variability of a variable.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Variability {
+    /// A parameter that may change only before initialisation ends.
+    Fixed,
+    /// A parameter that may also change between communication steps.
+    Tunable,
+    Continuous,
+}
+
+impl Variability {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Variability::Fixed => "fixed",
+            Variability::Tunable => "tunable",
+            Variability::Continuous => "continuous",
+        }
+    }
+}
+
+/// Which inputs an output depends on algebraically (ModelStructure `dependencies`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Feedthrough {
+    /// Depends on the state only.
+    None,
+    /// Depends directly on these inputs (by name).
+    Inputs(&'static [&'static str]),
+}
+
+/// A fallible setter: the model validates and either takes the value or keeps the old one.
+pub type Setter<M, T> = fn(&mut M, T) -> Result<(), <M as FmuModel>::Error>;
+
+/// The typed part of a variable: its getter, its setter (parameters and inputs) and, for
+/// reals, its unit.
+pub enum Access<M: FmuModel> {
+    Real { unit: &'static str, display_unit: Option<&'static str>, get: fn(&M) -> f64, set: Option<Setter<M, f64>> },
+    Integer { get: fn(&M) -> i32, set: Option<Setter<M, i32>>, min: i32, max: i32 },
+    Boolean { get: fn(&M) -> bool, set: Option<Setter<M, bool>> },
+}
+
+/// One row of the table. Its value reference is its position in the table.
+pub struct Variable<M: FmuModel> {
+    pub name: &'static str,
+    pub causality: Causality,
+    pub variability: Variability,
+    pub description: &'static str,
+    pub access: Access<M>,
+    /// Outputs only.
+    pub feedthrough: Feedthrough,
+}
+
+/// The FMI base type of a variable.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BaseType {
+    Real,
+    Integer,
+    Boolean,
+}
+
+impl<M: FmuModel> Variable<M> {
+    pub fn base_type(&self) -> BaseType {
+        match self.access {
+            Access::Real { .. } => BaseType::Real,
+            Access::Integer { .. } => BaseType::Integer,
+            Access::Boolean { .. } => BaseType::Boolean,
+        }
+    }
+
+    /// Whether a master may give it a value at all.
+    pub fn is_settable(&self) -> bool {
+        self.causality != Causality::Output
+    }
+}
+
+/// What the FMI plumbing needs of a model, and nothing more. The plumbing holds no physics;
+/// the model knows nothing of C.
+pub trait FmuModel: Clone + Send + Serialize + DeserializeOwned + Sized + 'static {
+    type Error: Display;
+    const MODEL_NAME: &'static str;
+    const MODEL_IDENTIFIER: &'static str;
+    const DESCRIPTION: &'static str;
+    /// The model's version; part of the GUID.
+    const VERSION: &'static str;
+
+    /// A new instance holding the start values.
+    fn with_start_values() -> Self;
+    /// The variable table; value reference = index.
+    fn variables() -> &'static [Variable<Self>];
+    /// Computes the initial state at `t_start` from parameters and inputs.
+    fn initialize(&mut self, t_start: f64) -> Result<(), Self::Error>;
+    /// Integrates to `t_end` with the inputs held.
+    fn advance_to(&mut self, t_end: f64) -> Result<(), Self::Error>;
+    /// Current simulation time.
+    fn time(&self) -> f64;
+    /// Brings the outputs up to date with inputs, parameters and state; the getters read
+    /// what this computed.
+    fn refresh_outputs(&mut self) -> Result<(), Self::Error>;
+}

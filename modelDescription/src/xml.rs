@@ -1,0 +1,325 @@
+//! modelDescription.xml, generated from the variable table with serde + quick-xml.
+
+use crate::table::{Access, Causality, Feedthrough, FmuModel, Variability};
+use serde::Serialize;
+
+#[derive(Serialize)]
+#[serde(rename = "fmiModelDescription")]
+struct ModelDescription {
+    #[serde(rename = "@fmiVersion")]
+    fmi_version: &'static str,
+    #[serde(rename = "@modelName")]
+    model_name: &'static str,
+    #[serde(rename = "@guid")]
+    guid: String,
+    #[serde(rename = "@description")]
+    description: &'static str,
+    #[serde(rename = "@version")]
+    version: &'static str,
+    #[serde(rename = "@generationTool")]
+    generation_tool: &'static str,
+    #[serde(rename = "@variableNamingConvention")]
+    naming: &'static str,
+    #[serde(rename = "@numberOfEventIndicators")]
+    event_indicators: u32,
+    #[serde(rename = "CoSimulation")]
+    co_simulation: CoSimulation,
+    #[serde(rename = "UnitDefinitions")]
+    units: UnitDefinitions,
+    #[serde(rename = "LogCategories")]
+    log_categories: LogCategories,
+    #[serde(rename = "DefaultExperiment")]
+    default_experiment: DefaultExperiment,
+    #[serde(rename = "ModelVariables")]
+    variables: ModelVariables,
+    #[serde(rename = "ModelStructure")]
+    structure: ModelStructure,
+}
+
+#[derive(Serialize)]
+struct CoSimulation {
+    #[serde(rename = "@modelIdentifier")]
+    model_identifier: &'static str,
+    #[serde(rename = "@needsExecutionTool")]
+    needs_execution_tool: bool,
+    #[serde(rename = "@canHandleVariableCommunicationStepSize")]
+    variable_step: bool,
+    #[serde(rename = "@canInterpolateInputs")]
+    interpolate_inputs: bool,
+    #[serde(rename = "@maxOutputDerivativeOrder")]
+    max_output_derivative_order: u32,
+    #[serde(rename = "@canRunAsynchronuously")]
+    asynchronous: bool,
+    #[serde(rename = "@canBeInstantiatedOnlyOncePerProcess")]
+    only_once: bool,
+    #[serde(rename = "@canNotUseMemoryManagementFunctions")]
+    no_memory_functions: bool,
+    #[serde(rename = "@canGetAndSetFMUstate")]
+    get_set_state: bool,
+    #[serde(rename = "@canSerializeFMUstate")]
+    serialize_state: bool,
+    #[serde(rename = "@providesDirectionalDerivative")]
+    directional_derivative: bool,
+}
+
+#[derive(Serialize)]
+struct UnitDefinitions {
+    #[serde(rename = "Unit")]
+    units: Vec<Unit>,
+}
+
+#[derive(Serialize)]
+struct Unit {
+    #[serde(rename = "@name")]
+    name: &'static str,
+    #[serde(rename = "BaseUnit", skip_serializing_if = "Option::is_none")]
+    base: Option<BaseUnit>,
+    #[serde(rename = "DisplayUnit", skip_serializing_if = "Vec::is_empty")]
+    display: Vec<DisplayUnit>,
+}
+
+#[derive(Serialize, Default)]
+struct BaseUnit {
+    #[serde(rename = "@s", skip_serializing_if = "Option::is_none")]
+    s: Option<i32>,
+    #[serde(rename = "@rad", skip_serializing_if = "Option::is_none")]
+    rad: Option<i32>,
+}
+
+#[derive(Serialize)]
+struct DisplayUnit {
+    #[serde(rename = "@name")]
+    name: &'static str,
+    #[serde(rename = "@factor")]
+    factor: String,
+}
+
+#[derive(Serialize)]
+struct LogCategories {
+    #[serde(rename = "Category")]
+    categories: Vec<Category>,
+}
+
+#[derive(Serialize)]
+struct Category {
+    #[serde(rename = "@name")]
+    name: &'static str,
+    #[serde(rename = "@description")]
+    description: &'static str,
+}
+
+#[derive(Serialize)]
+struct DefaultExperiment {
+    #[serde(rename = "@startTime")]
+    start: String,
+    #[serde(rename = "@stopTime")]
+    stop: String,
+    #[serde(rename = "@stepSize")]
+    step: String,
+}
+
+#[derive(Serialize)]
+struct ModelVariables {
+    #[serde(rename = "ScalarVariable")]
+    variables: Vec<ScalarVariable>,
+}
+
+#[derive(Serialize)]
+struct ScalarVariable {
+    #[serde(rename = "@name")]
+    name: &'static str,
+    #[serde(rename = "@valueReference")]
+    value_reference: u32,
+    #[serde(rename = "@description")]
+    description: &'static str,
+    #[serde(rename = "@causality")]
+    causality: &'static str,
+    #[serde(rename = "@variability")]
+    variability: &'static str,
+    #[serde(rename = "$value")]
+    ty: TypeElement,
+}
+
+#[derive(Serialize)]
+enum TypeElement {
+    Real(RealAttributes),
+    Integer(IntegerAttributes),
+    Boolean(BooleanAttributes),
+}
+
+#[derive(Serialize)]
+struct RealAttributes {
+    #[serde(rename = "@unit")]
+    unit: &'static str,
+    #[serde(rename = "@displayUnit", skip_serializing_if = "Option::is_none")]
+    display_unit: Option<&'static str>,
+    #[serde(rename = "@start", skip_serializing_if = "Option::is_none")]
+    start: Option<String>,
+}
+
+#[derive(Serialize)]
+struct IntegerAttributes {
+    #[serde(rename = "@min")]
+    min: i32,
+    #[serde(rename = "@max")]
+    max: i32,
+    #[serde(rename = "@start")]
+    start: i32,
+}
+
+#[derive(Serialize)]
+struct BooleanAttributes {
+    #[serde(rename = "@start")]
+    start: bool,
+}
+
+#[derive(Serialize)]
+struct ModelStructure {
+    #[serde(rename = "Outputs")]
+    outputs: Unknowns,
+    #[serde(rename = "InitialUnknowns")]
+    initial_unknowns: Unknowns,
+}
+
+#[derive(Serialize)]
+struct Unknowns {
+    #[serde(rename = "Unknown")]
+    unknowns: Vec<Unknown>,
+}
+
+#[derive(Serialize)]
+struct Unknown {
+    #[serde(rename = "@index")]
+    index: usize,
+    #[serde(rename = "@dependencies", skip_serializing_if = "Option::is_none")]
+    dependencies: Option<String>,
+}
+
+/// Shortest text that reads back as the same double.
+pub fn real_text(x: f64) -> String {
+    format!("{x:?}")
+}
+
+/// The units the table uses; each table unit must be listed here.
+fn units() -> Vec<Unit> {
+    let plain = |name| Unit { name, base: None, display: vec![] };
+    let per_second = |name| Unit { name, base: Some(BaseUnit { s: Some(-1), ..BaseUnit::default() }), display: vec![] };
+    vec![
+        plain("pu"),
+        plain("pu2"),
+        plain("1"),
+        Unit { name: "pu.s", base: None, display: vec![] },
+        per_second("pu/s"),
+        per_second("1/s"),
+        per_second("Hz"),
+        Unit { name: "s", base: Some(BaseUnit { s: Some(1), ..BaseUnit::default() }), display: vec![] },
+        Unit {
+            name: "rad",
+            base: Some(BaseUnit { rad: Some(1), ..BaseUnit::default() }),
+            display: vec![DisplayUnit { name: "deg", factor: real_text(180.0 / std::f64::consts::PI) }],
+        },
+    ]
+}
+
+/// Log categories the FMU declares and honours in fmi2SetDebugLogging.
+pub const LOG_CATEGORIES: [(&str, &str); 5] = [
+    ("logStatusWarning", "calls that return fmi2Warning"),
+    ("logStatusDiscard", "rejected values and steps (fmi2Discard)"),
+    ("logStatusError", "errors: illegal calls, bad arguments, numerical failure (fmi2Error)"),
+    ("logStatusFatal", "internal failures (fmi2Fatal)"),
+    ("logCalls", "every FMI call with its arguments (debug logging)"),
+];
+
+/// Scenario 1 of MODEL.md section 8 at the communication step the tests use.
+pub const DEFAULT_EXPERIMENT: (f64, f64, f64) = (0.0, 0.7, 1e-4);
+
+/// The complete modelDescription.xml of model `M`.
+pub fn model_description_xml<M: FmuModel>() -> String {
+    let start = M::with_start_values();
+    let vars = M::variables();
+    let table_units = units();
+    let mut scalar = Vec::with_capacity(vars.len());
+    for (vr, v) in vars.iter().enumerate() {
+        let has_start = v.causality != Causality::Output;
+        let ty = match &v.access {
+            Access::Real { unit, display_unit, get, .. } => {
+                assert!(table_units.iter().any(|u| u.name == *unit), "unit {unit} of {} is not defined", v.name);
+                TypeElement::Real(RealAttributes {
+                    unit,
+                    display_unit: *display_unit,
+                    start: has_start.then(|| real_text(get(&start))),
+                })
+            }
+            Access::Integer { get, min, max, .. } => TypeElement::Integer(IntegerAttributes { min: *min, max: *max, start: get(&start) }),
+            Access::Boolean { get, .. } => TypeElement::Boolean(BooleanAttributes { start: get(&start) }),
+        };
+        scalar.push(ScalarVariable {
+            name: v.name,
+            value_reference: vr as u32,
+            description: v.description,
+            causality: v.causality.as_str(),
+            variability: v.variability.as_str(),
+            ty,
+        });
+    }
+    let index_of = |name: &str| {
+        vars.iter().position(|v| v.name == name).unwrap_or_else(|| panic!("unknown dependency {name}")) + 1
+    };
+    let outputs: Vec<Unknown> = vars
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| v.causality == Causality::Output)
+        .map(|(k, v)| Unknown {
+            index: k + 1,
+            dependencies: Some(match v.feedthrough {
+                Feedthrough::None => String::new(),
+                Feedthrough::Inputs(names) => names.iter().map(|n| index_of(n).to_string()).collect::<Vec<_>>().join(" "),
+            }),
+        })
+        .collect();
+    let initial: Vec<Unknown> = outputs.iter().map(|u| Unknown { index: u.index, dependencies: None }).collect();
+    debug_assert!(vars.iter().all(|v| v.causality != Causality::Parameter || v.variability != Variability::Continuous));
+
+    let md = ModelDescription {
+        fmi_version: "2.0",
+        model_name: M::MODEL_NAME,
+        guid: crate::guid::<M>(),
+        description: M::DESCRIPTION,
+        version: M::VERSION,
+        generation_tool: "hpfc-fmu modelDescription crate",
+        naming: "structured",
+        event_indicators: 0,
+        co_simulation: CoSimulation {
+            model_identifier: M::MODEL_IDENTIFIER,
+            needs_execution_tool: false,
+            variable_step: true,
+            interpolate_inputs: false,
+            max_output_derivative_order: 0,
+            asynchronous: false,
+            only_once: false,
+            no_memory_functions: true,
+            get_set_state: true,
+            serialize_state: true,
+            directional_derivative: false,
+        },
+        units: UnitDefinitions { units: table_units },
+        log_categories: LogCategories {
+            categories: LOG_CATEGORIES.iter().map(|&(name, description)| Category { name, description }).collect(),
+        },
+        default_experiment: DefaultExperiment {
+            start: real_text(DEFAULT_EXPERIMENT.0),
+            stop: real_text(DEFAULT_EXPERIMENT.1),
+            step: real_text(DEFAULT_EXPERIMENT.2),
+        },
+        variables: ModelVariables { variables: scalar },
+        structure: ModelStructure {
+            outputs: Unknowns { unknowns: outputs },
+            initial_unknowns: Unknowns { unknowns: initial },
+        },
+    };
+    let mut body = String::new();
+    let mut ser = quick_xml::se::Serializer::new(&mut body);
+    ser.indent(' ', 2);
+    md.serialize(ser).expect("the model description serialises");
+    format!("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n{body}\n")
+}
