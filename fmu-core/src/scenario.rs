@@ -48,3 +48,50 @@ pub fn run_scenario1(
     }
     Ok(())
 }
+
+/// Scenario 1 as an fmpy input table: a row before and after every step (equal times mark
+/// a discontinuity; the later row applies from that time on).
+pub fn scenario1_csv() -> String {
+    let mut out = String::from("time,Vs_mag,Vs_angle,Vr_mag,Vr_angle,P_ref,Q_ref,Qsh1_ref\n");
+    let row = |t: f64, i: &Inputs| {
+        format!(
+            "{t:?},{:?},{:?},{:?},{:?},{:?},{:?},{:?}\n",
+            i.vs_mag, i.vs_angle, i.vr_mag, i.vr_angle, i.p_ref, i.q_ref, i.qsh1_ref
+        )
+    };
+    out.push_str(&row(0.0, &scenario1_inputs(0.0)));
+    for t in SCENARIO1_EVENTS {
+        out.push_str(&row(t, &scenario1_inputs(t - 1e-9)));
+        out.push_str(&row(t, &scenario1_inputs(t)));
+    }
+    out.push_str(&row(SCENARIO1_END, &scenario1_inputs(SCENARIO1_END)));
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn csv_steps_where_the_schedule_steps() {
+        let csv = scenario1_csv();
+        let rows: Vec<Vec<f64>> = csv
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+            .collect();
+        assert_eq!(rows.len(), 2 + 2 * SCENARIO1_EVENTS.len());
+        for r in &rows {
+            let i = scenario1_inputs(r[0]);
+            if rows.iter().filter(|q| q[0] == r[0]).count() == 1 {
+                assert_eq!((r[5], r[6], r[4]), (i.p_ref, i.q_ref, i.vr_angle));
+            }
+        }
+        let last = rows.last().unwrap();
+        assert_eq!((last[5], last[6]), (1.0, 0.0));
+        assert!(
+            last[4] < 0.0,
+            "delta = +5 deg after 0.5 s means Vr_angle = -5 deg"
+        );
+    }
+}

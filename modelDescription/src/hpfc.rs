@@ -95,30 +95,134 @@ macro_rules! output {
 
 const VS: Feedthrough = Feedthrough::Inputs(&["Vs_mag", "Vs_angle"]);
 const VR: Feedthrough = Feedthrough::Inputs(&["Vr_mag", "Vr_angle"]);
-const ALL: Feedthrough = Feedthrough::Inputs(&["Vs_mag", "Vs_angle", "Vr_mag", "Vr_angle", "P_ref", "Q_ref", "Qsh1_ref"]);
+const ALL: Feedthrough = Feedthrough::Inputs(&[
+    "Vs_mag", "Vs_angle", "Vr_mag", "Vr_angle", "P_ref", "Q_ref", "Qsh1_ref",
+]);
 const NONE: Feedthrough = Feedthrough::None;
 
 /// The table. Value reference = position; append new rows at the end of their group.
 pub static VARIABLES: &[Variable<Hpfc>] = &[
     // Plant (Table 1, +10 % column by default).
-    param!("plant.R_sh1", Fixed, "pu", "plant: VSC1 coupling resistance", plant.r_sh1),
-    param!("plant.X_sh1", Fixed, "pu", "plant: VSC1 coupling reactance at f_nominal", plant.x_sh1),
-    param!("plant.R_sh2", Fixed, "pu", "plant: VSC2 coupling resistance", plant.r_sh2),
-    param!("plant.X_sh2", Fixed, "pu", "plant: VSC2 coupling reactance at f_nominal", plant.x_sh2),
-    param!("plant.R_line", Fixed, "pu", "plant: line resistance (node 2 to bus r)", plant.r_line),
-    param!("plant.X_line", Fixed, "pu", "plant: line reactance at f_nominal", plant.x_line),
-    param!("plant.X_dc", Fixed, "pu", "plant: DC-link capacitor as 1/(w C_dc)", plant.x_dc),
-    param!("plant.C_series", Fixed, "pu.s", "plant: series capacitance C in C dv_c/dt = i_c - w C j v_c", plant.c_series),
+    param!(
+        "plant.R_sh1",
+        Fixed,
+        "pu",
+        "plant: VSC1 coupling resistance",
+        plant.r_sh1
+    ),
+    param!(
+        "plant.X_sh1",
+        Fixed,
+        "pu",
+        "plant: VSC1 coupling reactance at f_nominal",
+        plant.x_sh1
+    ),
+    param!(
+        "plant.R_sh2",
+        Fixed,
+        "pu",
+        "plant: VSC2 coupling resistance",
+        plant.r_sh2
+    ),
+    param!(
+        "plant.X_sh2",
+        Fixed,
+        "pu",
+        "plant: VSC2 coupling reactance at f_nominal",
+        plant.x_sh2
+    ),
+    param!(
+        "plant.R_line",
+        Fixed,
+        "pu",
+        "plant: line resistance (node 2 to bus r)",
+        plant.r_line
+    ),
+    param!(
+        "plant.X_line",
+        Fixed,
+        "pu",
+        "plant: line reactance at f_nominal",
+        plant.x_line
+    ),
+    param!(
+        "plant.X_dc",
+        Fixed,
+        "pu",
+        "plant: DC-link capacitor as 1/(w C_dc)",
+        plant.x_dc
+    ),
+    param!(
+        "plant.C_series",
+        Fixed,
+        "pu.s",
+        "plant: series capacitance C in C dv_c/dt = i_c - w C j v_c",
+        plant.c_series
+    ),
     // Controller and observer model (Table 1, nominal column).
-    param!("nominal.R_sh1", Fixed, "pu", "controller model: VSC1 coupling resistance", nominal.r_sh1),
-    param!("nominal.X_sh1", Fixed, "pu", "controller model: VSC1 coupling reactance", nominal.x_sh1),
-    param!("nominal.R_sh2", Fixed, "pu", "controller model: VSC2 coupling resistance", nominal.r_sh2),
-    param!("nominal.X_sh2", Fixed, "pu", "controller model: VSC2 coupling reactance", nominal.x_sh2),
-    param!("nominal.R_line", Fixed, "pu", "controller and observer model: line resistance", nominal.r_line),
-    param!("nominal.X_line", Fixed, "pu", "controller and observer model: line reactance", nominal.x_line),
-    param!("nominal.X_dc", Fixed, "pu", "controller model: DC-link capacitor as 1/(w C_dc)", nominal.x_dc),
-    param!("nominal.C_series", Fixed, "pu.s", "controller model: series capacitance, used by the capacitor-current estimate", nominal.c_series),
-    param!("f_nominal", Fixed, "Hz", "nominal frequency f0; w = 2 pi f0 is the dq frame speed", f_nominal),
+    param!(
+        "nominal.R_sh1",
+        Fixed,
+        "pu",
+        "controller model: VSC1 coupling resistance",
+        nominal.r_sh1
+    ),
+    param!(
+        "nominal.X_sh1",
+        Fixed,
+        "pu",
+        "controller model: VSC1 coupling reactance",
+        nominal.x_sh1
+    ),
+    param!(
+        "nominal.R_sh2",
+        Fixed,
+        "pu",
+        "controller model: VSC2 coupling resistance",
+        nominal.r_sh2
+    ),
+    param!(
+        "nominal.X_sh2",
+        Fixed,
+        "pu",
+        "controller model: VSC2 coupling reactance",
+        nominal.x_sh2
+    ),
+    param!(
+        "nominal.R_line",
+        Fixed,
+        "pu",
+        "controller and observer model: line resistance",
+        nominal.r_line
+    ),
+    param!(
+        "nominal.X_line",
+        Fixed,
+        "pu",
+        "controller and observer model: line reactance",
+        nominal.x_line
+    ),
+    param!(
+        "nominal.X_dc",
+        Fixed,
+        "pu",
+        "controller model: DC-link capacitor as 1/(w C_dc)",
+        nominal.x_dc
+    ),
+    param!(
+        "nominal.C_series",
+        Fixed,
+        "pu.s",
+        "controller model: series capacitance, used by the capacitor-current estimate",
+        nominal.c_series
+    ),
+    param!(
+        "f_nominal",
+        Fixed,
+        "Hz",
+        "nominal frequency f0; w = 2 pi f0 is the dq frame speed",
+        f_nominal
+    ),
     Variable {
         name: "controller",
         causality: Causality::Parameter,
@@ -128,7 +232,11 @@ pub static VARIABLES: &[Variable<Hpfc>] = &[
             get: |m| m.params().controller as i32,
             set: Some(|m, v| match ControllerKind::from_code(v) {
                 Some(kind) => m.set_params(|p| p.controller = kind),
-                None => Err(CoreError::InvalidParameter { name: "controller", value: v as f64, reason: "must be 1 (FT-C), 2 (ECN-C), 3 (DFT-C) or 4 (PI-C)" }),
+                None => Err(CoreError::InvalidParameter {
+                    name: "controller",
+                    value: v as f64,
+                    reason: "must be 1 (FT-C), 2 (ECN-C), 3 (DFT-C) or 4 (PI-C)",
+                }),
             }),
             min: 1,
             max: 4,
@@ -140,91 +248,458 @@ pub static VARIABLES: &[Variable<Hpfc>] = &[
         causality: Causality::Parameter,
         variability: Variability::Fixed,
         description: "true: decentralised, v_r estimated by the adaptive observer; false: centralised, v_r measured (optionally delayed by comm_delay)",
-        access: Access::Boolean { get: |m| m.params().observer, set: Some(|m, v| m.set_params(|p| p.observer = v)) },
+        access: Access::Boolean {
+            get: |m| m.params().observer,
+            set: Some(|m, v| m.set_params(|p| p.observer = v)),
+        },
         feedthrough: NONE,
     },
-    param!("comm_delay", Fixed, "s", "centralised mode: communication delay tau_c of the measured v_r", comm_delay),
+    param!(
+        "comm_delay",
+        Fixed,
+        "s",
+        "centralised mode: communication delay tau_c of the measured v_r",
+        comm_delay
+    ),
     // Current controllers (Table 2).
-    param!("mu", Tunable, "pu", "linear error gain mu of FT-C, ECN-C, DFT-C", mu),
-    param!("rho", Tunable, "1", "switching gain rho (times g_m) of FT-C, ECN-C, DFT-C", rho),
-    param!("beta", Tunable, "pu", "finite-time gain beta of FT-C and DFT-C", beta),
-    param!("alpha", Tunable, "1", "finite-time exponent alpha of FT-C and DFT-C, in (0, 1)", alpha),
-    param!("eps", Tunable, "1", "tanh slope eps of the chattering-free switching term (per pu current)", eps),
-    param!("g_m", Tunable, "pu", "disturbance bound g_m of the switching term", g_m),
+    param!(
+        "mu",
+        Tunable,
+        "pu",
+        "linear error gain mu of FT-C, ECN-C, DFT-C",
+        mu
+    ),
+    param!(
+        "rho",
+        Tunable,
+        "1",
+        "switching gain rho (times g_m) of FT-C, ECN-C, DFT-C",
+        rho
+    ),
+    param!(
+        "beta",
+        Tunable,
+        "pu",
+        "finite-time gain beta of FT-C and DFT-C",
+        beta
+    ),
+    param!(
+        "alpha",
+        Tunable,
+        "1",
+        "finite-time exponent alpha of FT-C and DFT-C, in (0, 1)",
+        alpha
+    ),
+    param!(
+        "eps",
+        Tunable,
+        "1",
+        "tanh slope eps of the chattering-free switching term (per pu current)",
+        eps
+    ),
+    param!(
+        "g_m",
+        Tunable,
+        "pu",
+        "disturbance bound g_m of the switching term",
+        g_m
+    ),
     param!("Kp1", Tunable, "pu", "PI-C proportional gain of VSC1", kp1),
     param!("Ki1", Tunable, "pu/s", "PI-C integral gain of VSC1", ki1),
     param!("Kp2", Tunable, "pu", "PI-C proportional gain of VSC2", kp2),
     param!("Ki2", Tunable, "pu/s", "PI-C integral gain of VSC2", ki2),
-    param!("u_max", Tunable, "pu", "converter voltage limit on |u| of each VSC; 0 = no limit", u_max),
+    param!(
+        "u_max",
+        Tunable,
+        "pu",
+        "converter voltage limit on |u| of each VSC; 0 = no limit",
+        u_max
+    ),
     // Reference calculator (section 4).
-    param!("Kp_dc", Tunable, "1", "DC-voltage PI proportional gain (VSC1)", kp_dc),
-    param!("Ki_dc", Tunable, "1/s", "DC-voltage PI integral gain (VSC1)", ki_dc),
-    param!("v_dc_ref", Tunable, "pu", "DC-link voltage reference v_dc*", v_dc_ref),
-    param!("k_ad", Tunable, "1", "active damping gain of the VSC2 reference", k_ad),
+    param!(
+        "Kp_dc",
+        Tunable,
+        "1",
+        "DC-voltage PI proportional gain (VSC1)",
+        kp_dc
+    ),
+    param!(
+        "Ki_dc",
+        Tunable,
+        "1/s",
+        "DC-voltage PI integral gain (VSC1)",
+        ki_dc
+    ),
+    param!(
+        "v_dc_ref",
+        Tunable,
+        "pu",
+        "DC-link voltage reference v_dc*",
+        v_dc_ref
+    ),
+    param!(
+        "k_ad",
+        Tunable,
+        "1",
+        "active damping gain of the VSC2 reference",
+        k_ad
+    ),
     // Observer (Table 3).
-    param!("tau_f", Fixed, "s", "time constant of the low-pass filter on the observer estimate; 0 = no filter", tau_f),
-    param!("rho_x", Fixed, "1/s", "observer forgetting factor rho_x", rho_x),
-    param!("rho_th", Fixed, "1/s", "observer forgetting factor rho_theta", rho_th),
+    param!(
+        "tau_f",
+        Fixed,
+        "s",
+        "time constant of the low-pass filter on the observer estimate; 0 = no filter",
+        tau_f
+    ),
+    param!(
+        "rho_x",
+        Fixed,
+        "1/s",
+        "observer forgetting factor rho_x",
+        rho_x
+    ),
+    param!(
+        "rho_th",
+        Fixed,
+        "1/s",
+        "observer forgetting factor rho_theta",
+        rho_th
+    ),
     param!("m_obs", Fixed, "1", "observer gain m", m_obs),
-    param!("Vr_hat_start", Fixed, "pu", "observer start estimate theta_hat(0) = (Vr_hat_start, 0)", vr_hat_start),
+    param!(
+        "Vr_hat_start",
+        Fixed,
+        "pu",
+        "observer start estimate theta_hat(0) = (Vr_hat_start, 0)",
+        vr_hat_start
+    ),
     // Measures and solver.
-    param!("metric_t_start", Fixed, "s", "start t_a of the window of the performance measures", metric_t_start),
-    param!("metric_t_end", Fixed, "s", "end t_b of the window of the performance measures", metric_t_end),
-    param!("solver_step", Fixed, "s", "internal RK4 step; communication points on its grid give step-size-independent results", solver_step),
+    param!(
+        "metric_t_start",
+        Fixed,
+        "s",
+        "start t_a of the window of the performance measures",
+        metric_t_start
+    ),
+    param!(
+        "metric_t_end",
+        Fixed,
+        "s",
+        "end t_b of the window of the performance measures",
+        metric_t_end
+    ),
+    param!(
+        "solver_step",
+        Fixed,
+        "s",
+        "internal RK4 step; communication points on its grid give step-size-independent results",
+        solver_step
+    ),
     // Inputs.
-    input!("Vs_mag", "pu", None, "sending-bus voltage magnitude |v_s|", vs_mag),
-    input!("Vs_angle", "rad", Some("deg"), "sending-bus voltage angle (the dq frame's reference; 0 in the paper)", vs_angle),
-    input!("Vr_mag", "pu", None, "receiving-bus voltage magnitude |v_r|", vr_mag),
-    input!("Vr_angle", "rad", Some("deg"), "receiving-bus voltage angle (-delta in the paper)", vr_angle),
-    input!("P_ref", "pu", None, "active power reference P* at bus r", p_ref),
-    input!("Q_ref", "pu", None, "reactive power reference Q* at bus r", q_ref),
-    input!("Qsh1_ref", "pu", None, "reactive power that VSC1 delivers into bus s", qsh1_ref),
+    input!(
+        "Vs_mag",
+        "pu",
+        None,
+        "sending-bus voltage magnitude |v_s|",
+        vs_mag
+    ),
+    input!(
+        "Vs_angle",
+        "rad",
+        Some("deg"),
+        "sending-bus voltage angle (the dq frame's reference; 0 in the paper)",
+        vs_angle
+    ),
+    input!(
+        "Vr_mag",
+        "pu",
+        None,
+        "receiving-bus voltage magnitude |v_r|",
+        vr_mag
+    ),
+    input!(
+        "Vr_angle",
+        "rad",
+        Some("deg"),
+        "receiving-bus voltage angle (-delta in the paper)",
+        vr_angle
+    ),
+    input!(
+        "P_ref",
+        "pu",
+        None,
+        "active power reference P* at bus r",
+        p_ref
+    ),
+    input!(
+        "Q_ref",
+        "pu",
+        None,
+        "reactive power reference Q* at bus r",
+        q_ref
+    ),
+    input!(
+        "Qsh1_ref",
+        "pu",
+        None,
+        "reactive power that VSC1 delivers into bus s",
+        qsh1_ref
+    ),
     // Outputs: port powers.
-    output!("P_r", "pu", VR, "active power delivered into bus r, 1.5 v_r.i", |o| o.p_r),
-    output!("Q_r", "pu", VR, "reactive power delivered into bus r", |o| o.q_r),
-    output!("P_s", "pu", VS, "active power the HPFC branch draws from bus s, current i_c - i_sh1", |o| o.p_s),
-    output!("Q_s", "pu", VS, "reactive power the HPFC branch draws from bus s", |o| o.q_s),
+    output!(
+        "P_r",
+        "pu",
+        VR,
+        "active power delivered into bus r, 1.5 v_r.i",
+        |o| o.p_r
+    ),
+    output!(
+        "Q_r",
+        "pu",
+        VR,
+        "reactive power delivered into bus r",
+        |o| o.q_r
+    ),
+    output!(
+        "P_s",
+        "pu",
+        VS,
+        "active power the HPFC branch draws from bus s, current i_c - i_sh1",
+        |o| o.p_s
+    ),
+    output!(
+        "Q_s",
+        "pu",
+        VS,
+        "reactive power the HPFC branch draws from bus s",
+        |o| o.q_s
+    ),
     // Plant states.
-    output!("i_d", "pu", NONE, "line current i (node 2 to bus r), d axis", |o| o.i[0]),
+    output!(
+        "i_d",
+        "pu",
+        NONE,
+        "line current i (node 2 to bus r), d axis",
+        |o| o.i[0]
+    ),
     output!("i_q", "pu", NONE, "line current i, q axis", |o| o.i[1]),
-    output!("i_sh1d", "pu", NONE, "VSC1 current into bus s, d axis", |o| o.i_sh1[0]),
-    output!("i_sh1q", "pu", NONE, "VSC1 current into bus s, q axis", |o| o.i_sh1[1]),
-    output!("i_sh2d", "pu", NONE, "VSC2 current into node 2, d axis", |o| o.i_sh2[0]),
-    output!("i_sh2q", "pu", NONE, "VSC2 current into node 2, q axis", |o| o.i_sh2[1]),
-    output!("v_cd", "pu", NONE, "series capacitor voltage v_c = v_s - v_2, d axis", |o| o.v_c[0]),
-    output!("v_cq", "pu", NONE, "series capacitor voltage, q axis", |o| o.v_c[1]),
+    output!(
+        "i_sh1d",
+        "pu",
+        NONE,
+        "VSC1 current into bus s, d axis",
+        |o| o.i_sh1[0]
+    ),
+    output!(
+        "i_sh1q",
+        "pu",
+        NONE,
+        "VSC1 current into bus s, q axis",
+        |o| o.i_sh1[1]
+    ),
+    output!(
+        "i_sh2d",
+        "pu",
+        NONE,
+        "VSC2 current into node 2, d axis",
+        |o| o.i_sh2[0]
+    ),
+    output!(
+        "i_sh2q",
+        "pu",
+        NONE,
+        "VSC2 current into node 2, q axis",
+        |o| o.i_sh2[1]
+    ),
+    output!(
+        "v_cd",
+        "pu",
+        NONE,
+        "series capacitor voltage v_c = v_s - v_2, d axis",
+        |o| o.v_c[0]
+    ),
+    output!(
+        "v_cq",
+        "pu",
+        NONE,
+        "series capacitor voltage, q axis",
+        |o| o.v_c[1]
+    ),
     output!("v_dc", "pu", NONE, "DC-link voltage", |o| o.v_dc),
     // Converter voltages and node voltage.
-    output!("u1_d", "pu", ALL, "VSC1 terminal voltage u1, d axis", |o| o.u1[0]),
-    output!("u1_q", "pu", ALL, "VSC1 terminal voltage u1, q axis", |o| o.u1[1]),
-    output!("u2_d", "pu", ALL, "VSC2 terminal voltage u2, d axis", |o| o.u2[0]),
-    output!("u2_q", "pu", ALL, "VSC2 terminal voltage u2, q axis", |o| o.u2[1]),
+    output!("u1_d", "pu", ALL, "VSC1 terminal voltage u1, d axis", |o| o
+        .u1[0]),
+    output!("u1_q", "pu", ALL, "VSC1 terminal voltage u1, q axis", |o| o
+        .u1[1]),
+    output!("u2_d", "pu", ALL, "VSC2 terminal voltage u2, d axis", |o| o
+        .u2[0]),
+    output!("u2_q", "pu", ALL, "VSC2 terminal voltage u2, q axis", |o| o
+        .u2[1]),
     output!("v2_d", "pu", VS, "node 2 voltage v_2, d axis", |o| o.v_2[0]),
     output!("v2_q", "pu", VS, "node 2 voltage v_2, q axis", |o| o.v_2[1]),
     // References.
-    output!("i_ref_d", "pu", ALL, "line current reference i* (Eq. 6), d axis", |o| o.i_ref[0]),
-    output!("i_ref_q", "pu", ALL, "line current reference i*, q axis", |o| o.i_ref[1]),
-    output!("i_sh1_ref_d", "pu", ALL, "VSC1 current reference, d axis", |o| o.i_sh1_ref[0]),
-    output!("i_sh1_ref_q", "pu", ALL, "VSC1 current reference, q axis", |o| o.i_sh1_ref[1]),
-    output!("i_sh2_ref_d", "pu", ALL, "VSC2 current reference, d axis", |o| o.i_sh2_ref[0]),
-    output!("i_sh2_ref_q", "pu", ALL, "VSC2 current reference, q axis", |o| o.i_sh2_ref[1]),
+    output!(
+        "i_ref_d",
+        "pu",
+        ALL,
+        "line current reference i* (Eq. 6), d axis",
+        |o| o.i_ref[0]
+    ),
+    output!(
+        "i_ref_q",
+        "pu",
+        ALL,
+        "line current reference i*, q axis",
+        |o| o.i_ref[1]
+    ),
+    output!(
+        "i_sh1_ref_d",
+        "pu",
+        ALL,
+        "VSC1 current reference, d axis",
+        |o| o.i_sh1_ref[0]
+    ),
+    output!(
+        "i_sh1_ref_q",
+        "pu",
+        ALL,
+        "VSC1 current reference, q axis",
+        |o| o.i_sh1_ref[1]
+    ),
+    output!(
+        "i_sh2_ref_d",
+        "pu",
+        ALL,
+        "VSC2 current reference, d axis",
+        |o| o.i_sh2_ref[0]
+    ),
+    output!(
+        "i_sh2_ref_q",
+        "pu",
+        ALL,
+        "VSC2 current reference, q axis",
+        |o| o.i_sh2_ref[1]
+    ),
     // Observer.
-    output!("vr_hat_d", "pu", NONE, "adaptive observer estimate theta_hat of v_r, d axis (runs as a monitor in centralised mode)", |o| o.vr_hat[0]),
-    output!("vr_hat_q", "pu", NONE, "adaptive observer estimate theta_hat of v_r, q axis", |o| o.vr_hat[1]),
-    output!("vr_u_d", "pu", VR, "v_r^u used by the reference calculator (filtered estimate, or measured and delayed v_r), d axis", |o| o.vr_used[0]),
-    output!("vr_u_q", "pu", VR, "v_r^u used by the reference calculator, q axis", |o| o.vr_used[1]),
-    output!("vr_err_d", "pu", VR, "estimation error theta_hat - v_r, d axis", |o| o.vr_error[0]),
-    output!("vr_err_q", "pu", VR, "estimation error theta_hat - v_r, q axis", |o| o.vr_error[1]),
-    output!("V_lyapunov", "pu", ALL, "Lyapunov function V = sum of L_hat |e| over the four current channels (Eq. 15)", |o| o.lyapunov),
+    output!(
+        "vr_hat_d",
+        "pu",
+        NONE,
+        "adaptive observer estimate theta_hat of v_r, d axis (runs as a monitor in centralised mode)",
+        |o| o.vr_hat[0]
+    ),
+    output!(
+        "vr_hat_q",
+        "pu",
+        NONE,
+        "adaptive observer estimate theta_hat of v_r, q axis",
+        |o| o.vr_hat[1]
+    ),
+    output!(
+        "vr_u_d",
+        "pu",
+        VR,
+        "v_r^u used by the reference calculator (filtered estimate, or measured and delayed v_r), d axis",
+        |o| o.vr_used[0]
+    ),
+    output!(
+        "vr_u_q",
+        "pu",
+        VR,
+        "v_r^u used by the reference calculator, q axis",
+        |o| o.vr_used[1]
+    ),
+    output!(
+        "vr_err_d",
+        "pu",
+        VR,
+        "estimation error theta_hat - v_r, d axis",
+        |o| o.vr_error[0]
+    ),
+    output!(
+        "vr_err_q",
+        "pu",
+        VR,
+        "estimation error theta_hat - v_r, q axis",
+        |o| o.vr_error[1]
+    ),
+    output!(
+        "V_lyapunov",
+        "pu",
+        ALL,
+        "Lyapunov function V = sum of L_hat |e| over the four current channels (Eq. 15)",
+        |o| o.lyapunov
+    ),
     // Performance measures (Eq. 32).
-    output!("MISE_P", "pu2", NONE, "mean integral of the squared P error over [metric_t_start, metric_t_end] (accumulated so far, divided by the window length)", |o| o.mise_p),
-    output!("MIAE_P", "pu", NONE, "mean integral of |P error| over the window", |o| o.miae_p),
-    output!("MITAE_P", "pu.s", NONE, "mean integral of (t - t_a)|P error| over the window", |o| o.mitae_p),
-    output!("MISE_Q", "pu2", NONE, "mean integral of the squared Q error over the window", |o| o.mise_q),
-    output!("MIAE_Q", "pu", NONE, "mean integral of |Q error| over the window", |o| o.miae_q),
-    output!("MITAE_Q", "pu.s", NONE, "mean integral of (t - t_a)|Q error| over the window", |o| o.mitae_q),
-    output!("effort_u1_d", "pu2", NONE, "control effort (1/t_d) int u1_d^2 dt over the window", |o| o.effort[0]),
-    output!("effort_u1_q", "pu2", NONE, "control effort (1/t_d) int u1_q^2 dt over the window", |o| o.effort[1]),
-    output!("effort_u2_d", "pu2", NONE, "control effort (1/t_d) int u2_d^2 dt over the window", |o| o.effort[2]),
-    output!("effort_u2_q", "pu2", NONE, "control effort (1/t_d) int u2_q^2 dt over the window", |o| o.effort[3]),
+    output!(
+        "MISE_P",
+        "pu2",
+        NONE,
+        "mean integral of the squared P error over [metric_t_start, metric_t_end] (accumulated so far, divided by the window length)",
+        |o| o.mise_p
+    ),
+    output!(
+        "MIAE_P",
+        "pu",
+        NONE,
+        "mean integral of |P error| over the window",
+        |o| o.miae_p
+    ),
+    output!(
+        "MITAE_P",
+        "pu.s",
+        NONE,
+        "mean integral of (t - t_a)|P error| over the window",
+        |o| o.mitae_p
+    ),
+    output!(
+        "MISE_Q",
+        "pu2",
+        NONE,
+        "mean integral of the squared Q error over the window",
+        |o| o.mise_q
+    ),
+    output!(
+        "MIAE_Q",
+        "pu",
+        NONE,
+        "mean integral of |Q error| over the window",
+        |o| o.miae_q
+    ),
+    output!(
+        "MITAE_Q",
+        "pu.s",
+        NONE,
+        "mean integral of (t - t_a)|Q error| over the window",
+        |o| o.mitae_q
+    ),
+    output!(
+        "effort_u1_d",
+        "pu2",
+        NONE,
+        "control effort (1/t_d) int u1_d^2 dt over the window",
+        |o| o.effort[0]
+    ),
+    output!(
+        "effort_u1_q",
+        "pu2",
+        NONE,
+        "control effort (1/t_d) int u1_q^2 dt over the window",
+        |o| o.effort[1]
+    ),
+    output!(
+        "effort_u2_d",
+        "pu2",
+        NONE,
+        "control effort (1/t_d) int u2_d^2 dt over the window",
+        |o| o.effort[2]
+    ),
+    output!(
+        "effort_u2_q",
+        "pu2",
+        NONE,
+        "control effort (1/t_d) int u2_q^2 dt over the window",
+        |o| o.effort[3]
+    ),
 ];

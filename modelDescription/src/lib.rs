@@ -8,6 +8,7 @@
 //! [`table::FmuModel`] is the narrow interface the FMI plumbing sees; fmu-core's `Hpfc`
 //! implements it here. This crate holds no physics and no C.
 
+pub mod docs;
 pub mod hpfc;
 pub mod table;
 pub mod xml;
@@ -26,7 +27,11 @@ pub fn guid<M: FmuModel>() -> String {
             Access::Integer { get, .. } => ("Integer", "", get(&start).to_string()),
             Access::Boolean { get, .. } => ("Boolean", "", get(&start).to_string()),
         };
-        let value = if v.causality == Causality::Output { String::new() } else { value };
+        let value = if v.causality == Causality::Output {
+            String::new()
+        } else {
+            value
+        };
         canon.push_str(&format!(
             "{vr}|{}|{ty}|{}|{}|{unit}|{value}\n",
             v.name,
@@ -34,13 +39,25 @@ pub fn guid<M: FmuModel>() -> String {
             v.variability.as_str()
         ));
     }
-    let (a, b) = (fnv1a64(canon.as_bytes(), 0xcbf2_9ce4_8422_2325), fnv1a64(canon.as_bytes(), 0x84222325_cbf29ce4));
+    let (a, b) = (
+        fnv1a64(canon.as_bytes(), 0xcbf2_9ce4_8422_2325),
+        fnv1a64(canon.as_bytes(), 0x84222325_cbf29ce4),
+    );
     let hex = format!("{a:016x}{b:016x}");
-    format!("{{{}-{}-{}-{}-{}}}", &hex[0..8], &hex[8..12], &hex[12..16], &hex[16..20], &hex[20..32])
+    format!(
+        "{{{}-{}-{}-{}-{}}}",
+        &hex[0..8],
+        &hex[8..12],
+        &hex[12..16],
+        &hex[16..20],
+        &hex[20..32]
+    )
 }
 
 fn fnv1a64(bytes: &[u8], seed: u64) -> u64 {
-    bytes.iter().fold(seed, |h, &b| (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3))
+    bytes.iter().fold(seed, |h, &b| {
+        (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3)
+    })
 }
 
 #[cfg(test)]
@@ -56,17 +73,70 @@ mod tests {
         names.dedup();
         assert_eq!(names.len(), vars.len(), "duplicate variable names");
         for required in [
-            "Vs_mag", "Vs_angle", "Vr_mag", "Vr_angle", "P_ref", "Q_ref", "Qsh1_ref", "controller", "observer",
-            "comm_delay", "P_r", "Q_r", "P_s", "Q_s", "i_d", "i_q", "i_sh1d", "i_sh1q", "i_sh2d", "i_sh2q", "v_cd",
-            "v_cq", "v_dc", "u1_d", "u1_q", "u2_d", "u2_q", "vr_hat_d", "vr_hat_q", "MISE_P", "MIAE_P", "MITAE_P",
-            "MISE_Q", "MIAE_Q", "MITAE_Q", "metric_t_start", "metric_t_end", "f_nominal", "mu", "rho", "beta",
-            "alpha", "eps", "g_m", "Kp1", "Ki1", "Kp2", "Ki2", "Kp_dc", "Ki_dc", "v_dc_ref", "k_ad", "tau_f",
-            "rho_x", "rho_th", "m_obs", "u_max",
+            "Vs_mag",
+            "Vs_angle",
+            "Vr_mag",
+            "Vr_angle",
+            "P_ref",
+            "Q_ref",
+            "Qsh1_ref",
+            "controller",
+            "observer",
+            "comm_delay",
+            "P_r",
+            "Q_r",
+            "P_s",
+            "Q_s",
+            "i_d",
+            "i_q",
+            "i_sh1d",
+            "i_sh1q",
+            "i_sh2d",
+            "i_sh2q",
+            "v_cd",
+            "v_cq",
+            "v_dc",
+            "u1_d",
+            "u1_q",
+            "u2_d",
+            "u2_q",
+            "vr_hat_d",
+            "vr_hat_q",
+            "MISE_P",
+            "MIAE_P",
+            "MITAE_P",
+            "MISE_Q",
+            "MIAE_Q",
+            "MITAE_Q",
+            "metric_t_start",
+            "metric_t_end",
+            "f_nominal",
+            "mu",
+            "rho",
+            "beta",
+            "alpha",
+            "eps",
+            "g_m",
+            "Kp1",
+            "Ki1",
+            "Kp2",
+            "Ki2",
+            "Kp_dc",
+            "Ki_dc",
+            "v_dc_ref",
+            "k_ad",
+            "tau_f",
+            "rho_x",
+            "rho_th",
+            "m_obs",
+            "u_max",
         ] {
             assert!(names.contains(&required), "{required} missing");
         }
         for set in ["plant", "nominal"] {
-            for p in ["R_sh1", "X_sh1", "R_sh2", "X_sh2", "R_line", "X_line", "X_dc", "C_series"] {
+            for p in [
+                "R_sh1", "X_sh1", "R_sh2", "X_sh2", "R_line", "X_line", "X_dc", "C_series",
+            ] {
                 let name = format!("{set}.{p}");
                 assert!(names.contains(&name.as_str()), "{name} missing");
             }
@@ -78,16 +148,27 @@ mod tests {
         for v in Hpfc::variables() {
             let mut m = Hpfc::default();
             match &v.access {
-                Access::Real { get, set: Some(set), .. } => {
+                Access::Real {
+                    get,
+                    set: Some(set),
+                    ..
+                } => {
                     let x = get(&m) * 0.75 + if get(&m) == 0.0 { 0.05 } else { 0.0 };
                     set(&mut m, x).unwrap_or_else(|e| panic!("{}: {e}", v.name));
                     assert_eq!(get(&m), x, "{}", v.name);
                 }
-                Access::Integer { get, set: Some(set), .. } => {
+                Access::Integer {
+                    get,
+                    set: Some(set),
+                    ..
+                } => {
                     set(&mut m, 2).unwrap();
                     assert_eq!(get(&m), 2, "{}", v.name);
                 }
-                Access::Boolean { get, set: Some(set) } => {
+                Access::Boolean {
+                    get,
+                    set: Some(set),
+                } => {
                     set(&mut m, false).unwrap();
                     assert!(!get(&m), "{}", v.name);
                 }
@@ -105,14 +186,20 @@ mod tests {
     #[test]
     fn xml_lists_every_variable_with_unit_and_description() {
         let xml = xml::model_description_xml::<Hpfc>();
-        assert_eq!(xml.matches("<ScalarVariable ").count(), Hpfc::variables().len());
+        assert_eq!(
+            xml.matches("<ScalarVariable ").count(),
+            Hpfc::variables().len()
+        );
         assert!(xml.contains(r#"modelIdentifier="hpfc""#));
         assert!(xml.contains(&guid::<Hpfc>()));
         for v in Hpfc::variables() {
             assert!(!v.description.is_empty(), "{}", v.name);
             assert!(xml.contains(&format!(r#"name="{}""#, v.name)));
         }
-        let outputs = Hpfc::variables().iter().filter(|v| v.causality == Causality::Output).count();
+        let outputs = Hpfc::variables()
+            .iter()
+            .filter(|v| v.causality == Causality::Output)
+            .count();
         let structure = &xml[xml.find("<ModelStructure>").unwrap()..];
         assert_eq!(structure.matches("<Unknown ").count(), 2 * outputs);
     }

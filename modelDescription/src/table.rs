@@ -57,9 +57,22 @@ pub type Setter<M, T> = fn(&mut M, T) -> Result<(), <M as FmuModel>::Error>;
 /// The typed part of a variable: its getter, its setter (parameters and inputs) and, for
 /// reals, its unit.
 pub enum Access<M: FmuModel> {
-    Real { unit: &'static str, display_unit: Option<&'static str>, get: fn(&M) -> f64, set: Option<Setter<M, f64>> },
-    Integer { get: fn(&M) -> i32, set: Option<Setter<M, i32>>, min: i32, max: i32 },
-    Boolean { get: fn(&M) -> bool, set: Option<Setter<M, bool>> },
+    Real {
+        unit: &'static str,
+        display_unit: Option<&'static str>,
+        get: fn(&M) -> f64,
+        set: Option<Setter<M, f64>>,
+    },
+    Integer {
+        get: fn(&M) -> i32,
+        set: Option<Setter<M, i32>>,
+        min: i32,
+        max: i32,
+    },
+    Boolean {
+        get: fn(&M) -> bool,
+        set: Option<Setter<M, bool>>,
+    },
 }
 
 /// One row of the table. Its value reference is its position in the table.

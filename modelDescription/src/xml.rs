@@ -202,21 +202,49 @@ pub fn real_text(x: f64) -> String {
 
 /// The units the table uses; each table unit must be listed here.
 fn units() -> Vec<Unit> {
-    let plain = |name| Unit { name, base: None, display: vec![] };
-    let per_second = |name| Unit { name, base: Some(BaseUnit { s: Some(-1), ..BaseUnit::default() }), display: vec![] };
+    let plain = |name| Unit {
+        name,
+        base: None,
+        display: vec![],
+    };
+    let per_second = |name| Unit {
+        name,
+        base: Some(BaseUnit {
+            s: Some(-1),
+            ..BaseUnit::default()
+        }),
+        display: vec![],
+    };
     vec![
         plain("pu"),
         plain("pu2"),
         plain("1"),
-        Unit { name: "pu.s", base: None, display: vec![] },
+        Unit {
+            name: "pu.s",
+            base: None,
+            display: vec![],
+        },
         per_second("pu/s"),
         per_second("1/s"),
         per_second("Hz"),
-        Unit { name: "s", base: Some(BaseUnit { s: Some(1), ..BaseUnit::default() }), display: vec![] },
+        Unit {
+            name: "s",
+            base: Some(BaseUnit {
+                s: Some(1),
+                ..BaseUnit::default()
+            }),
+            display: vec![],
+        },
         Unit {
             name: "rad",
-            base: Some(BaseUnit { rad: Some(1), ..BaseUnit::default() }),
-            display: vec![DisplayUnit { name: "deg", factor: real_text(180.0 / std::f64::consts::PI) }],
+            base: Some(BaseUnit {
+                rad: Some(1),
+                ..BaseUnit::default()
+            }),
+            display: vec![DisplayUnit {
+                name: "deg",
+                factor: real_text(180.0 / std::f64::consts::PI),
+            }],
         },
     ]
 }
@@ -224,10 +252,19 @@ fn units() -> Vec<Unit> {
 /// Log categories the FMU declares and honours in fmi2SetDebugLogging.
 pub const LOG_CATEGORIES: [(&str, &str); 5] = [
     ("logStatusWarning", "calls that return fmi2Warning"),
-    ("logStatusDiscard", "rejected values and steps (fmi2Discard)"),
-    ("logStatusError", "errors: illegal calls, bad arguments, numerical failure (fmi2Error)"),
+    (
+        "logStatusDiscard",
+        "rejected values and steps (fmi2Discard)",
+    ),
+    (
+        "logStatusError",
+        "errors: illegal calls, bad arguments, numerical failure (fmi2Error)",
+    ),
     ("logStatusFatal", "internal failures (fmi2Fatal)"),
-    ("logCalls", "every FMI call with its arguments (debug logging)"),
+    (
+        "logCalls",
+        "every FMI call with its arguments (debug logging)",
+    ),
 ];
 
 /// Scenario 1 of MODEL.md section 8 at the communication step the tests use.
@@ -242,16 +279,31 @@ pub fn model_description_xml<M: FmuModel>() -> String {
     for (vr, v) in vars.iter().enumerate() {
         let has_start = v.causality != Causality::Output;
         let ty = match &v.access {
-            Access::Real { unit, display_unit, get, .. } => {
-                assert!(table_units.iter().any(|u| u.name == *unit), "unit {unit} of {} is not defined", v.name);
+            Access::Real {
+                unit,
+                display_unit,
+                get,
+                ..
+            } => {
+                assert!(
+                    table_units.iter().any(|u| u.name == *unit),
+                    "unit {unit} of {} is not defined",
+                    v.name
+                );
                 TypeElement::Real(RealAttributes {
                     unit,
                     display_unit: *display_unit,
                     start: has_start.then(|| real_text(get(&start))),
                 })
             }
-            Access::Integer { get, min, max, .. } => TypeElement::Integer(IntegerAttributes { min: *min, max: *max, start: get(&start) }),
-            Access::Boolean { get, .. } => TypeElement::Boolean(BooleanAttributes { start: get(&start) }),
+            Access::Integer { get, min, max, .. } => TypeElement::Integer(IntegerAttributes {
+                min: *min,
+                max: *max,
+                start: get(&start),
+            }),
+            Access::Boolean { get, .. } => {
+                TypeElement::Boolean(BooleanAttributes { start: get(&start) })
+            }
         };
         scalar.push(ScalarVariable {
             name: v.name,
@@ -263,7 +315,10 @@ pub fn model_description_xml<M: FmuModel>() -> String {
         });
     }
     let index_of = |name: &str| {
-        vars.iter().position(|v| v.name == name).unwrap_or_else(|| panic!("unknown dependency {name}")) + 1
+        vars.iter()
+            .position(|v| v.name == name)
+            .unwrap_or_else(|| panic!("unknown dependency {name}"))
+            + 1
     };
     let outputs: Vec<Unknown> = vars
         .iter()
@@ -273,12 +328,26 @@ pub fn model_description_xml<M: FmuModel>() -> String {
             index: k + 1,
             dependencies: Some(match v.feedthrough {
                 Feedthrough::None => String::new(),
-                Feedthrough::Inputs(names) => names.iter().map(|n| index_of(n).to_string()).collect::<Vec<_>>().join(" "),
+                Feedthrough::Inputs(names) => names
+                    .iter()
+                    .map(|n| index_of(n).to_string())
+                    .collect::<Vec<_>>()
+                    .join(" "),
             }),
         })
         .collect();
-    let initial: Vec<Unknown> = outputs.iter().map(|u| Unknown { index: u.index, dependencies: None }).collect();
-    debug_assert!(vars.iter().all(|v| v.causality != Causality::Parameter || v.variability != Variability::Continuous));
+    let initial: Vec<Unknown> = outputs
+        .iter()
+        .map(|u| Unknown {
+            index: u.index,
+            dependencies: None,
+        })
+        .collect();
+    debug_assert!(
+        vars.iter().all(
+            |v| v.causality != Causality::Parameter || v.variability != Variability::Continuous
+        )
+    );
 
     let md = ModelDescription {
         fmi_version: "2.0",
@@ -304,7 +373,10 @@ pub fn model_description_xml<M: FmuModel>() -> String {
         },
         units: UnitDefinitions { units: table_units },
         log_categories: LogCategories {
-            categories: LOG_CATEGORIES.iter().map(|&(name, description)| Category { name, description }).collect(),
+            categories: LOG_CATEGORIES
+                .iter()
+                .map(|&(name, description)| Category { name, description })
+                .collect(),
         },
         default_experiment: DefaultExperiment {
             start: real_text(DEFAULT_EXPERIMENT.0),

@@ -1,0 +1,699 @@
+//! The 34 exported fmi2* functions of FMI 2.0 co-simulation. Each one converts its C
+//! arguments (checking every pointer and length), catches panics so that none crosses into
+//! the master, and delegates to [`Instance`].
+
+#![allow(non_snake_case)]
+
+use crate::ffi::*;
+use crate::instance::{INSTANCE_TAG, Instance, MasterLog, StatusAnswer};
+use crate::snapshot::{SNAPSHOT_TAG, Snapshot};
+use crate::state::Call;
+use model_description::FmuModel;
+use std::ffi::{CStr, CString};
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::ptr;
+
+/// The model this library exports: the only line that names it.
+pub type Model = fmu_core::Hpfc;
+type Inst = Instance<Model>;
+type Snap = Snapshot<Model>;
+
+/// Longer arrays than this are taken for a corrupted length, not a request.
+const MAX_LEN: usize = 1 << 24;
+
+macro_rules! tri {
+    ($e:expr) => {
+        match $e {
+            Ok(v) => v,
+            Err(status) => return status,
+        }
+    };
+}
+
+fn panic_text(p: Box<dyn std::any::Any + Send>) -> String {
+    p.downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| p.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "unknown panic".into())
+}
+
+/// Runs `f` on the instance behind `c`; a NULL or foreign pointer is fmi2Error, a panic
+/// is fmi2Fatal with a log line.
+fn guarded(c: fmi2Component, f: impl FnOnce(&mut Inst) -> fmi2Status) -> fmi2Status {
+    let p = c as *mut Inst;
+    // SAFETY: a non-null component is, by the FMI contract, a pointer this library returned
+    // from fmi2Instantiate; the tag catches most foreign or freed pointers.
+    if p.is_null() || unsafe { (*p).tag } != INSTANCE_TAG {
+        return fmi2Status::fmi2Error;
+    }
+    match catch_unwind(AssertUnwindSafe(|| f(unsafe { &mut *p }))) {
+        Ok(status) => status,
+        Err(panic) => {
+            let inst = unsafe { &mut *p };
+            inst.fail(
+                fmi2Status::fmi2Fatal,
+                &format!("internal error (please report): {}", panic_text(panic)),
+            )
+        }
+    }
+}
+
+fn check_len(inst: &mut Inst, call: Call, n: usize) -> Result<(), fmi2Status> {
+    if n > MAX_LEN {
+        return Err(inst.fail(
+            fmi2Status::fmi2Error,
+            &format!("{}: array length {n} is implausible", call.name()),
+        ));
+    }
+    Ok(())
+}
+
+/// `n` elements at `p` as a slice; NULL is accepted only for `n == 0`.
+unsafe fn slice_in<'a, T>(
+    inst: &mut Inst,
+    call: Call,
+    p: *const T,
+    n: usize,
+    what: &str,
+) -> Result<&'a [T], fmi2Status> {
+    check_len(inst, call, n)?;
+    if n == 0 {
+        return Ok(&[]);
+    }
+    if p.is_null() {
+        return Err(inst.fail(
+            fmi2Status::fmi2Error,
+            &format!(
+                "{}: {what} is NULL but {n} elements were announced",
+                call.name()
+            ),
+        ));
+    }
+    // SAFETY: the caller passes n valid elements (FMI contract), checked non-null above.
+    Ok(unsafe { std::slice::from_raw_parts(p, n) })
+}
+
+unsafe fn slice_out<'a, T>(
+    inst: &mut Inst,
+    call: Call,
+    p: *mut T,
+    n: usize,
+    what: &str,
+) -> Result<&'a mut [T], fmi2Status> {
+    check_len(inst, call, n)?;
+    if n == 0 {
+        return Ok(&mut []);
+    }
+    if p.is_null() {
+        return Err(inst.fail(
+            fmi2Status::fmi2Error,
+            &format!(
+                "{}: {what} is NULL but {n} elements were announced",
+                call.name()
+            ),
+        ));
+    }
+    // SAFETY: as for slice_in, and the master gives us exclusive use of its buffer.
+    Ok(unsafe { std::slice::from_raw_parts_mut(p, n) })
+}
+
+fn non_null<'a, T>(
+    inst: &mut Inst,
+    call: Call,
+    p: *mut T,
+    what: &str,
+) -> Result<&'a mut T, fmi2Status> {
+    if p.is_null() {
+        return Err(inst.fail(
+            fmi2Status::fmi2Error,
+            &format!("{}: {what} is NULL", call.name()),
+        ));
+    }
+    // SAFETY: non-null, and by the FMI contract it points to a valid object of type T.
+    Ok(unsafe { &mut *p })
+}
+
+/// A snapshot pointer handed back by the master, checked to be one of ours.
+fn snapshot<'a>(
+    inst: &mut Inst,
+    call: Call,
+    state: fmi2FMUstate,
+) -> Result<&'a mut Snap, fmi2Status> {
+    let p = state as *mut Snap;
+    // SAFETY: by the FMI contract a non-null FMUstate came from fmi2GetFMUstate or
+    // fmi2DeSerializeFMUstate of this library; the tag catches freed or foreign pointers.
+    if p.is_null() || unsafe { (*p).tag } != SNAPSHOT_TAG {
+        return Err(inst.fail(
+            fmi2Status::fmi2Error,
+            &format!(
+                "{}: FMUstate is NULL or not a state of this FMU",
+                call.name()
+            ),
+        ));
+    }
+    Ok(unsafe { &mut *p })
+}
+
+/// Stores `snap` into `*slot`: into the state already there if any, else a new one.
+fn store(inst: &mut Inst, call: Call, slot: *mut fmi2FMUstate, snap: Snap) -> fmi2Status {
+    let slot = tri!(non_null(inst, call, slot, "FMUstate*"));
+    if slot.is_null() {
+        *slot = Box::into_raw(Box::new(snap)) as fmi2FMUstate;
+    } else {
+        *tri!(snapshot(inst, call, *slot)) = snap;
+    }
+    fmi2Status::fmi2OK
+}
+
+#[unsafe(no_mangle)]
+pub extern "C" fn fmi2GetTypesPlatform() -> *const fmi2Char {
+    c"default".as_ptr()
+}
+
+#[unsafe(no_mangle)]
+pub extern "C" fn fmi2GetVersion() -> *const fmi2Char {
+    c"2.0".as_ptr()
+}
+
+/// # Safety
+/// FMI 2.0 contract: strings NUL-terminated or NULL, `functions` valid or NULL.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2Instantiate(
+    instance_name: fmi2String,
+    fmu_type: fmi2Type,
+    fmu_guid: fmi2String,
+    resource_location: fmi2String,
+    functions: *const fmi2CallbackFunctions,
+    _visible: fmi2Boolean,
+    logging_on: fmi2Boolean,
+) -> fmi2Component {
+    let result = catch_unwind(|| {
+        if functions.is_null() {
+            return ptr::null_mut();
+        }
+        // SAFETY: non-null, FMI contract.
+        let logger =
+            unsafe { MasterLog::new((*functions).logger, (*functions).component_environment) };
+        let text = |s: fmi2String| {
+            (!s.is_null()).then(|| unsafe { CStr::from_ptr(s) }.to_string_lossy().into_owned())
+        };
+        let fallback = CString::new(Model::MODEL_IDENTIFIER).unwrap();
+        let error = |name: &CString, msg: &str| {
+            logger.emit(name, fmi2Status::fmi2Error, "logStatusError", msg)
+        };
+        let Some(name) = text(instance_name) else {
+            error(&fallback, "fmi2Instantiate: instanceName is NULL");
+            return ptr::null_mut();
+        };
+        let name = CString::new(name).unwrap_or(fallback);
+        if fmu_type != FMI2_CO_SIMULATION {
+            error(
+                &name,
+                &format!(
+                    "fmi2Instantiate: fmuType {fmu_type} requested; this FMU implements Co-Simulation (1) only"
+                ),
+            );
+            return ptr::null_mut();
+        }
+        let guid = model_description::guid::<Model>();
+        match text(fmu_guid) {
+            Some(g) if g == guid => {}
+            other => {
+                error(
+                    &name,
+                    &format!(
+                        "fmi2Instantiate: GUID {other:?} does not match this FMU's {guid}: the modelDescription.xml belongs to another build"
+                    ),
+                );
+                return ptr::null_mut();
+            }
+        }
+        let inst = Inst::new(name, logger, logging_on != FMI2_FALSE, guid);
+        inst.trace(|| {
+            format!(
+                "fmi2Instantiate: resources at {:?} (not needed by this model)",
+                text(resource_location)
+            )
+        });
+        Box::into_raw(Box::new(inst)) as fmi2Component
+    });
+    result.unwrap_or(ptr::null_mut())
+}
+
+/// # Safety
+/// `c` is NULL or an instance of this library that has not been freed.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
+    let p = c as *mut Inst;
+    // SAFETY: see `guarded`.
+    if p.is_null() || unsafe { (*p).tag } != INSTANCE_TAG {
+        return;
+    }
+    let _ = catch_unwind(|| {
+        // SAFETY: ours and live; the tag is cleared so a second free is ignored as long as
+        // the allocator has not reused the memory.
+        unsafe {
+            (*p).tag = 0;
+            drop(Box::from_raw(p));
+        }
+    });
+}
+
+/// # Safety
+/// FMI 2.0 contract.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SetDebugLogging(
+    c: fmi2Component,
+    logging_on: fmi2Boolean,
+    n: usize,
+    categories: *const fmi2String,
+) -> fmi2Status {
+    guarded(c, |inst| {
+        let cats =
+            tri!(unsafe { slice_in(inst, Call::SetDebugLogging, categories, n, "categories[]") });
+        let mut names = Vec::with_capacity(cats.len());
+        for &s in cats {
+            if s.is_null() {
+                return inst.fail(
+                    fmi2Status::fmi2Error,
+                    "fmi2SetDebugLogging: a category is NULL",
+                );
+            }
+            names.push(unsafe { CStr::from_ptr(s) }.to_string_lossy().into_owned());
+        }
+        inst.set_debug_logging(logging_on != FMI2_FALSE, &names)
+    })
+}
+
+/// # Safety
+/// FMI 2.0 contract.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SetupExperiment(
+    c: fmi2Component,
+    tolerance_defined: fmi2Boolean,
+    tolerance: fmi2Real,
+    start_time: fmi2Real,
+    stop_time_defined: fmi2Boolean,
+    stop_time: fmi2Real,
+) -> fmi2Status {
+    guarded(c, |inst| {
+        let tol = (tolerance_defined != FMI2_FALSE).then_some(tolerance);
+        let stop = (stop_time_defined != FMI2_FALSE).then_some(stop_time);
+        inst.setup_experiment(tol, start_time, stop)
+    })
+}
+
+/// # Safety
+/// FMI 2.0 contract.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
+    guarded(c, |inst| inst.enter_initialization_mode())
+}
+
+/// # Safety
+/// FMI 2.0 contract.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
+    guarded(c, |inst| inst.exit_initialization_mode())
+}
+
+/// # Safety
+/// FMI 2.0 contract.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
+    guarded(c, |inst| inst.terminate())
+}
+
+/// # Safety
+/// FMI 2.0 contract.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
+    guarded(c, |inst| inst.reset())
+}
+
+macro_rules! getter {
+    ($fn:ident, $t:ty, $call:expr, $method:ident) => {
+        /// # Safety
+        /// FMI 2.0 contract: `vr` and `value` hold `nvr` elements.
+        #[unsafe(no_mangle)]
+        pub unsafe extern "C" fn $fn(
+            c: fmi2Component,
+            vr: *const fmi2ValueReference,
+            nvr: usize,
+            value: *mut $t,
+        ) -> fmi2Status {
+            guarded(c, |inst| {
+                let vrs = tri!(unsafe { slice_in(inst, $call, vr, nvr, "vr[]") });
+                let out = tri!(unsafe { slice_out(inst, $call, value, nvr, "value[]") });
+                inst.$method(vrs, out)
+            })
+        }
+    };
+}
+
+macro_rules! setter {
+    ($fn:ident, $t:ty, $call:expr, $method:ident) => {
+        /// # Safety
+        /// FMI 2.0 contract: `vr` and `value` hold `nvr` elements.
+        #[unsafe(no_mangle)]
+        pub unsafe extern "C" fn $fn(
+            c: fmi2Component,
+            vr: *const fmi2ValueReference,
+            nvr: usize,
+            value: *const $t,
+        ) -> fmi2Status {
+            guarded(c, |inst| {
+                let vrs = tri!(unsafe { slice_in(inst, $call, vr, nvr, "vr[]") });
+                let vals = tri!(unsafe { slice_in(inst, $call, value, nvr, "value[]") });
+                inst.$method(vrs, vals)
+            })
+        }
+    };
+}
+
+getter!(fmi2GetReal, fmi2Real, Call::GetReal, get_real);
+getter!(fmi2GetInteger, fmi2Integer, Call::GetInteger, get_integer);
+getter!(fmi2GetBoolean, fmi2Boolean, Call::GetBoolean, get_boolean);
+setter!(fmi2SetReal, fmi2Real, Call::SetReal, set_real);
+setter!(fmi2SetInteger, fmi2Integer, Call::SetInteger, set_integer);
+setter!(fmi2SetBoolean, fmi2Boolean, Call::SetBoolean, set_boolean);
+
+/// # Safety
+/// FMI 2.0 contract.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetString(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *mut fmi2String,
+) -> fmi2Status {
+    guarded(c, |inst| {
+        let vrs = tri!(unsafe { slice_in(inst, Call::GetString, vr, nvr, "vr[]") });
+        tri!(unsafe { slice_out(inst, Call::GetString, value, nvr, "value[]") });
+        inst.get_or_set_string(Call::GetString, vrs)
+    })
+}
+
+/// # Safety
+/// FMI 2.0 contract.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SetString(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *const fmi2String,
+) -> fmi2Status {
+    guarded(c, |inst| {
+        let vrs = tri!(unsafe { slice_in(inst, Call::SetString, vr, nvr, "vr[]") });
+        tri!(unsafe { slice_in(inst, Call::SetString, value, nvr, "value[]") });
+        inst.get_or_set_string(Call::SetString, vrs)
+    })
+}
+
+/// # Safety
+/// FMI 2.0 contract: `*state` is NULL or a state of this FMU.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
+    guarded(c, |inst| {
+        tri!(inst.check(Call::GetFMUstate));
+        let snap = inst.snapshot();
+        store(inst, Call::GetFMUstate, state, snap)
+    })
+}
+
+/// # Safety
+/// FMI 2.0 contract.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
+    guarded(c, |inst| {
+        tri!(inst.check(Call::SetFMUstate));
+        let snap = tri!(snapshot(inst, Call::SetFMUstate, state));
+        inst.restore(snap);
+        fmi2Status::fmi2OK
+    })
+}
+
+/// # Safety
+/// FMI 2.0 contract.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2FreeFMUstate(
+    c: fmi2Component,
+    state: *mut fmi2FMUstate,
+) -> fmi2Status {
+    guarded(c, |inst| {
+        tri!(inst.check(Call::FreeFMUstate));
+        let slot = tri!(non_null(inst, Call::FreeFMUstate, state, "FMUstate*"));
+        if slot.is_null() {
+            return fmi2Status::fmi2OK;
+        }
+        let snap = tri!(snapshot(inst, Call::FreeFMUstate, *slot));
+        snap.tag = 0;
+        // SAFETY: checked to be a live snapshot allocated by `store` or deserialisation.
+        drop(unsafe { Box::from_raw(snap as *mut Snap) });
+        *slot = ptr::null_mut();
+        fmi2Status::fmi2OK
+    })
+}
+
+/// # Safety
+/// FMI 2.0 contract.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
+    c: fmi2Component,
+    state: fmi2FMUstate,
+    size: *mut usize,
+) -> fmi2Status {
+    guarded(c, |inst| {
+        tri!(inst.check(Call::SerializedFMUstateSize));
+        let snap = tri!(snapshot(inst, Call::SerializedFMUstateSize, state)).clone();
+        let bytes = tri!(inst.serialize(Call::SerializedFMUstateSize, &snap));
+        *tri!(non_null(inst, Call::SerializedFMUstateSize, size, "size")) = bytes.len();
+        fmi2Status::fmi2OK
+    })
+}
+
+/// # Safety
+/// FMI 2.0 contract: `bytes` holds `size` bytes.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SerializeFMUstate(
+    c: fmi2Component,
+    state: fmi2FMUstate,
+    bytes: *mut fmi2Byte,
+    size: usize,
+) -> fmi2Status {
+    guarded(c, |inst| {
+        tri!(inst.check(Call::SerializeFMUstate));
+        let snap = tri!(snapshot(inst, Call::SerializeFMUstate, state)).clone();
+        let data = tri!(inst.serialize(Call::SerializeFMUstate, &snap));
+        if size < data.len() {
+            let msg = format!(
+                "fmi2SerializeFMUstate: buffer of {size} bytes is smaller than the {} bytes fmi2SerializedFMUstateSize announced",
+                data.len()
+            );
+            return inst.fail(fmi2Status::fmi2Error, &msg);
+        }
+        let out = tri!(unsafe {
+            slice_out(
+                inst,
+                Call::SerializeFMUstate,
+                bytes as *mut u8,
+                data.len(),
+                "serializedState",
+            )
+        });
+        out.copy_from_slice(&data);
+        fmi2Status::fmi2OK
+    })
+}
+
+/// # Safety
+/// FMI 2.0 contract: `bytes` holds `size` bytes; `*state` is NULL or a state of this FMU.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
+    c: fmi2Component,
+    bytes: *const fmi2Byte,
+    size: usize,
+    state: *mut fmi2FMUstate,
+) -> fmi2Status {
+    guarded(c, |inst| {
+        tri!(inst.check(Call::DeSerializeFMUstate));
+        let data = tri!(unsafe {
+            slice_in(
+                inst,
+                Call::DeSerializeFMUstate,
+                bytes as *const u8,
+                size,
+                "serializedState",
+            )
+        });
+        let snap = tri!(inst.deserialize(data));
+        store(inst, Call::DeSerializeFMUstate, state, snap)
+    })
+}
+
+/// # Safety
+/// FMI 2.0 contract.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
+    c: fmi2Component,
+    _unknown: *const fmi2ValueReference,
+    _n_unknown: usize,
+    _known: *const fmi2ValueReference,
+    _n_known: usize,
+    _dv_known: *const fmi2Real,
+    _dv_unknown: *mut fmi2Real,
+) -> fmi2Status {
+    guarded(c, |inst| {
+        inst.unsupported(
+            Call::GetDirectionalDerivative,
+            "providesDirectionalDerivative=\"false\"",
+        )
+    })
+}
+
+/// # Safety
+/// FMI 2.0 contract.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
+    c: fmi2Component,
+    _vr: *const fmi2ValueReference,
+    _nvr: usize,
+    _order: *const fmi2Integer,
+    _value: *const fmi2Real,
+) -> fmi2Status {
+    guarded(c, |inst| {
+        inst.unsupported(
+            Call::SetRealInputDerivatives,
+            "canInterpolateInputs=\"false\": inputs are held over a step",
+        )
+    })
+}
+
+/// # Safety
+/// FMI 2.0 contract.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
+    c: fmi2Component,
+    _vr: *const fmi2ValueReference,
+    _nvr: usize,
+    _order: *const fmi2Integer,
+    _value: *mut fmi2Real,
+) -> fmi2Status {
+    guarded(c, |inst| {
+        inst.unsupported(
+            Call::GetRealOutputDerivatives,
+            "maxOutputDerivativeOrder=\"0\"",
+        )
+    })
+}
+
+/// # Safety
+/// FMI 2.0 contract.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2DoStep(
+    c: fmi2Component,
+    t: fmi2Real,
+    h: fmi2Real,
+    _no_set_prior: fmi2Boolean,
+) -> fmi2Status {
+    guarded(c, |inst| inst.do_step(t, h))
+}
+
+/// # Safety
+/// FMI 2.0 contract.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
+    // fmi2DoStep never returns fmi2Pending, so there is never a step to cancel: the state
+    // check refuses every call.
+    guarded(c, |inst| {
+        inst.check(Call::CancelStep)
+            .err()
+            .unwrap_or(fmi2Status::fmi2OK)
+    })
+}
+
+fn status_into<T>(
+    inst: &mut Inst,
+    call: Call,
+    kind: fmi2StatusKind,
+    value: *mut T,
+    put: impl FnOnce(StatusAnswer) -> Option<T>,
+) -> fmi2Status {
+    let answer = tri!(inst.status_query(call, kind));
+    let slot = tri!(non_null(inst, call, value, "value"));
+    if let Some(v) = answer.and_then(put) {
+        *slot = v;
+    }
+    fmi2Status::fmi2OK
+}
+
+/// # Safety
+/// FMI 2.0 contract.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetStatus(
+    c: fmi2Component,
+    kind: fmi2StatusKind,
+    value: *mut fmi2Status,
+) -> fmi2Status {
+    guarded(c, |inst| {
+        status_into(inst, Call::GetStatus, kind, value, |_| None)
+    })
+}
+
+/// # Safety
+/// FMI 2.0 contract.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetRealStatus(
+    c: fmi2Component,
+    kind: fmi2StatusKind,
+    value: *mut fmi2Real,
+) -> fmi2Status {
+    guarded(c, |inst| {
+        status_into(inst, Call::GetRealStatus, kind, value, |a| match a {
+            StatusAnswer::Real(x) => Some(x),
+            StatusAnswer::Boolean(_) => None,
+        })
+    })
+}
+
+/// # Safety
+/// FMI 2.0 contract.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetIntegerStatus(
+    c: fmi2Component,
+    kind: fmi2StatusKind,
+    value: *mut fmi2Integer,
+) -> fmi2Status {
+    guarded(c, |inst| {
+        status_into(inst, Call::GetIntegerStatus, kind, value, |_| None)
+    })
+}
+
+/// # Safety
+/// FMI 2.0 contract.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetBooleanStatus(
+    c: fmi2Component,
+    kind: fmi2StatusKind,
+    value: *mut fmi2Boolean,
+) -> fmi2Status {
+    guarded(c, |inst| {
+        status_into(inst, Call::GetBooleanStatus, kind, value, |a| match a {
+            StatusAnswer::Boolean(b) => Some(b as fmi2Boolean),
+            StatusAnswer::Real(_) => None,
+        })
+    })
+}
+
+/// # Safety
+/// FMI 2.0 contract.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetStringStatus(
+    c: fmi2Component,
+    kind: fmi2StatusKind,
+    value: *mut fmi2String,
+) -> fmi2Status {
+    guarded(c, |inst| {
+        status_into(inst, Call::GetStringStatus, kind, value, |_| None)
+    })
+}

@@ -1,0 +1,573 @@
+//! One FMU instance as the C side sees it, generic over the model: logging, the state
+//! machine check, value-reference checks, and each FMI operation on safe Rust types. The
+//! exported functions in [`crate::exports`] only turn pointers into these types.
+
+use crate::ffi::*;
+use crate::snapshot::{self, SNAPSHOT_TAG, Snapshot};
+use crate::state::{Call, FmiState};
+use model_description::xml::LOG_CATEGORIES;
+use model_description::{Access, BaseType, Causality, FmuModel, Variability, Variable};
+use std::ffi::CString;
+
+/// Marks a live [`Instance`] so that a foreign or freed pointer is likely to be caught.
+pub const INSTANCE_TAG: u64 = 0x6870_6663_494e_5354;
+
+/// Index of "logCalls" in [`LOG_CATEGORIES`].
+const LOG_CALLS: usize = 4;
+
+/// The master's logger callback with its environment pointer.
+#[derive(Clone, Copy)]
+pub struct MasterLog {
+    callback: fmi2CallbackLogger,
+    env: fmi2ComponentEnvironment,
+}
+
+impl MasterLog {
+    /// # Safety
+    /// `callback`, if any, must stay callable with `env` for the lifetime of the instance
+    /// (the FMI contract for the callbacks passed to fmi2Instantiate).
+    pub unsafe fn new(callback: fmi2CallbackLogger, env: fmi2ComponentEnvironment) -> Self {
+        MasterLog { callback, env }
+    }
+
+    /// Sends one message; it is passed through "%s", so it is never read as a format.
+    pub fn emit(&self, name: &CString, status: fmi2Status, category: &str, msg: &str) {
+        let Some(log) = self.callback else { return };
+        let clean = |s: &str| CString::new(s.replace('\0', " ")).unwrap_or_default();
+        let (category, msg) = (clean(category), clean(msg));
+        // SAFETY: guaranteed by `new`; all strings are NUL-terminated and outlive the call.
+        unsafe {
+            log(
+                self.env,
+                name.as_ptr(),
+                status,
+                category.as_ptr(),
+                c"%s".as_ptr(),
+                msg.as_ptr(),
+            )
+        };
+    }
+}
+
+fn category_of(status: fmi2Status) -> usize {
+    match status {
+        fmi2Status::fmi2Warning => 0,
+        fmi2Status::fmi2Discard => 1,
+        fmi2Status::fmi2Error => 2,
+        fmi2Status::fmi2Fatal => 3,
+        _ => LOG_CALLS,
+    }
+}
+
+pub struct Instance<M: FmuModel> {
+    pub tag: u64,
+    name: CString,
+    logger: MasterLog,
+    /// fmi2 loggingOn: debug messages (logCalls) only go out while this is set.
+    debug: bool,
+    enabled: [bool; LOG_CATEGORIES.len()],
+    pub state: FmiState,
+    start_time: f64,
+    guid: String,
+    pub model: M,
+}
+
+type Outcome = Result<(), fmi2Status>;
+
+fn status_of(r: Outcome) -> fmi2Status {
+    r.err().unwrap_or(fmi2Status::fmi2OK)
+}
+
+impl<M: FmuModel> Instance<M> {
+    pub fn new(name: CString, logger: MasterLog, debug: bool, guid: String) -> Self {
+        Instance {
+            tag: INSTANCE_TAG,
+            name,
+            logger,
+            debug,
+            enabled: [true; LOG_CATEGORIES.len()],
+            state: FmiState::Instantiated,
+            start_time: 0.0,
+            guid,
+            model: M::with_start_values(),
+        }
+    }
+
+    /// Logs `msg` under the category of `status`, if that category is enabled.
+    pub fn log(&self, status: fmi2Status, msg: &str) {
+        let cat = category_of(status);
+        if self.enabled[cat] && (cat != LOG_CALLS || self.debug) {
+            self.logger
+                .emit(&self.name, status, LOG_CATEGORIES[cat].0, msg);
+        }
+    }
+
+    /// Debug trace of a call; the message is only built when it will be sent.
+    pub fn trace(&self, msg: impl FnOnce() -> String) {
+        if self.debug && self.enabled[LOG_CALLS] {
+            self.log(fmi2Status::fmi2OK, &msg());
+        }
+    }
+
+    /// Logs and returns `status`; an error moves the instance to the Error state (FMI 2.0:
+    /// after fmi2Error only reading, fmi2SetFMUstate, fmi2Reset and freeing remain).
+    pub fn fail(&mut self, status: fmi2Status, msg: &str) -> fmi2Status {
+        self.log(status, msg);
+        match status {
+            fmi2Status::fmi2Error if self.state != FmiState::Fatal => self.state = FmiState::Error,
+            fmi2Status::fmi2Fatal => self.state = FmiState::Fatal,
+            _ => {}
+        }
+        status
+    }
+
+    /// The one place where the call sequence is checked.
+    pub fn check(&mut self, call: Call) -> Outcome {
+        if call.is_allowed_in(self.state) {
+            Ok(())
+        } else {
+            let msg = format!(
+                "illegal call sequence: {} in state {}",
+                call.name(),
+                self.state.name()
+            );
+            Err(self.fail(fmi2Status::fmi2Error, &msg))
+        }
+    }
+
+    pub fn set_debug_logging(&mut self, on: bool, categories: &[String]) -> fmi2Status {
+        status_of((|| {
+            self.check(Call::SetDebugLogging)?;
+            self.debug = on;
+            if categories.is_empty() {
+                self.enabled = [true; LOG_CATEGORIES.len()];
+                return Ok(());
+            }
+            let mut unknown = Vec::new();
+            for c in categories {
+                match LOG_CATEGORIES.iter().position(|(name, _)| name == c) {
+                    Some(k) => self.enabled[k] = on,
+                    None => unknown.push(c.as_str()),
+                }
+            }
+            if unknown.is_empty() {
+                Ok(())
+            } else {
+                let known: Vec<_> = LOG_CATEGORIES.iter().map(|c| c.0).collect();
+                let msg = format!(
+                    "fmi2SetDebugLogging: unknown log categories {unknown:?} ignored; this FMU has {known:?}"
+                );
+                Err(self.fail(fmi2Status::fmi2Warning, &msg))
+            }
+        })())
+    }
+
+    pub fn setup_experiment(
+        &mut self,
+        tolerance: Option<f64>,
+        start: f64,
+        stop: Option<f64>,
+    ) -> fmi2Status {
+        status_of((|| {
+            self.check(Call::SetupExperiment)?;
+            self.trace(|| format!("fmi2SetupExperiment(tolerance = {tolerance:?}, startTime = {start}, stopTime = {stop:?})"));
+            if !start.is_finite() {
+                return Err(self.fail(
+                    fmi2Status::fmi2Error,
+                    &format!("fmi2SetupExperiment: startTime = {start} is not finite"),
+                ));
+            }
+            if let Some(stop) = stop
+                && (stop < start || stop.is_nan())
+            {
+                let msg = format!(
+                    "fmi2SetupExperiment: stopTime = {stop} lies before startTime = {start}"
+                );
+                return Err(self.fail(fmi2Status::fmi2Error, &msg));
+            }
+            self.start_time = start;
+            Ok(())
+        })())
+    }
+
+    pub fn enter_initialization_mode(&mut self) -> fmi2Status {
+        status_of((|| {
+            self.check(Call::EnterInitializationMode)?;
+            self.state = FmiState::InitializationMode;
+            Ok(())
+        })())
+    }
+
+    pub fn exit_initialization_mode(&mut self) -> fmi2Status {
+        status_of((|| {
+            self.check(Call::ExitInitializationMode)?;
+            if let Err(e) = self.model.initialize(self.start_time) {
+                return Err(self.fail(
+                    fmi2Status::fmi2Error,
+                    &format!("fmi2ExitInitializationMode: {e}"),
+                ));
+            }
+            self.state = FmiState::StepComplete;
+            Ok(())
+        })())
+    }
+
+    pub fn terminate(&mut self) -> fmi2Status {
+        status_of((|| {
+            self.check(Call::Terminate)?;
+            self.state = FmiState::Terminated;
+            Ok(())
+        })())
+    }
+
+    pub fn reset(&mut self) -> fmi2Status {
+        status_of((|| {
+            self.check(Call::Reset)?;
+            self.model = M::with_start_values();
+            self.start_time = 0.0;
+            self.state = FmiState::Instantiated;
+            Ok(())
+        })())
+    }
+
+    /// The variable behind `vr`, checked to be of type `want`.
+    fn lookup(
+        &mut self,
+        call: Call,
+        vr: fmi2ValueReference,
+        want: BaseType,
+    ) -> Result<&'static Variable<M>, fmi2Status> {
+        let vars = M::variables();
+        match vars.get(vr as usize) {
+            None => {
+                let msg = format!(
+                    "{}: unknown value reference {vr} (this FMU has 0 to {})",
+                    call.name(),
+                    vars.len() - 1
+                );
+                Err(self.fail(fmi2Status::fmi2Error, &msg))
+            }
+            Some(v) if v.base_type() != want => {
+                let msg = format!(
+                    "{}: value reference {vr} is {} '{}', not a {want:?} variable",
+                    call.name(),
+                    type_name(v.base_type()),
+                    v.name
+                );
+                Err(self.fail(fmi2Status::fmi2Error, &msg))
+            }
+            Some(v) => Ok(v),
+        }
+    }
+
+    /// Recomputes outputs if any of `vrs` is one.
+    fn refresh_if_needed(&mut self, call: Call, vrs: &[fmi2ValueReference]) -> Outcome {
+        let vars = M::variables();
+        let wants_output = vrs.iter().any(|&vr| {
+            vars.get(vr as usize)
+                .is_some_and(|v| v.causality == Causality::Output)
+        });
+        if wants_output && let Err(e) = self.model.refresh_outputs() {
+            return Err(self.fail(
+                fmi2Status::fmi2Error,
+                &format!("{}: outputs cannot be computed: {e}", call.name()),
+            ));
+        }
+        Ok(())
+    }
+
+    fn get<T: Copy>(
+        &mut self,
+        call: Call,
+        want: BaseType,
+        vrs: &[fmi2ValueReference],
+        out: &mut [T],
+        read: impl Fn(&Access<M>, &M) -> T,
+    ) -> fmi2Status {
+        status_of((|| {
+            self.check(call)?;
+            self.refresh_if_needed(call, vrs)?;
+            for (slot, &vr) in out.iter_mut().zip(vrs) {
+                let v = self.lookup(call, vr, want)?;
+                *slot = read(&v.access, &self.model);
+            }
+            Ok(())
+        })())
+    }
+
+    pub fn get_real(&mut self, vrs: &[fmi2ValueReference], out: &mut [f64]) -> fmi2Status {
+        let status = self.get(Call::GetReal, BaseType::Real, vrs, out, |a, m| match a {
+            Access::Real { get, .. } => get(m),
+            _ => unreachable!("type checked by lookup"),
+        });
+        if status == fmi2Status::fmi2OK
+            && let Some(k) = out.iter().position(|x| !x.is_finite())
+        {
+            let msg = format!(
+                "fmi2GetReal: {} is not finite",
+                M::variables()[vrs[k] as usize].name
+            );
+            return self.fail(fmi2Status::fmi2Error, &msg);
+        }
+        status
+    }
+
+    pub fn get_integer(
+        &mut self,
+        vrs: &[fmi2ValueReference],
+        out: &mut [fmi2Integer],
+    ) -> fmi2Status {
+        self.get(
+            Call::GetInteger,
+            BaseType::Integer,
+            vrs,
+            out,
+            |a, m| match a {
+                Access::Integer { get, .. } => get(m),
+                _ => unreachable!("type checked by lookup"),
+            },
+        )
+    }
+
+    pub fn get_boolean(
+        &mut self,
+        vrs: &[fmi2ValueReference],
+        out: &mut [fmi2Boolean],
+    ) -> fmi2Status {
+        self.get(
+            Call::GetBoolean,
+            BaseType::Boolean,
+            vrs,
+            out,
+            |a, m| match a {
+                Access::Boolean { get, .. } => get(m) as fmi2Boolean,
+                _ => unreachable!("type checked by lookup"),
+            },
+        )
+    }
+
+    /// This model has no String variables: any reference is unknown.
+    pub fn get_or_set_string(&mut self, call: Call, vrs: &[fmi2ValueReference]) -> fmi2Status {
+        status_of((|| {
+            self.check(call)?;
+            if let Some(&vr) = vrs.first() {
+                let msg = format!(
+                    "{}: value reference {vr} is not a String variable (this FMU has none)",
+                    call.name()
+                );
+                return Err(self.fail(fmi2Status::fmi2Error, &msg));
+            }
+            Ok(())
+        })())
+    }
+
+    /// Checks that `v` may be set now: no outputs, fixed parameters only before
+    /// initialisation ends.
+    fn may_set(&mut self, call: Call, v: &Variable<M>) -> Outcome {
+        if !v.is_settable() {
+            let msg = format!(
+                "{}: '{}' is an output and cannot be set",
+                call.name(),
+                v.name
+            );
+            return Err(self.fail(fmi2Status::fmi2Error, &msg));
+        }
+        let configuring = matches!(
+            self.state,
+            FmiState::Instantiated | FmiState::InitializationMode
+        );
+        if v.variability == Variability::Fixed && !configuring {
+            let msg = format!(
+                "{}: '{}' is a fixed parameter; set it before fmi2ExitInitializationMode (or call fmi2Reset), not in state {}",
+                call.name(),
+                v.name,
+                self.state.name()
+            );
+            return Err(self.fail(fmi2Status::fmi2Error, &msg));
+        }
+        Ok(())
+    }
+
+    fn set<T: Copy + std::fmt::Debug>(
+        &mut self,
+        call: Call,
+        want: BaseType,
+        vrs: &[fmi2ValueReference],
+        values: &[T],
+        write: impl Fn(&Access<M>, &mut M, T) -> Result<(), M::Error>,
+    ) -> fmi2Status {
+        let mut worst = fmi2Status::fmi2OK;
+        let r = (|| {
+            self.check(call)?;
+            for (&vr, &x) in vrs.iter().zip(values) {
+                let v = self.lookup(call, vr, want)?;
+                self.may_set(call, v)?;
+                self.trace(|| format!("{}: {} = {x:?}", call.name(), v.name));
+                if let Err(e) = write(&v.access, &mut self.model, x) {
+                    let msg = format!(
+                        "{}: {} = {x:?} rejected, keeping the previous value: {e}",
+                        call.name(),
+                        v.name
+                    );
+                    worst = worst.max(self.fail(fmi2Status::fmi2Discard, &msg));
+                }
+            }
+            Ok(())
+        })();
+        status_of(r).max(worst)
+    }
+
+    pub fn set_real(&mut self, vrs: &[fmi2ValueReference], values: &[f64]) -> fmi2Status {
+        self.set(
+            Call::SetReal,
+            BaseType::Real,
+            vrs,
+            values,
+            |a, m, x| match a {
+                Access::Real { set: Some(set), .. } => set(m, x),
+                _ => unreachable!("settable reals have setters"),
+            },
+        )
+    }
+
+    pub fn set_integer(
+        &mut self,
+        vrs: &[fmi2ValueReference],
+        values: &[fmi2Integer],
+    ) -> fmi2Status {
+        self.set(
+            Call::SetInteger,
+            BaseType::Integer,
+            vrs,
+            values,
+            |a, m, x| match a {
+                Access::Integer { set: Some(set), .. } => set(m, x),
+                _ => unreachable!("settable integers have setters"),
+            },
+        )
+    }
+
+    pub fn set_boolean(
+        &mut self,
+        vrs: &[fmi2ValueReference],
+        values: &[fmi2Boolean],
+    ) -> fmi2Status {
+        self.set(
+            Call::SetBoolean,
+            BaseType::Boolean,
+            vrs,
+            values,
+            |a, m, x| match a {
+                Access::Boolean { set: Some(set), .. } => set(m, x != FMI2_FALSE),
+                _ => unreachable!("settable booleans have setters"),
+            },
+        )
+    }
+
+    pub fn do_step(&mut self, t: f64, h: f64) -> fmi2Status {
+        status_of((|| {
+            self.check(Call::DoStep)?;
+            self.trace(|| {
+                format!("fmi2DoStep(currentCommunicationPoint = {t}, communicationStepSize = {h})")
+            });
+            if !(h > 0.0 && h.is_finite()) {
+                let msg =
+                    format!("fmi2DoStep: communicationStepSize = {h} must be a finite number > 0");
+                return Err(self.fail(fmi2Status::fmi2Error, &msg));
+            }
+            let now = self.model.time();
+            // Masters accumulate time in doubles; accept rounding, not a jump.
+            if !t.is_finite() || (t - now).abs() > 1e-9 * t.abs().max(1.0) {
+                let msg = format!(
+                    "fmi2DoStep: currentCommunicationPoint = {t} s is not the FMU's time {now} s"
+                );
+                return Err(self.fail(fmi2Status::fmi2Error, &msg));
+            }
+            if let Err(e) = self.model.advance_to(t + h) {
+                return Err(self.fail(
+                    fmi2Status::fmi2Error,
+                    &format!("fmi2DoStep from t = {t} s: {e}"),
+                ));
+            }
+            Ok(())
+        })())
+    }
+
+    pub fn snapshot(&self) -> Snapshot<M> {
+        Snapshot {
+            tag: SNAPSHOT_TAG,
+            state: self.state,
+            start_time: self.start_time,
+            model: self.model.clone(),
+        }
+    }
+
+    pub fn restore(&mut self, snap: &Snapshot<M>) {
+        self.state = snap.state;
+        self.start_time = snap.start_time;
+        self.model = snap.model.clone();
+    }
+
+    pub fn serialize(&mut self, call: Call, snap: &Snapshot<M>) -> Result<Vec<u8>, fmi2Status> {
+        snapshot::to_bytes(snap, &self.guid)
+            .map_err(|e| self.fail(fmi2Status::fmi2Error, &format!("{}: {e}", call.name())))
+    }
+
+    pub fn deserialize(&mut self, bytes: &[u8]) -> Result<Snapshot<M>, fmi2Status> {
+        snapshot::from_bytes(bytes, &self.guid).map_err(|e| {
+            self.fail(
+                fmi2Status::fmi2Error,
+                &format!("fmi2DeSerializeFMUstate: {e}"),
+            )
+        })
+    }
+
+    /// Answers the optional functions this FMU does not provide.
+    pub fn unsupported(&mut self, call: Call, why: &str) -> fmi2Status {
+        status_of((|| {
+            self.check(call)?;
+            Err(self.fail(
+                fmi2Status::fmi2Error,
+                &format!("{} is not supported by this FMU ({why})", call.name()),
+            ))
+        })())
+    }
+
+    /// fmi2Get*Status: only the last successful time and "terminated" have answers, since
+    /// fmi2DoStep never runs asynchronously.
+    pub fn status_query(
+        &mut self,
+        call: Call,
+        kind: fmi2StatusKind,
+    ) -> Result<Option<StatusAnswer>, fmi2Status> {
+        self.check(call)?;
+        let answer = match (call, kind) {
+            (Call::GetRealStatus, FMI2_LAST_SUCCESSFUL_TIME) => {
+                Some(StatusAnswer::Real(self.model.time()))
+            }
+            (Call::GetBooleanStatus, FMI2_TERMINATED) => Some(StatusAnswer::Boolean(false)),
+            _ => None,
+        };
+        if answer.is_none() {
+            let msg = format!(
+                "{}: status kind {kind} has no value here (fmi2DoStep never returns fmi2Pending)",
+                call.name()
+            );
+            return Err(self.fail(fmi2Status::fmi2Discard, &msg));
+        }
+        Ok(answer)
+    }
+}
+
+pub enum StatusAnswer {
+    Real(f64),
+    Boolean(bool),
+}
+
+fn type_name(t: BaseType) -> &'static str {
+    match t {
+        BaseType::Real => "Real",
+        BaseType::Integer => "Integer",
+        BaseType::Boolean => "Boolean",
+    }
+}
