@@ -1,0 +1,334 @@
+//! Loads hpfc.so out of target/fmu/hpfc.fmu and drives it through its C ABI the way a
+//! master does: value references and the GUID come from the FMU's modelDescription.xml.
+
+#![allow(dead_code, non_camel_case_types)]
+
+use libloading::Library;
+use std::collections::HashMap;
+use std::ffi::{CStr, CString, c_char, c_int, c_uint, c_void};
+use std::io::Read;
+use std::sync::{Mutex, OnceLock};
+
+pub type Status = c_int;
+pub const OK: Status = 0;
+pub const WARNING: Status = 1;
+pub const DISCARD: Status = 2;
+pub const ERROR: Status = 3;
+pub const FATAL: Status = 4;
+
+pub type Comp = *mut c_void;
+pub type Vr = c_uint;
+
+/// Messages the FMU sent to our logger: (status, category, message).
+pub type Log = Mutex<Vec<(Status, String, String)>>;
+
+type VariadicLogger =
+    unsafe extern "C" fn(*mut c_void, *const c_char, Status, *const c_char, *const c_char, ...);
+type FixedLogger = unsafe extern "C" fn(
+    *mut c_void,
+    *const c_char,
+    Status,
+    *const c_char,
+    *const c_char,
+    *const c_char,
+);
+
+#[repr(C)]
+pub struct Callbacks {
+    logger: Option<VariadicLogger>,
+    allocate: Option<unsafe extern "C" fn(usize, usize) -> *mut c_void>,
+    free: Option<unsafe extern "C" fn(*mut c_void)>,
+    step_finished: *const c_void,
+    env: *mut c_void,
+}
+
+/// Stable Rust cannot define a C-variadic function. The FMU always logs with the format
+/// "%s" and one string argument, which on x86-64 System V arrives in the same register
+/// as a sixth pointer parameter, so a fixed-arity function reads it correctly.
+unsafe extern "C" fn record(
+    env: *mut c_void,
+    _name: *const c_char,
+    status: Status,
+    cat: *const c_char,
+    fmt: *const c_char,
+    arg: *const c_char,
+) {
+    let log = unsafe { &*(env as *const Log) };
+    let text = |p: *const c_char| {
+        if p.is_null() {
+            String::new()
+        } else {
+            unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
+        }
+    };
+    let fmt = text(fmt);
+    let msg = if fmt == "%s" { text(arg) } else { fmt };
+    log.lock().unwrap().push((status, text(cat), msg));
+}
+
+macro_rules! api {
+    ($($field:ident : $name:literal => $ty:ty,)*) => {
+        pub struct Api {
+            _lib: Library,
+            $(pub $field: $ty,)*
+            pub guid: String,
+            pub vrs: HashMap<String, Vr>,
+            pub xml: String,
+        }
+
+        impl Api {
+            fn load(so: &std::path::Path, xml: String) -> Api {
+                let lib = unsafe { Library::new(so) }.expect("load hpfc.so");
+                $(let $field: $ty = *unsafe { lib.get::<$ty>($name) }.unwrap_or_else(|e| panic!("{}: {e}", stringify!($field)));)*
+                let guid = attr(&xml, "guid").expect("guid in modelDescription.xml");
+                let vrs = value_references(&xml);
+                Api { _lib: lib, $($field,)* guid, vrs, xml }
+            }
+        }
+    };
+}
+
+api! {
+    get_types_platform: b"fmi2GetTypesPlatform" => unsafe extern "C" fn() -> *const c_char,
+    get_version: b"fmi2GetVersion" => unsafe extern "C" fn() -> *const c_char,
+    set_debug_logging: b"fmi2SetDebugLogging" => unsafe extern "C" fn(Comp, c_int, usize, *const *const c_char) -> Status,
+    instantiate: b"fmi2Instantiate" => unsafe extern "C" fn(*const c_char, c_int, *const c_char, *const c_char, *const Callbacks, c_int, c_int) -> Comp,
+    free_instance: b"fmi2FreeInstance" => unsafe extern "C" fn(Comp),
+    setup_experiment: b"fmi2SetupExperiment" => unsafe extern "C" fn(Comp, c_int, f64, f64, c_int, f64) -> Status,
+    enter_initialization_mode: b"fmi2EnterInitializationMode" => unsafe extern "C" fn(Comp) -> Status,
+    exit_initialization_mode: b"fmi2ExitInitializationMode" => unsafe extern "C" fn(Comp) -> Status,
+    terminate: b"fmi2Terminate" => unsafe extern "C" fn(Comp) -> Status,
+    reset: b"fmi2Reset" => unsafe extern "C" fn(Comp) -> Status,
+    get_real: b"fmi2GetReal" => unsafe extern "C" fn(Comp, *const Vr, usize, *mut f64) -> Status,
+    get_integer: b"fmi2GetInteger" => unsafe extern "C" fn(Comp, *const Vr, usize, *mut c_int) -> Status,
+    get_boolean: b"fmi2GetBoolean" => unsafe extern "C" fn(Comp, *const Vr, usize, *mut c_int) -> Status,
+    get_string: b"fmi2GetString" => unsafe extern "C" fn(Comp, *const Vr, usize, *mut *const c_char) -> Status,
+    set_real: b"fmi2SetReal" => unsafe extern "C" fn(Comp, *const Vr, usize, *const f64) -> Status,
+    set_integer: b"fmi2SetInteger" => unsafe extern "C" fn(Comp, *const Vr, usize, *const c_int) -> Status,
+    set_boolean: b"fmi2SetBoolean" => unsafe extern "C" fn(Comp, *const Vr, usize, *const c_int) -> Status,
+    set_string: b"fmi2SetString" => unsafe extern "C" fn(Comp, *const Vr, usize, *const *const c_char) -> Status,
+    get_fmu_state: b"fmi2GetFMUstate" => unsafe extern "C" fn(Comp, *mut *mut c_void) -> Status,
+    set_fmu_state: b"fmi2SetFMUstate" => unsafe extern "C" fn(Comp, *mut c_void) -> Status,
+    free_fmu_state: b"fmi2FreeFMUstate" => unsafe extern "C" fn(Comp, *mut *mut c_void) -> Status,
+    serialized_fmu_state_size: b"fmi2SerializedFMUstateSize" => unsafe extern "C" fn(Comp, *mut c_void, *mut usize) -> Status,
+    serialize_fmu_state: b"fmi2SerializeFMUstate" => unsafe extern "C" fn(Comp, *mut c_void, *mut c_char, usize) -> Status,
+    deserialize_fmu_state: b"fmi2DeSerializeFMUstate" => unsafe extern "C" fn(Comp, *const c_char, usize, *mut *mut c_void) -> Status,
+    get_directional_derivative: b"fmi2GetDirectionalDerivative" => unsafe extern "C" fn(Comp, *const Vr, usize, *const Vr, usize, *const f64, *mut f64) -> Status,
+    set_real_input_derivatives: b"fmi2SetRealInputDerivatives" => unsafe extern "C" fn(Comp, *const Vr, usize, *const c_int, *const f64) -> Status,
+    get_real_output_derivatives: b"fmi2GetRealOutputDerivatives" => unsafe extern "C" fn(Comp, *const Vr, usize, *const c_int, *mut f64) -> Status,
+    do_step: b"fmi2DoStep" => unsafe extern "C" fn(Comp, f64, f64, c_int) -> Status,
+    cancel_step: b"fmi2CancelStep" => unsafe extern "C" fn(Comp) -> Status,
+    get_status: b"fmi2GetStatus" => unsafe extern "C" fn(Comp, c_int, *mut Status) -> Status,
+    get_real_status: b"fmi2GetRealStatus" => unsafe extern "C" fn(Comp, c_int, *mut f64) -> Status,
+    get_integer_status: b"fmi2GetIntegerStatus" => unsafe extern "C" fn(Comp, c_int, *mut c_int) -> Status,
+    get_boolean_status: b"fmi2GetBooleanStatus" => unsafe extern "C" fn(Comp, c_int, *mut c_int) -> Status,
+    get_string_status: b"fmi2GetStringStatus" => unsafe extern "C" fn(Comp, c_int, *mut *const c_char) -> Status,
+}
+
+fn attr(xml: &str, name: &str) -> Option<String> {
+    let key = format!(" {name}=\"");
+    let start = xml.find(&key)? + key.len();
+    Some(xml[start..start + xml[start..].find('"')?].to_string())
+}
+
+fn value_references(xml: &str) -> HashMap<String, Vr> {
+    xml.split("<ScalarVariable ")
+        .skip(1)
+        .map(|sv| {
+            (
+                attr(&format!(" {sv}"), "name").unwrap(),
+                attr(&format!(" {sv}"), "valueReference")
+                    .unwrap()
+                    .parse()
+                    .unwrap(),
+            )
+        })
+        .collect()
+}
+
+/// The FMU's API, loaded once per test binary from the packaged .fmu.
+pub fn api() -> &'static Api {
+    static API: OnceLock<Api> = OnceLock::new();
+    API.get_or_init(|| {
+        let fmu = hpfc_fmu::FMU_PATH;
+        let mut zip =
+            zip::ZipArchive::new(std::fs::File::open(fmu).expect("target/fmu/hpfc.fmu exists"))
+                .unwrap();
+        let mut read = |name: &str| {
+            let mut bytes = Vec::new();
+            zip.by_name(name)
+                .unwrap_or_else(|e| panic!("{name} in {fmu}: {e}"))
+                .read_to_end(&mut bytes)
+                .unwrap();
+            bytes
+        };
+        let xml = String::from_utf8(read("modelDescription.xml")).unwrap();
+        let so = read("binaries/linux64/hpfc.so");
+        let dir = std::env::temp_dir().join(format!("hpfc-abi-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("hpfc.so");
+        std::fs::write(&path, so).unwrap();
+        Api::load(&path, xml)
+    })
+}
+
+pub fn vr(name: &str) -> Vr {
+    *api()
+        .vrs
+        .get(name)
+        .unwrap_or_else(|| panic!("no variable {name}"))
+}
+
+/// One instance with its own log. Freed on drop.
+pub struct Slave {
+    pub c: Comp,
+    pub log: Box<Log>,
+    _callbacks: Box<Callbacks>,
+}
+
+// The FMU promises independent instances; the tests move them between threads.
+unsafe impl Send for Slave {}
+
+impl Slave {
+    pub fn instantiate_with(
+        guid: &str,
+        fmu_type: c_int,
+        logging_on: bool,
+    ) -> (Comp, Box<Log>, Box<Callbacks>) {
+        let api = api();
+        let log: Box<Log> = Box::new(Mutex::new(Vec::new()));
+        let fixed: FixedLogger = record;
+        let callbacks = Box::new(Callbacks {
+            logger: Some(unsafe { std::mem::transmute::<FixedLogger, VariadicLogger>(fixed) }),
+            allocate: None,
+            free: None,
+            step_finished: std::ptr::null(),
+            env: &*log as *const Log as *mut c_void,
+        });
+        let name = CString::new("test").unwrap();
+        let guid = CString::new(guid).unwrap();
+        let res = c"file:///tmp/hpfc/resources";
+        let c = unsafe {
+            (api.instantiate)(
+                name.as_ptr(),
+                fmu_type,
+                guid.as_ptr(),
+                res.as_ptr(),
+                &*callbacks,
+                0,
+                logging_on as c_int,
+            )
+        };
+        (c, log, callbacks)
+    }
+
+    pub fn new() -> Slave {
+        let (c, log, cb) = Slave::instantiate_with(&api().guid, 1, false);
+        assert!(
+            !c.is_null(),
+            "instantiate failed: {:?}",
+            log.lock().unwrap()
+        );
+        Slave {
+            c,
+            log,
+            _callbacks: cb,
+        }
+    }
+
+    pub fn messages(&self) -> Vec<(Status, String, String)> {
+        self.log.lock().unwrap().clone()
+    }
+
+    pub fn last_message(&self) -> String {
+        self.messages()
+            .last()
+            .map(|m| m.2.clone())
+            .unwrap_or_default()
+    }
+
+    pub fn set_reals(&self, pairs: &[(&str, f64)]) -> Status {
+        let vrs: Vec<Vr> = pairs.iter().map(|p| vr(p.0)).collect();
+        let vals: Vec<f64> = pairs.iter().map(|p| p.1).collect();
+        unsafe { (api().set_real)(self.c, vrs.as_ptr(), vrs.len(), vals.as_ptr()) }
+    }
+
+    pub fn set_integer(&self, name: &str, v: c_int) -> Status {
+        unsafe { (api().set_integer)(self.c, &vr(name), 1, &v) }
+    }
+
+    pub fn set_boolean(&self, name: &str, v: bool) -> Status {
+        let v = v as c_int;
+        unsafe { (api().set_boolean)(self.c, &vr(name), 1, &v) }
+    }
+
+    pub fn reals(&self, names: &[&str]) -> Vec<f64> {
+        let vrs: Vec<Vr> = names.iter().map(|n| vr(n)).collect();
+        let mut out = vec![f64::NAN; vrs.len()];
+        let s = unsafe { (api().get_real)(self.c, vrs.as_ptr(), vrs.len(), out.as_mut_ptr()) };
+        assert_eq!(s, OK, "fmi2GetReal {names:?}: {}", self.last_message());
+        out
+    }
+
+    pub fn real(&self, name: &str) -> f64 {
+        self.reals(&[name])[0]
+    }
+
+    pub fn setup(&self, t0: f64) -> Status {
+        unsafe { (api().setup_experiment)(self.c, 0, 0.0, t0, 0, 0.0) }
+    }
+
+    pub fn enter(&self) -> Status {
+        unsafe { (api().enter_initialization_mode)(self.c) }
+    }
+
+    pub fn exit(&self) -> Status {
+        unsafe { (api().exit_initialization_mode)(self.c) }
+    }
+
+    /// setup + enter + exit, asserting OK.
+    pub fn initialize(&self) {
+        assert_eq!(self.setup(0.0), OK);
+        assert_eq!(self.enter(), OK);
+        assert_eq!(self.exit(), OK, "{}", self.last_message());
+    }
+
+    pub fn step(&self, t: f64, h: f64) -> Status {
+        unsafe { (api().do_step)(self.c, t, h, 1) }
+    }
+}
+
+impl Drop for Slave {
+    fn drop(&mut self) {
+        unsafe { (api().free_instance)(self.c) };
+    }
+}
+
+/// Scenario 1's inputs at time t (MODEL.md section 8), written here independently of the
+/// FMU's own schedule: P*, Q*, Vr_angle.
+pub fn scenario1_inputs(t: f64) -> [(&'static str, f64); 3] {
+    let (p, q) = if t < 0.1 - 1e-12 {
+        (0.8, -0.5)
+    } else if t < 0.3 - 1e-12 {
+        (1.2, -0.8)
+    } else {
+        (1.0, 0.0)
+    };
+    let angle = if t < 0.5 - 1e-12 { 5.0f64 } else { -5.0f64 }.to_radians();
+    [("P_ref", p), ("Q_ref", q), ("Vr_angle", angle)]
+}
+
+/// Steps `s` from `from` to `to` with step `h`, applying scenario 1's inputs, and returns
+/// (t, P_r, Q_r) after each step.
+pub fn run_scenario1(s: &Slave, from: f64, to: f64, h: f64) -> Vec<(f64, f64, f64)> {
+    let n = ((to - from) / h).round() as usize;
+    let mut trace = Vec::with_capacity(n);
+    for k in 0..n {
+        let t = from + k as f64 * h;
+        assert_eq!(s.set_reals(&scenario1_inputs(t)), OK);
+        assert_eq!(s.step(t, h), OK, "step at {t}: {}", s.last_message());
+        let pq = s.reals(&["P_r", "Q_r"]);
+        trace.push((t + h, pq[0], pq[1]));
+    }
+    trace
+}
