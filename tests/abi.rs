@@ -395,7 +395,7 @@ fn do_step_checks_its_time_arguments() {
 }
 
 #[test]
-fn a_mismatching_guid_or_model_exchange_is_refused_at_instantiation() {
+fn a_mismatching_guid_or_an_unknown_fmu_type_is_refused_at_instantiation() {
     let (c, log, _cb) = Slave::instantiate_with("{00000000-0000-0000-0000-000000000000}", 1, false);
     assert!(c.is_null());
     let msgs = log.lock().unwrap().clone();
@@ -404,14 +404,9 @@ fn a_mismatching_guid_or_model_exchange_is_refused_at_instantiation() {
         "{msgs:?}"
     );
 
-    let (c, log, _cb) = Slave::instantiate_with(&api().guid, 0, false);
+    let (c, log, _cb) = Slave::instantiate_with(&api().guid, 5, false);
     assert!(c.is_null());
-    assert!(
-        log.lock()
-            .unwrap()
-            .iter()
-            .any(|m| m.2.contains("Co-Simulation"))
-    );
+    assert!(log.lock().unwrap().iter().any(|m| m.2.contains("fmuType 5")));
 }
 
 #[test]

@@ -1,4 +1,5 @@
-//! The 34 exported fmi2* functions of FMI 2.0 co-simulation. Each one converts its C
+//! The exported fmi2* functions: the 34 of FMI 2.0 co-simulation and the 10 that Model
+//! Exchange adds. Each one converts its C
 //! arguments (checking every pointer and length), catches panics so that none crosses into
 //! the master, and delegates to [`Instance`].
 
@@ -6,6 +7,7 @@
 
 use crate::ffi::*;
 use crate::instance::{INSTANCE_TAG, Instance, MasterLog, StatusAnswer};
+use crate::model_exchange::fmi2EventInfo;
 use crate::snapshot::{SNAPSHOT_TAG, Snapshot};
 use crate::state::Call;
 use model_description::FmuModel;
@@ -206,11 +208,11 @@ pub unsafe extern "C" fn fmi2Instantiate(
             return ptr::null_mut();
         };
         let name = CString::new(name).unwrap_or(fallback);
-        if fmu_type != FMI2_CO_SIMULATION {
+        if fmu_type != FMI2_CO_SIMULATION && fmu_type != FMI2_MODEL_EXCHANGE {
             error(
                 &name,
                 &format!(
-                    "fmi2Instantiate: fmuType {fmu_type} requested; this FMU implements Co-Simulation (1) only"
+                    "fmi2Instantiate: fmuType {fmu_type} is neither Model Exchange (0) nor Co-Simulation (1)"
                 ),
             );
             return ptr::null_mut();
@@ -228,7 +230,13 @@ pub unsafe extern "C" fn fmi2Instantiate(
                 return ptr::null_mut();
             }
         }
-        let inst = Inst::new(name, logger, logging_on != FMI2_FALSE, guid);
+        let inst = Inst::new(
+            name,
+            logger,
+            logging_on != FMI2_FALSE,
+            guid,
+            fmu_type == FMI2_MODEL_EXCHANGE,
+        );
         inst.trace(|| {
             format!(
                 "fmi2Instantiate: resources at {:?} (not needed by this model)",
@@ -695,5 +703,147 @@ pub unsafe extern "C" fn fmi2GetStringStatus(
 ) -> fmi2Status {
     guarded(c, |inst| {
         status_into(inst, Call::GetStringStatus, kind, value, |_| None)
+    })
+}
+
+// Model Exchange.
+
+/// # Safety
+/// FMI 2.0 contract.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2EnterEventMode(c: fmi2Component) -> fmi2Status {
+    guarded(c, |inst| inst.enter_event_mode())
+}
+
+/// # Safety
+/// FMI 2.0 contract: `info` points to an fmi2EventInfo.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2NewDiscreteStates(
+    c: fmi2Component,
+    info: *mut fmi2EventInfo,
+) -> fmi2Status {
+    guarded(c, |inst| {
+        let info = tri!(non_null(
+            inst,
+            Call::NewDiscreteStates,
+            info,
+            "fmi2EventInfo*"
+        ));
+        inst.new_discrete_states(info)
+    })
+}
+
+/// # Safety
+/// FMI 2.0 contract.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2EnterContinuousTimeMode(c: fmi2Component) -> fmi2Status {
+    guarded(c, |inst| inst.enter_continuous_time_mode())
+}
+
+/// # Safety
+/// FMI 2.0 contract.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2CompletedIntegratorStep(
+    c: fmi2Component,
+    _no_set_prior: fmi2Boolean,
+    enter_event_mode: *mut fmi2Boolean,
+    terminate: *mut fmi2Boolean,
+) -> fmi2Status {
+    guarded(c, |inst| {
+        let enter = tri!(non_null(
+            inst,
+            Call::CompletedIntegratorStep,
+            enter_event_mode,
+            "enterEventMode"
+        ));
+        let stop = tri!(non_null(
+            inst,
+            Call::CompletedIntegratorStep,
+            terminate,
+            "terminateSimulation"
+        ));
+        inst.completed_integrator_step(enter, stop)
+    })
+}
+
+/// # Safety
+/// FMI 2.0 contract.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SetTime(c: fmi2Component, time: fmi2Real) -> fmi2Status {
+    guarded(c, |inst| inst.set_time(time))
+}
+
+/// # Safety
+/// FMI 2.0 contract: `x` holds `nx` values.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SetContinuousStates(
+    c: fmi2Component,
+    x: *const fmi2Real,
+    nx: usize,
+) -> fmi2Status {
+    guarded(c, |inst| {
+        let x = tri!(unsafe { slice_in(inst, Call::SetContinuousStates, x, nx, "x[]") });
+        inst.set_continuous_states(x)
+    })
+}
+
+/// # Safety
+/// FMI 2.0 contract: `indicators` holds `ni` values.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetEventIndicators(
+    c: fmi2Component,
+    _indicators: *mut fmi2Real,
+    ni: usize,
+) -> fmi2Status {
+    guarded(c, |inst| inst.get_event_indicators(ni))
+}
+
+/// # Safety
+/// FMI 2.0 contract: `x` holds `nx` values.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetContinuousStates(
+    c: fmi2Component,
+    x: *mut fmi2Real,
+    nx: usize,
+) -> fmi2Status {
+    guarded(c, |inst| {
+        let x = tri!(unsafe { slice_out(inst, Call::GetContinuousStates, x, nx, "x[]") });
+        inst.get_continuous_states(x)
+    })
+}
+
+/// # Safety
+/// FMI 2.0 contract: `dx` holds `nx` values.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetDerivatives(
+    c: fmi2Component,
+    dx: *mut fmi2Real,
+    nx: usize,
+) -> fmi2Status {
+    guarded(c, |inst| {
+        let dx = tri!(unsafe { slice_out(inst, Call::GetDerivatives, dx, nx, "derivatives[]") });
+        inst.get_derivatives(dx)
+    })
+}
+
+/// # Safety
+/// FMI 2.0 contract: `x` holds `nx` values.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetNominalsOfContinuousStates(
+    c: fmi2Component,
+    x: *mut fmi2Real,
+    nx: usize,
+) -> fmi2Status {
+    guarded(c, |inst| {
+        let x = tri!(unsafe {
+            slice_out(
+                inst,
+                Call::GetNominalsOfContinuousStates,
+                x,
+                nx,
+                "x_nominal[]",
+            )
+        });
+        inst.get_nominals(x)
     })
 }

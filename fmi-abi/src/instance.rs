@@ -6,7 +6,7 @@ use crate::ffi::*;
 use crate::snapshot::{self, SNAPSHOT_TAG, Snapshot};
 use crate::state::{Call, FmiState};
 use model_description::xml::LOG_CATEGORIES;
-use model_description::{Access, BaseType, Causality, FmuModel, Variability, Variable};
+use model_description::{Access, BaseType, FmuModel, Variability, Variable};
 use std::ffi::CString;
 
 /// Marks a live [`Instance`] so that a foreign or freed pointer is likely to be caught.
@@ -67,6 +67,8 @@ pub struct Instance<M: FmuModel> {
     debug: bool,
     enabled: [bool; LOG_CATEGORIES.len()],
     pub state: FmiState,
+    /// Model Exchange (true) or Co-Simulation, as instantiated.
+    pub model_exchange: bool,
     start_time: f64,
     guid: String,
     pub model: M,
@@ -79,7 +81,13 @@ fn status_of(r: Outcome) -> fmi2Status {
 }
 
 impl<M: FmuModel> Instance<M> {
-    pub fn new(name: CString, logger: MasterLog, debug: bool, guid: String) -> Self {
+    pub fn new(
+        name: CString,
+        logger: MasterLog,
+        debug: bool,
+        guid: String,
+        model_exchange: bool,
+    ) -> Self {
         Instance {
             tag: INSTANCE_TAG,
             name,
@@ -87,6 +95,7 @@ impl<M: FmuModel> Instance<M> {
             debug,
             enabled: [true; LOG_CATEGORIES.len()],
             state: FmiState::Instantiated,
+            model_exchange,
             start_time: 0.0,
             guid,
             model: M::with_start_values(),
@@ -201,13 +210,24 @@ impl<M: FmuModel> Instance<M> {
     pub fn exit_initialization_mode(&mut self) -> fmi2Status {
         status_of((|| {
             self.check(Call::ExitInitializationMode)?;
-            if let Err(e) = self.model.initialize(self.start_time) {
+            let result = match self.model_exchange {
+                true => self
+                    .model
+                    .model_exchange_support()
+                    .and_then(|()| self.model.initialize(self.start_time)),
+                false => self.model.initialize(self.start_time),
+            };
+            if let Err(e) = result {
                 return Err(self.fail(
                     fmi2Status::fmi2Error,
                     &format!("fmi2ExitInitializationMode: {e}"),
                 ));
             }
-            self.state = FmiState::StepComplete;
+            self.state = if self.model_exchange {
+                FmiState::EventMode
+            } else {
+                FmiState::StepComplete
+            };
             Ok(())
         })())
     }
@@ -218,6 +238,11 @@ impl<M: FmuModel> Instance<M> {
             self.state = FmiState::Terminated;
             Ok(())
         })())
+    }
+
+    /// Logs a model error under `call` and moves to the Error state.
+    pub fn model_error(&mut self, call: Call, e: impl std::fmt::Display) -> fmi2Status {
+        self.fail(fmi2Status::fmi2Error, &format!("{}: {e}", call.name()))
     }
 
     pub fn reset(&mut self) -> fmi2Status {
@@ -263,10 +288,9 @@ impl<M: FmuModel> Instance<M> {
     /// Recomputes outputs if any of `vrs` is one.
     fn refresh_if_needed(&mut self, call: Call, vrs: &[fmi2ValueReference]) -> Outcome {
         let vars = M::variables();
-        let wants_output = vrs.iter().any(|&vr| {
-            vars.get(vr as usize)
-                .is_some_and(|v| v.causality == Causality::Output)
-        });
+        let wants_output = vrs
+            .iter()
+            .any(|&vr| vars.get(vr as usize).is_some_and(|v| v.is_computed()));
         if wants_output && let Err(e) = self.model.refresh_outputs() {
             return Err(self.fail(
                 fmi2Status::fmi2Error,
@@ -376,6 +400,14 @@ impl<M: FmuModel> Instance<M> {
             self.state,
             FmiState::Instantiated | FmiState::InitializationMode
         );
+        if v.variability == Variability::Tunable && self.state == FmiState::ContinuousTimeMode {
+            let msg = format!(
+                "{}: tunable parameter '{}' may change in Event Mode only",
+                call.name(),
+                v.name
+            );
+            return Err(self.fail(fmi2Status::fmi2Error, &msg));
+        }
         if v.variability == Variability::Fixed && !configuring {
             let msg = format!(
                 "{}: '{}' is a fixed parameter; set it before fmi2ExitInitializationMode (or call fmi2Reset), not in state {}",

@@ -9,6 +9,10 @@ use serde::{Deserialize, Serialize};
 pub enum FmiState {
     Instantiated = 1 << 1,
     InitializationMode = 1 << 2,
+    /// Model Exchange only.
+    EventMode = 1 << 10,
+    /// Model Exchange only.
+    ContinuousTimeMode = 1 << 11,
     StepComplete = 1 << 3,
     StepInProgress = 1 << 4,
     StepFailed = 1 << 5,
@@ -23,6 +27,8 @@ impl FmiState {
         match self {
             FmiState::Instantiated => "Instantiated",
             FmiState::InitializationMode => "InitializationMode",
+            FmiState::EventMode => "EventMode",
+            FmiState::ContinuousTimeMode => "ContinuousTimeMode",
             FmiState::StepComplete => "StepComplete",
             FmiState::StepInProgress => "StepInProgress",
             FmiState::StepFailed => "StepFailed",
@@ -68,6 +74,16 @@ pub enum Call {
     GetIntegerStatus,
     GetBooleanStatus,
     GetStringStatus,
+    EnterEventMode,
+    NewDiscreteStates,
+    EnterContinuousTimeMode,
+    CompletedIntegratorStep,
+    SetTime,
+    SetContinuousStates,
+    GetEventIndicators,
+    GetContinuousStates,
+    GetDerivatives,
+    GetNominalsOfContinuousStates,
 }
 
 use FmiState::*;
@@ -82,6 +98,8 @@ const fn mask(states: &[FmiState]) -> u32 {
     m
 }
 
+/// Model Exchange's two running modes.
+const ME_RUNNING: u32 = mask(&[EventMode, ContinuousTimeMode]);
 const LIVE: u32 = mask(&[
     Instantiated,
     InitializationMode,
@@ -90,7 +108,7 @@ const LIVE: u32 = mask(&[
     StepCanceled,
     Terminated,
     Error,
-]);
+]) | ME_RUNNING;
 const READABLE: u32 = mask(&[
     InitializationMode,
     StepComplete,
@@ -98,7 +116,7 @@ const READABLE: u32 = mask(&[
     StepCanceled,
     Terminated,
     Error,
-]);
+]) | ME_RUNNING;
 const SETTABLE: u32 = mask(&[Instantiated, InitializationMode, StepComplete]);
 
 impl Call {
@@ -136,6 +154,16 @@ impl Call {
             Call::GetIntegerStatus => "fmi2GetIntegerStatus",
             Call::GetBooleanStatus => "fmi2GetBooleanStatus",
             Call::GetStringStatus => "fmi2GetStringStatus",
+            Call::EnterEventMode => "fmi2EnterEventMode",
+            Call::NewDiscreteStates => "fmi2NewDiscreteStates",
+            Call::EnterContinuousTimeMode => "fmi2EnterContinuousTimeMode",
+            Call::CompletedIntegratorStep => "fmi2CompletedIntegratorStep",
+            Call::SetTime => "fmi2SetTime",
+            Call::SetContinuousStates => "fmi2SetContinuousStates",
+            Call::GetEventIndicators => "fmi2GetEventIndicators",
+            Call::GetContinuousStates => "fmi2GetContinuousStates",
+            Call::GetDerivatives => "fmi2GetDerivatives",
+            Call::GetNominalsOfContinuousStates => "fmi2GetNominalsOfContinuousStates",
         }
     }
 
@@ -148,11 +176,11 @@ impl Call {
             Call::FreeInstance => LIVE | Fatal as u32,
             Call::SetupExperiment | Call::EnterInitializationMode => Instantiated as u32,
             Call::ExitInitializationMode => InitializationMode as u32,
-            Call::Terminate => mask(&[StepComplete, StepFailed]),
+            Call::Terminate => mask(&[StepComplete, StepFailed]) | ME_RUNNING,
             Call::Reset => LIVE,
             Call::GetReal | Call::GetInteger | Call::GetBoolean | Call::GetString => READABLE,
-            Call::SetReal => SETTABLE,
-            Call::SetInteger | Call::SetBoolean | Call::SetString => SETTABLE,
+            Call::SetReal => SETTABLE | ME_RUNNING,
+            Call::SetInteger | Call::SetBoolean | Call::SetString => SETTABLE | EventMode as u32,
             Call::GetFMUstate
             | Call::SetFMUstate
             | Call::FreeFMUstate
@@ -173,6 +201,24 @@ impl Call {
             | Call::GetStringStatus => {
                 mask(&[StepComplete, StepInProgress, StepFailed, Terminated])
             }
+            Call::EnterEventMode | Call::SetTime => ME_RUNNING,
+            Call::NewDiscreteStates | Call::EnterContinuousTimeMode => EventMode as u32,
+            Call::CompletedIntegratorStep | Call::SetContinuousStates => ContinuousTimeMode as u32,
+            Call::GetEventIndicators | Call::GetContinuousStates => mask(&[
+                InitializationMode,
+                EventMode,
+                ContinuousTimeMode,
+                Terminated,
+                Error,
+            ]),
+            Call::GetDerivatives => mask(&[EventMode, ContinuousTimeMode, Terminated, Error]),
+            Call::GetNominalsOfContinuousStates => mask(&[
+                Instantiated,
+                EventMode,
+                ContinuousTimeMode,
+                Terminated,
+                Error,
+            ]),
         }
     }
 
@@ -197,5 +243,9 @@ mod tests {
         assert!(!Call::Reset.is_allowed_in(Fatal));
         assert!(Call::FreeInstance.is_allowed_in(Fatal));
         assert!(!Call::CancelStep.is_allowed_in(StepComplete));
+        assert!(Call::SetContinuousStates.is_allowed_in(ContinuousTimeMode));
+        assert!(!Call::SetContinuousStates.is_allowed_in(EventMode));
+        assert!(!Call::DoStep.is_allowed_in(ContinuousTimeMode));
+        assert!(!Call::SetInteger.is_allowed_in(ContinuousTimeMode));
     }
 }

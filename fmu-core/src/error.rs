@@ -30,8 +30,25 @@ pub enum CoreError {
     },
     /// The DC-link voltage reached zero: the converters can no longer be modelled.
     DcLinkCollapsed { energy: f64, time: f64 },
+    /// This configuration has no Model Exchange form.
+    NotInModelExchange { reason: &'static str },
+    /// A vector of continuous states of the wrong length or with a non-finite entry.
+    BadContinuousStates { reason: String },
     /// The requested end time lies before the current time.
     TimeReversal { now: f64, requested: f64 },
+    /// A time so large that doubles no longer resolve the solver grid there.
+    TimeBeyondGrid {
+        time: f64,
+        solver_step: f64,
+        horizon: f64,
+    },
+    /// One call would need more internal steps than it may take.
+    StepTooLong {
+        from: f64,
+        to: f64,
+        steps: f64,
+        limit: f64,
+    },
 }
 
 impl fmt::Display for CoreError {
@@ -73,9 +90,35 @@ impl fmt::Display for CoreError {
                 f,
                 "DC-link voltage collapsed (v_dc <= 0, stored energy {energy:e} pu s) at t = {time:.9} s"
             ),
+            CoreError::NotInModelExchange { reason } => {
+                write!(
+                    f,
+                    "not available as Model Exchange: {reason}; use Co-Simulation"
+                )
+            }
+            CoreError::BadContinuousStates { reason } => {
+                write!(f, "continuous states rejected: {reason}")
+            }
             CoreError::TimeReversal { now, requested } => write!(
                 f,
                 "cannot integrate backwards from t = {now} s to t = {requested} s"
+            ),
+            CoreError::TimeBeyondGrid {
+                time,
+                solver_step,
+                horizon,
+            } => write!(
+                f,
+                "t = {time:e} s is beyond what the solver grid of {solver_step:e} s resolves in double precision (|t| must stay below {horizon:e} s)"
+            ),
+            CoreError::StepTooLong {
+                from,
+                to,
+                steps,
+                limit,
+            } => write!(
+                f,
+                "integrating from t = {from} s to t = {to:e} s needs {steps:e} internal steps, more than the {limit:e} one call may take: use shorter communication steps"
             ),
         }
     }

@@ -5,7 +5,7 @@ use crate::control::{self, Converter};
 use crate::delay::DelayLine;
 use crate::dq::{current_for_power, from_polar, j, port_power};
 use crate::error::CoreError;
-use crate::observer::{AdaptiveObserver, ObserverGains};
+use crate::observer::{AdaptiveObserver, N_OBSERVER, ObserverGains, PACKED_NAMES, Packed};
 use crate::params::{ControllerKind, Parameters};
 use crate::plant::{self, Circuit, PlantState};
 use crate::reference::{self, References, Setpoints};
@@ -60,8 +60,24 @@ const STATE_NAMES: [&str; N] = [
     "int_u2q2",
 ];
 
+/// Number of continuous states of the Model Exchange form: the RK4 states, then the
+/// observer's packed states.
+pub const N_CONTINUOUS: usize = N + N_OBSERVER;
+
+/// Names of the continuous states, in order.
+pub fn continuous_state_names() -> [&'static str; N_CONTINUOUS] {
+    let mut names = [""; N_CONTINUOUS];
+    names[..N].copy_from_slice(&STATE_NAMES);
+    names[N..].copy_from_slice(&PACKED_NAMES);
+    names
+}
+
 /// A plant current or voltage beyond this (pu) means the closed loop has gone unstable.
 const DIVERGENCE_LIMIT: f64 = 1e3;
+
+/// Internal steps one [`Hpfc::advance_to`] may take (500 s at the default 5 us, minutes of
+/// computing): a longer request is refused rather than left running for hours.
+const MAX_STEPS_PER_CALL: f64 = 1e8;
 
 /// The master's inputs: bus voltage phasors and the set-points.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -238,7 +254,15 @@ pub struct Hpfc {
     /// on rounding and on where the master puts its communication points.
     dft_sign: [f64; 4],
     outputs: Outputs,
+    /// Derivatives of the continuous states, refreshed with the outputs.
+    #[serde(skip, default = "zero_derivatives")]
+    derivatives: SVector<f64, N_CONTINUOUS>,
+    #[serde(skip)]
     outputs_fresh: bool,
+}
+
+fn zero_derivatives() -> SVector<f64, N_CONTINUOUS> {
+    SVector::zeros()
 }
 
 impl Default for Hpfc {
@@ -288,6 +312,7 @@ impl Hpfc {
             steps: 0,
             dft_sign: [0.0; 4],
             outputs: Outputs::default(),
+            derivatives: zero_derivatives(),
             outputs_fresh: false,
             params,
         }
@@ -520,6 +545,16 @@ impl Hpfc {
         }
         self.params.validate()?;
         self.inputs.validate()?;
+        let grid = Grid {
+            h: self.params.solver_step,
+        };
+        if t_start.abs() > grid.horizon() {
+            return Err(CoreError::TimeBeyondGrid {
+                time: t_start,
+                solver_step: grid.h,
+                horizon: grid.horizon(),
+            });
+        }
         self.derive_constants();
         let f = self.frame();
         let (pc, p) = (self.plant_c, &self.params);
@@ -619,6 +654,22 @@ impl Hpfc {
             return Err(CoreError::TimeReversal {
                 now: self.time,
                 requested: t_end,
+            });
+        }
+        if !(t_end.abs() <= grid.horizon()) {
+            return Err(CoreError::TimeBeyondGrid {
+                time: t_end,
+                solver_step: grid.h,
+                horizon: grid.horizon(),
+            });
+        }
+        let steps = (t_end - self.time) / grid.h;
+        if steps > MAX_STEPS_PER_CALL {
+            return Err(CoreError::StepTooLong {
+                from: self.time,
+                to: t_end,
+                steps,
+                limit: MAX_STEPS_PER_CALL,
             });
         }
         let f = self.frame();
@@ -722,7 +773,8 @@ impl Hpfc {
     }
 
     /// Recomputes the outputs if inputs, parameters or the state changed. Before
-    /// initialisation they are those of the operating point the current values would give.
+    /// initialisation they, and the states, are those of the operating point the current
+    /// values would give.
     pub fn refresh_outputs(&mut self) -> Result<(), CoreError> {
         if self.outputs_fresh {
             return Ok(());
@@ -731,11 +783,16 @@ impl Hpfc {
             let mut probe = self.clone();
             probe.initialize(0.0)?;
             self.outputs = probe.outputs;
+            self.derivatives = probe.derivatives;
+            // Not used until initialisation overwrites them, but readable meanwhile.
+            self.y = probe.y;
+            self.observer = probe.observer;
             self.outputs_fresh = true;
             return Ok(());
         }
         self.inputs.validate()?;
         self.outputs = self.compute_outputs();
+        self.derivatives = self.compute_derivatives();
         self.outputs_fresh = true;
         Ok(())
     }
@@ -786,6 +843,97 @@ impl Hpfc {
             mitae_q: m(5),
             effort: [m(6), m(7), m(8), m(9)],
         }
+    }
+
+    /// Derivatives of the continuous states as of the last [`Hpfc::refresh_outputs`].
+    pub fn derivatives(&self) -> &SVector<f64, N_CONTINUOUS> {
+        &self.derivatives
+    }
+
+    /// Why this configuration has no Model Exchange form, if it has none.
+    pub fn model_exchange_support(&self) -> Result<(), CoreError> {
+        if self.params.controller == ControllerKind::DiscontinuousFiniteTime {
+            return Err(CoreError::NotInModelExchange {
+                reason: "DFT-C's plain sign makes the continuous-time loop a sliding mode with unbounded switching (controller = 3)",
+            });
+        }
+        if !self.params.observer && self.params.comm_delay > 0.0 {
+            return Err(CoreError::NotInModelExchange {
+                reason: "the communication delay (comm_delay > 0) is a delay line, not an ODE",
+            });
+        }
+        Ok(())
+    }
+
+    /// The continuous states: the RK4 states, then the observer's.
+    pub fn continuous_states(&self) -> SVector<f64, N_CONTINUOUS> {
+        let mut x = SVector::<f64, N_CONTINUOUS>::zeros();
+        x.fixed_rows_mut::<N>(0).copy_from(&self.y);
+        x.fixed_rows_mut::<N_OBSERVER>(N)
+            .copy_from(&self.observer.packed());
+        x
+    }
+
+    /// Takes continuous states from an external integrator.
+    pub fn set_continuous_states(&mut self, x: &[f64]) -> Result<(), CoreError> {
+        if x.len() != N_CONTINUOUS {
+            return Err(CoreError::BadContinuousStates {
+                reason: format!("{} values given, {N_CONTINUOUS} expected", x.len()),
+            });
+        }
+        let names = continuous_state_names();
+        if let Some(k) = x.iter().position(|v| !v.is_finite()) {
+            return Err(CoreError::BadContinuousStates {
+                reason: format!("{} = {}", names[k], x[k]),
+            });
+        }
+        self.y.copy_from_slice(&x[..N]);
+        self.observer
+            .set_packed(&Packed::from_column_slice(&x[N..]));
+        self.outputs_fresh = false;
+        Ok(())
+    }
+
+    /// Checks states given by an external integrator for the faults a step would report.
+    pub fn check_continuous_states(&self) -> Result<(), CoreError> {
+        self.check(&self.y, self.time)
+    }
+
+    /// Sets the time of the Model Exchange form.
+    pub fn set_time(&mut self, t: f64) {
+        self.time = t;
+        self.outputs_fresh = false;
+    }
+
+    /// The next time at which the right-hand side jumps (the metric window's bounds).
+    pub fn next_time_event(&self) -> Option<f64> {
+        [self.params.metric_t_start, self.params.metric_t_end]
+            .into_iter()
+            .find(|&t| t > self.time)
+    }
+
+    /// Nominal magnitudes of the continuous states.
+    pub fn continuous_state_nominals() -> SVector<f64, N_CONTINUOUS> {
+        let mut n = SVector::<f64, N_CONTINUOUS>::from_element(1.0);
+        n.fixed_rows_mut::<10>(ix::MET).fill(1e-3);
+        n.fixed_rows_mut::<N_OBSERVER>(N)
+            .copy_from(&AdaptiveObserver::nominals());
+        n
+    }
+
+    fn compute_derivatives(&self) -> SVector<f64, N_CONTINUOUS> {
+        let f = self.frame();
+        let v_ru = self.v_ru_now(&f);
+        let t = self.time;
+        let in_window = t >= self.params.metric_t_start && t < self.params.metric_t_end;
+        let mut d = SVector::<f64, N_CONTINUOUS>::zeros();
+        d.fixed_rows_mut::<N>(0)
+            .copy_from(&self.rate(&f, &self.y, &v_ru, t, in_window));
+        let v_2 = f.v_s - v2(&self.y, ix::VC);
+        let w = SVector::<f64, 4>::new(self.y[ix::LINE], self.y[ix::LINE + 1], v_2.x, v_2.y);
+        d.fixed_rows_mut::<N_OBSERVER>(N)
+            .copy_from(&self.observer.rate(&self.obs_gains, &w));
+        d
     }
 
     /// Time derivative of the RK4 states at the current state (for tests and linearisation).
@@ -1088,6 +1236,70 @@ mod tests {
             m.advance_to(-1.0),
             Err(CoreError::TimeReversal { .. })
         ));
+    }
+
+    /// The Model Exchange form (derivatives of all continuous states, integrated here by a
+    /// fine external RK4) follows the co-simulation stepping.
+    #[test]
+    fn model_exchange_form_agrees_with_co_simulation() {
+        for (kind, observer) in [
+            (ControllerKind::FiniteTime, false),
+            (ControllerKind::ProportionalIntegral, true),
+        ] {
+            let mut cs = with(kind, observer);
+            cs.initialize(0.0).unwrap();
+            let mut me = cs.clone();
+            me.model_exchange_support().unwrap();
+            cs.set_inputs(|i| *i = scenario1_inputs(0.15)).unwrap();
+            me.set_inputs(|i| *i = scenario1_inputs(0.15)).unwrap();
+            cs.advance_to(0.01).unwrap();
+            let h = 2e-7;
+            let rhs = |m: &mut Hpfc, x: &SVector<f64, N_CONTINUOUS>, t: f64| {
+                m.set_time(t);
+                m.set_continuous_states(x.as_slice()).unwrap();
+                m.refresh_outputs().unwrap();
+                *m.derivatives()
+            };
+            let mut x = me.continuous_states();
+            for k in 0..50_000 {
+                let t = k as f64 * h;
+                let k1 = rhs(&mut me, &x, t);
+                let k2 = rhs(&mut me, &(x + k1 * (h / 2.0)), t + h / 2.0);
+                let k3 = rhs(&mut me, &(x + k2 * (h / 2.0)), t + h / 2.0);
+                let k4 = rhs(&mut me, &(x + k3 * h), t + h);
+                x += (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0);
+            }
+            me.set_time(0.01);
+            me.set_continuous_states(x.as_slice()).unwrap();
+            me.refresh_outputs().unwrap();
+            let (a, b) = (cs.outputs(), me.outputs());
+            assert!(
+                (a.p_r - b.p_r).abs() < 1e-5 && (a.q_r - b.q_r).abs() < 1e-5,
+                "{}: CS {} {} vs ME {} {}",
+                kind.label(),
+                a.p_r,
+                a.q_r,
+                b.p_r,
+                b.q_r
+            );
+            assert!(
+                (a.vr_hat[1] - b.vr_hat[1]).abs() < 1e-4,
+                "{:?} vs {:?}",
+                a.vr_hat,
+                b.vr_hat
+            );
+        }
+        let dft = with(ControllerKind::DiscontinuousFiniteTime, false);
+        assert!(matches!(
+            dft.model_exchange_support(),
+            Err(CoreError::NotInModelExchange { .. })
+        ));
+        let delayed = Hpfc::new(Parameters {
+            observer: false,
+            comm_delay: 0.01,
+            ..Parameters::default()
+        });
+        assert!(delayed.model_exchange_support().is_err());
     }
 
     #[test]

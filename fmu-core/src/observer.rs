@@ -78,9 +78,33 @@ pub struct AdaptiveObserver {
     partial: Option<Propagator>,
 }
 
-/// Full observer state for the RK4 phase, packed: S_x, Lambda, S_th (column-major), z_hat,
-/// theta_hat, v_r^u.
-type Packed = SVector<f64, 18>;
+/// Number of observer states when it is integrated as one ODE.
+pub const N_OBSERVER: usize = 18;
+
+/// Full observer state, packed: S_x, Lambda, S_th (column-major), z_hat, theta_hat, v_r^u.
+pub type Packed = SVector<f64, N_OBSERVER>;
+
+/// Names of the packed observer states.
+pub const PACKED_NAMES: [&str; N_OBSERVER] = [
+    "S_x11",
+    "S_x21",
+    "S_x12",
+    "S_x22",
+    "Lambda11",
+    "Lambda21",
+    "Lambda12",
+    "Lambda22",
+    "S_th11",
+    "S_th21",
+    "S_th12",
+    "S_th22",
+    "z_hat_d",
+    "z_hat_q",
+    "theta_hat_d",
+    "theta_hat_q",
+    "vr_u_d",
+    "vr_u_q",
+];
 
 impl AdaptiveObserver {
     /// Initial state of Table 3: identity matrices, z_hat = z(0), theta_hat = (V_nom, 0).
@@ -96,6 +120,35 @@ impl AdaptiveObserver {
             full: None,
             partial: None,
         }
+    }
+
+    /// The whole observer state as one vector.
+    pub fn packed(&self) -> Packed {
+        self.pack()
+    }
+
+    /// Takes the whole observer state from an external integrator (Model Exchange). The
+    /// matrices are then no longer known to have settled.
+    pub fn set_packed(&mut self, p: &Packed) {
+        self.unpack(p);
+        self.frozen = false;
+        self.invalidate();
+    }
+
+    /// Time derivative of [`AdaptiveObserver::packed`] for measurements
+    /// `w = [i_d, i_q, v_2d, v_2q]`.
+    pub fn rate(&self, g: &ObserverGains, w: &SVector<f64, NW>) -> Packed {
+        packed_rate(g, &self.pack(), w)
+    }
+
+    /// Typical magnitudes of the packed states, for a variable-step solver's error control:
+    /// at the paper's gains S_x settles near 1e-4 I, Lambda near 1e-3 I, S_theta near 1e-10 I.
+    pub fn nominals() -> Packed {
+        let mut n = Packed::from_element(1.0);
+        n.fixed_rows_mut::<4>(0).fill(1e-4);
+        n.fixed_rows_mut::<4>(4).fill(1e-3);
+        n.fixed_rows_mut::<4>(8).fill(1e-10);
+        n
     }
 
     /// Whether the gain matrices have reached their fixed point.

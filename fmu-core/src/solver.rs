@@ -43,6 +43,13 @@ impl Grid {
         1e-6 * self.h
     }
 
+    /// The largest |t| at which consecutive grid points are still far apart in doubles
+    /// (2^40 steps: the rounding of `k h` stays below h / 4096). Beyond it the integrator
+    /// would make no progress.
+    pub fn horizon(&self) -> f64 {
+        self.h * 2f64.powi(40)
+    }
+
     /// `t`, moved onto the grid if it lies within [`Grid::tolerance`] of a grid point.
     pub fn snap(&self, t: f64) -> f64 {
         let k = (t / self.h).round();

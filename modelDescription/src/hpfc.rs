@@ -2,6 +2,7 @@
 //! FMI name (MODEL.md section 9), unit, description and accessor.
 
 use crate::table::{Access, Causality, Feedthrough, FmuModel, Variability, Variable};
+use fmu_core::model::N_CONTINUOUS;
 use fmu_core::{ControllerKind, CoreError, Hpfc};
 
 impl FmuModel for Hpfc {
@@ -34,6 +35,41 @@ impl FmuModel for Hpfc {
     fn refresh_outputs(&mut self) -> Result<(), CoreError> {
         Hpfc::refresh_outputs(self)
     }
+
+    const CONTINUOUS_STATES: usize = N_CONTINUOUS;
+
+    fn model_exchange_support(&self) -> Result<(), CoreError> {
+        Hpfc::model_exchange_support(self)
+    }
+
+    fn continuous_states(&mut self, x: &mut [f64]) -> Result<(), CoreError> {
+        self.refresh_outputs()?;
+        x.copy_from_slice(Hpfc::continuous_states(self).as_slice());
+        Ok(())
+    }
+
+    fn set_continuous_states(&mut self, x: &[f64]) -> Result<(), CoreError> {
+        Hpfc::set_continuous_states(self, x)
+    }
+
+    fn derivatives(&mut self, dx: &mut [f64]) -> Result<(), CoreError> {
+        self.check_continuous_states()?;
+        self.refresh_outputs()?;
+        dx.copy_from_slice(Hpfc::derivatives(self).as_slice());
+        Ok(())
+    }
+
+    fn nominals(x: &mut [f64]) {
+        x.copy_from_slice(Hpfc::continuous_state_nominals().as_slice());
+    }
+
+    fn set_time(&mut self, t: f64) {
+        Hpfc::set_time(self, t)
+    }
+
+    fn next_time_event(&self) -> Option<f64> {
+        Hpfc::next_time_event(self)
+    }
 }
 
 macro_rules! param {
@@ -50,6 +86,7 @@ macro_rules! param {
                 set: Some(|m, v| m.set_params(|p| p.$($field).+ = v)),
             },
             feedthrough: Feedthrough::None,
+            derivative_of: None,
         }
     };
 }
@@ -68,6 +105,7 @@ macro_rules! input {
                 set: Some(|m, v| m.set_inputs(|i| i.$field = v)),
             },
             feedthrough: Feedthrough::None,
+            derivative_of: None,
         }
     };
 }
@@ -89,7 +127,57 @@ macro_rules! output {
                 set: None,
             },
             feedthrough: $deps,
+            derivative_of: None,
         }
+    };
+}
+
+macro_rules! state_var {
+    ($name:literal, $k:literal, $unit:literal, $desc:literal) => {
+        Variable {
+            name: $name,
+            causality: Causality::Local,
+            variability: Variability::Continuous,
+            description: concat!("continuous state: ", $desc),
+            access: Access::Real {
+                unit: $unit,
+                display_unit: None,
+                get: |m| m.continuous_states()[$k],
+                set: None,
+            },
+            feedthrough: Feedthrough::None,
+            derivative_of: None,
+        }
+    };
+}
+
+macro_rules! derivative_var {
+    ($state:literal, $k:literal, $unit:literal) => {
+        Variable {
+            name: concat!("der(", $state, ")"),
+            causality: Causality::Local,
+            variability: Variability::Continuous,
+            description: concat!("time derivative of ", $state),
+            access: Access::Real {
+                unit: $unit,
+                display_unit: None,
+                get: |m| m.derivatives()[$k],
+                set: None,
+            },
+            feedthrough: Feedthrough::None,
+            derivative_of: Some($state),
+        }
+    };
+}
+
+/// The table: the listed variables, then each continuous state followed by its derivative.
+macro_rules! table {
+    ([$($row:expr),* $(,)?] states [$(($name:literal, $k:literal, $unit:literal, $dunit:literal, $desc:literal)),* $(,)?]) => {
+        /// The table. Value reference = position; append new rows at the end of their group.
+        pub static VARIABLES: &[Variable<Hpfc>] = &[
+            $($row,)*
+            $(state_var!($name, $k, $unit, $desc), derivative_var!($name, $k, $dunit),)*
+        ];
     };
 }
 
@@ -100,8 +188,7 @@ const ALL: Feedthrough = Feedthrough::Inputs(&[
 ]);
 const NONE: Feedthrough = Feedthrough::None;
 
-/// The table. Value reference = position; append new rows at the end of their group.
-pub static VARIABLES: &[Variable<Hpfc>] = &[
+table! {[
     // Plant (Table 1, +10 % column by default).
     param!(
         "plant.R_sh1",
@@ -242,6 +329,7 @@ pub static VARIABLES: &[Variable<Hpfc>] = &[
             max: 4,
         },
         feedthrough: NONE,
+        derivative_of: None,
     },
     Variable {
         name: "observer",
@@ -253,6 +341,7 @@ pub static VARIABLES: &[Variable<Hpfc>] = &[
             set: Some(|m, v| m.set_params(|p| p.observer = v)),
         },
         feedthrough: NONE,
+        derivative_of: None,
     },
     param!(
         "comm_delay",
@@ -702,4 +791,47 @@ pub static VARIABLES: &[Variable<Hpfc>] = &[
         "control effort (1/t_d) int u2_q^2 dt over the window",
         |o| o.effort[3]
     ),
-];
+] states [
+    ("state.i_d", 0, "pu", "pu/s", "line current, d"),
+    ("state.i_q", 1, "pu", "pu/s", "line current, q"),
+    ("state.i_sh1d", 2, "pu", "pu/s", "VSC1 current, d"),
+    ("state.i_sh1q", 3, "pu", "pu/s", "VSC1 current, q"),
+    ("state.i_sh2d", 4, "pu", "pu/s", "VSC2 current, d"),
+    ("state.i_sh2q", 5, "pu", "pu/s", "VSC2 current, q"),
+    ("state.v_cd", 6, "pu", "pu/s", "capacitor voltage, d"),
+    ("state.v_cq", 7, "pu", "pu/s", "capacitor voltage, q"),
+    ("state.dc_energy", 8, "pu.s", "pu", "DC-link energy C_dc v_dc^2 / 2"),
+    ("state.x_dc", 9, "pu.s", "pu", "DC-voltage PI integrator"),
+    ("state.x_pi_sh1d", 10, "pu.s", "pu", "PI-C integrator, VSC1 d"),
+    ("state.x_pi_sh1q", 11, "pu.s", "pu", "PI-C integrator, VSC1 q"),
+    ("state.x_pi_sh2d", 12, "pu.s", "pu", "PI-C integrator, VSC2 d"),
+    ("state.x_pi_sh2q", 13, "pu.s", "pu", "PI-C integrator, VSC2 q"),
+    ("state.int_eP2", 14, "pu2.s", "pu2", "integral of e_P^2 over the metric window"),
+    ("state.int_abs_eP", 15, "pu.s", "pu", "integral of |e_P|"),
+    ("state.int_t_abs_eP", 16, "pu.s2", "pu.s", "integral of (t - t_a)|e_P|"),
+    ("state.int_eQ2", 17, "pu2.s", "pu2", "integral of e_Q^2"),
+    ("state.int_abs_eQ", 18, "pu.s", "pu", "integral of |e_Q|"),
+    ("state.int_t_abs_eQ", 19, "pu.s2", "pu.s", "integral of (t - t_a)|e_Q|"),
+    ("state.int_u1d2", 20, "pu2.s", "pu2", "integral of u1_d^2"),
+    ("state.int_u1q2", 21, "pu2.s", "pu2", "integral of u1_q^2"),
+    ("state.int_u2d2", 22, "pu2.s", "pu2", "integral of u2_d^2"),
+    ("state.int_u2q2", 23, "pu2.s", "pu2", "integral of u2_q^2"),
+    ("state.S_x11", 24, "1", "1/s", "observer matrix S_x, entry 11"),
+    ("state.S_x21", 25, "1", "1/s", "observer matrix S_x, entry 21"),
+    ("state.S_x12", 26, "1", "1/s", "observer matrix S_x, entry 12"),
+    ("state.S_x22", 27, "1", "1/s", "observer matrix S_x, entry 22"),
+    ("state.Lambda11", 28, "1", "1/s", "observer matrix Lambda, entry 11"),
+    ("state.Lambda21", 29, "1", "1/s", "observer matrix Lambda, entry 21"),
+    ("state.Lambda12", 30, "1", "1/s", "observer matrix Lambda, entry 12"),
+    ("state.Lambda22", 31, "1", "1/s", "observer matrix Lambda, entry 22"),
+    ("state.S_th11", 32, "1", "1/s", "observer matrix S_theta, entry 11"),
+    ("state.S_th21", 33, "1", "1/s", "observer matrix S_theta, entry 21"),
+    ("state.S_th12", 34, "1", "1/s", "observer matrix S_theta, entry 12"),
+    ("state.S_th22", 35, "1", "1/s", "observer matrix S_theta, entry 22"),
+    ("state.z_hat_d", 36, "pu", "pu/s", "observer estimate of the line current, d"),
+    ("state.z_hat_q", 37, "pu", "pu/s", "observer estimate of the line current, q"),
+    ("state.theta_hat_d", 38, "pu", "pu/s", "observer estimate of v_r, d"),
+    ("state.theta_hat_q", 39, "pu", "pu/s", "observer estimate of v_r, q"),
+    ("state.vr_u_d", 40, "pu", "pu/s", "filtered estimate v_r^u, d"),
+    ("state.vr_u_q", 41, "pu", "pu/s", "filtered estimate v_r^u, q"),
+]}

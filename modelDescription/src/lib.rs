@@ -172,7 +172,7 @@ mod tests {
                     set(&mut m, false).unwrap();
                     assert!(!get(&m), "{}", v.name);
                 }
-                _ => assert_eq!(v.causality, Causality::Output, "{} has no setter", v.name),
+                _ => assert!(v.is_computed(), "{} has no setter", v.name),
             }
         }
     }
@@ -200,7 +200,17 @@ mod tests {
             .iter()
             .filter(|v| v.causality == Causality::Output)
             .count();
+        let computed = Hpfc::variables().iter().filter(|v| v.is_computed()).count();
+        let states = Hpfc::variables()
+            .iter()
+            .filter(|v| v.derivative_of.is_some())
+            .count();
+        assert_eq!(states, fmu_core::model::N_CONTINUOUS);
+        // Outputs, Derivatives, and InitialUnknowns (every computed variable).
         let structure = &xml[xml.find("<ModelStructure>").unwrap()..];
-        assert_eq!(structure.matches("<Unknown ").count(), 2 * outputs);
+        assert_eq!(
+            structure.matches("<Unknown ").count(),
+            outputs + states + computed
+        );
     }
 }

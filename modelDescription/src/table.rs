@@ -10,6 +10,8 @@ pub enum Causality {
     Parameter,
     Input,
     Output,
+    /// Continuous states and their derivatives (Model Exchange).
+    Local,
 }
 
 impl Causality {
@@ -18,6 +20,7 @@ impl Causality {
             Causality::Parameter => "parameter",
             Causality::Input => "input",
             Causality::Output => "output",
+            Causality::Local => "local",
         }
     }
 }
@@ -84,6 +87,8 @@ pub struct Variable<M: FmuModel> {
     pub access: Access<M>,
     /// Outputs only.
     pub feedthrough: Feedthrough,
+    /// For a state derivative: the name of its state.
+    pub derivative_of: Option<&'static str>,
 }
 
 /// The FMI base type of a variable.
@@ -105,7 +110,12 @@ impl<M: FmuModel> Variable<M> {
 
     /// Whether a master may give it a value at all.
     pub fn is_settable(&self) -> bool {
-        self.causality != Causality::Output
+        matches!(self.causality, Causality::Parameter | Causality::Input)
+    }
+
+    /// Whether its value is computed from the state (and so needs a refresh first).
+    pub fn is_computed(&self) -> bool {
+        matches!(self.causality, Causality::Output | Causality::Local)
     }
 }
 
@@ -132,4 +142,20 @@ pub trait FmuModel: Clone + Send + Serialize + DeserializeOwned + Sized + 'stati
     /// Brings the outputs up to date with inputs, parameters and state; the getters read
     /// what this computed.
     fn refresh_outputs(&mut self) -> Result<(), Self::Error>;
+
+    // Model Exchange.
+
+    /// Number of continuous states (0: no Model Exchange).
+    const CONTINUOUS_STATES: usize;
+    /// Why the current parameters have no Model Exchange form, if they have none.
+    fn model_exchange_support(&self) -> Result<(), Self::Error>;
+    /// The continuous states (before initialisation: those it would start from).
+    fn continuous_states(&mut self, x: &mut [f64]) -> Result<(), Self::Error>;
+    fn set_continuous_states(&mut self, x: &[f64]) -> Result<(), Self::Error>;
+    /// The state derivatives at the current time, states and inputs.
+    fn derivatives(&mut self, dx: &mut [f64]) -> Result<(), Self::Error>;
+    fn nominals(x: &mut [f64]);
+    fn set_time(&mut self, t: f64);
+    /// The next time at which the right-hand side jumps, if any.
+    fn next_time_event(&self) -> Option<f64>;
 }

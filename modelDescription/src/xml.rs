@@ -22,6 +22,8 @@ struct ModelDescription {
     naming: &'static str,
     #[serde(rename = "@numberOfEventIndicators")]
     event_indicators: u32,
+    #[serde(rename = "ModelExchange", skip_serializing_if = "Option::is_none")]
+    model_exchange: Option<ModelExchange>,
     #[serde(rename = "CoSimulation")]
     co_simulation: CoSimulation,
     #[serde(rename = "UnitDefinitions")]
@@ -50,6 +52,26 @@ struct CoSimulation {
     max_output_derivative_order: u32,
     #[serde(rename = "@canRunAsynchronuously")]
     asynchronous: bool,
+    #[serde(rename = "@canBeInstantiatedOnlyOncePerProcess")]
+    only_once: bool,
+    #[serde(rename = "@canNotUseMemoryManagementFunctions")]
+    no_memory_functions: bool,
+    #[serde(rename = "@canGetAndSetFMUstate")]
+    get_set_state: bool,
+    #[serde(rename = "@canSerializeFMUstate")]
+    serialize_state: bool,
+    #[serde(rename = "@providesDirectionalDerivative")]
+    directional_derivative: bool,
+}
+
+#[derive(Serialize)]
+struct ModelExchange {
+    #[serde(rename = "@modelIdentifier")]
+    model_identifier: &'static str,
+    #[serde(rename = "@needsExecutionTool")]
+    needs_execution_tool: bool,
+    #[serde(rename = "@completedIntegratorStepNotNeeded")]
+    completed_step_not_needed: bool,
     #[serde(rename = "@canBeInstantiatedOnlyOncePerProcess")]
     only_once: bool,
     #[serde(rename = "@canNotUseMemoryManagementFunctions")]
@@ -155,6 +177,8 @@ struct RealAttributes {
     display_unit: Option<&'static str>,
     #[serde(rename = "@start", skip_serializing_if = "Option::is_none")]
     start: Option<String>,
+    #[serde(rename = "@derivative", skip_serializing_if = "Option::is_none")]
+    derivative: Option<usize>,
 }
 
 #[derive(Serialize)]
@@ -177,6 +201,8 @@ struct BooleanAttributes {
 struct ModelStructure {
     #[serde(rename = "Outputs")]
     outputs: Unknowns,
+    #[serde(rename = "Derivatives", skip_serializing_if = "Option::is_none")]
+    derivatives: Option<Unknowns>,
     #[serde(rename = "InitialUnknowns")]
     initial_unknowns: Unknowns,
 }
@@ -219,11 +245,9 @@ fn units() -> Vec<Unit> {
         plain("pu"),
         plain("pu2"),
         plain("1"),
-        Unit {
-            name: "pu.s",
-            base: None,
-            display: vec![],
-        },
+        plain("pu.s"),
+        plain("pu2.s"),
+        plain("pu.s2"),
         per_second("pu/s"),
         per_second("1/s"),
         per_second("Hz"),
@@ -275,9 +299,16 @@ pub fn model_description_xml<M: FmuModel>() -> String {
     let start = M::with_start_values();
     let vars = M::variables();
     let table_units = units();
+    let index_of = |name: &str| {
+        vars.iter()
+            .position(|v| v.name == name)
+            .unwrap_or_else(|| panic!("unknown variable {name}"))
+            + 1
+    };
+
     let mut scalar = Vec::with_capacity(vars.len());
     for (vr, v) in vars.iter().enumerate() {
-        let has_start = v.causality != Causality::Output;
+        let has_start = v.is_settable();
         let ty = match &v.access {
             Access::Real {
                 unit,
@@ -294,6 +325,7 @@ pub fn model_description_xml<M: FmuModel>() -> String {
                     unit,
                     display_unit: *display_unit,
                     start: has_start.then(|| real_text(get(&start))),
+                    derivative: v.derivative_of.map(&index_of),
                 })
             }
             Access::Integer { get, min, max, .. } => TypeElement::Integer(IntegerAttributes {
@@ -320,29 +352,52 @@ pub fn model_description_xml<M: FmuModel>() -> String {
             .unwrap_or_else(|| panic!("unknown dependency {name}"))
             + 1
     };
+    // Indices of the continuous states: Model Exchange outputs depend on them as well.
+    let states: Vec<usize> = vars
+        .iter()
+        .filter_map(|v| v.derivative_of)
+        .map(&index_of)
+        .collect();
+    let state_list = states.iter().map(|k| k.to_string()).collect::<Vec<_>>();
     let outputs: Vec<Unknown> = vars
         .iter()
         .enumerate()
         .filter(|(_, v)| v.causality == Causality::Output)
-        .map(|(k, v)| Unknown {
-            index: k + 1,
-            dependencies: Some(match v.feedthrough {
-                Feedthrough::None => String::new(),
-                Feedthrough::Inputs(names) => names
-                    .iter()
-                    .map(|n| index_of(n).to_string())
-                    .collect::<Vec<_>>()
-                    .join(" "),
-            }),
+        .map(|(k, v)| {
+            let mut deps: Vec<String> = match v.feedthrough {
+                Feedthrough::None => vec![],
+                Feedthrough::Inputs(names) => {
+                    names.iter().map(|n| index_of(n).to_string()).collect()
+                }
+            };
+            deps.extend(state_list.iter().cloned());
+            Unknown {
+                index: k + 1,
+                dependencies: Some(deps.join(" ")),
+            }
         })
         .collect();
-    let initial: Vec<Unknown> = outputs
+    // Derivatives may depend on every state and input: no dependency list is the standard's
+    // way of saying so.
+    let derivatives: Vec<Unknown> = vars
         .iter()
-        .map(|u| Unknown {
-            index: u.index,
+        .enumerate()
+        .filter(|(_, v)| v.derivative_of.is_some())
+        .map(|(k, _)| Unknown {
+            index: k + 1,
             dependencies: None,
         })
         .collect();
+    let mut initial: Vec<Unknown> = vars
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| v.is_computed())
+        .map(|(k, _)| Unknown {
+            index: k + 1,
+            dependencies: None,
+        })
+        .collect();
+    initial.sort_by_key(|u| u.index);
     debug_assert!(
         vars.iter().all(
             |v| v.causality != Causality::Parameter || v.variability != Variability::Continuous
@@ -358,6 +413,16 @@ pub fn model_description_xml<M: FmuModel>() -> String {
         generation_tool: "hpfc-fmu modelDescription crate",
         naming: "structured",
         event_indicators: 0,
+        model_exchange: (M::CONTINUOUS_STATES > 0).then_some(ModelExchange {
+            model_identifier: M::MODEL_IDENTIFIER,
+            needs_execution_tool: false,
+            completed_step_not_needed: true,
+            only_once: false,
+            no_memory_functions: true,
+            get_set_state: true,
+            serialize_state: true,
+            directional_derivative: false,
+        }),
         co_simulation: CoSimulation {
             model_identifier: M::MODEL_IDENTIFIER,
             needs_execution_tool: false,
@@ -386,6 +451,9 @@ pub fn model_description_xml<M: FmuModel>() -> String {
         variables: ModelVariables { variables: scalar },
         structure: ModelStructure {
             outputs: Unknowns { unknowns: outputs },
+            derivatives: (!derivatives.is_empty()).then_some(Unknowns {
+                unknowns: derivatives,
+            }),
             initial_unknowns: Unknowns { unknowns: initial },
         },
     };

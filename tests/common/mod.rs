@@ -123,6 +123,28 @@ api! {
     get_integer_status: b"fmi2GetIntegerStatus" => unsafe extern "C" fn(Comp, c_int, *mut c_int) -> Status,
     get_boolean_status: b"fmi2GetBooleanStatus" => unsafe extern "C" fn(Comp, c_int, *mut c_int) -> Status,
     get_string_status: b"fmi2GetStringStatus" => unsafe extern "C" fn(Comp, c_int, *mut *const c_char) -> Status,
+    enter_event_mode: b"fmi2EnterEventMode" => unsafe extern "C" fn(Comp) -> Status,
+    new_discrete_states: b"fmi2NewDiscreteStates" => unsafe extern "C" fn(Comp, *mut EventInfo) -> Status,
+    enter_continuous_time_mode: b"fmi2EnterContinuousTimeMode" => unsafe extern "C" fn(Comp) -> Status,
+    completed_integrator_step: b"fmi2CompletedIntegratorStep" => unsafe extern "C" fn(Comp, c_int, *mut c_int, *mut c_int) -> Status,
+    set_time: b"fmi2SetTime" => unsafe extern "C" fn(Comp, f64) -> Status,
+    set_continuous_states: b"fmi2SetContinuousStates" => unsafe extern "C" fn(Comp, *const f64, usize) -> Status,
+    get_event_indicators: b"fmi2GetEventIndicators" => unsafe extern "C" fn(Comp, *mut f64, usize) -> Status,
+    get_continuous_states: b"fmi2GetContinuousStates" => unsafe extern "C" fn(Comp, *mut f64, usize) -> Status,
+    get_derivatives: b"fmi2GetDerivatives" => unsafe extern "C" fn(Comp, *mut f64, usize) -> Status,
+    get_nominals: b"fmi2GetNominalsOfContinuousStates" => unsafe extern "C" fn(Comp, *mut f64, usize) -> Status,
+}
+
+/// fmi2EventInfo.
+#[repr(C)]
+#[derive(Debug, Default, Clone, Copy)]
+pub struct EventInfo {
+    pub new_discrete_states_needed: c_int,
+    pub terminate_simulation: c_int,
+    pub nominals_changed: c_int,
+    pub values_changed: c_int,
+    pub next_event_time_defined: c_int,
+    pub next_event_time: f64,
 }
 
 fn attr(xml: &str, name: &str) -> Option<String> {
@@ -223,7 +245,12 @@ impl Slave {
     }
 
     pub fn new() -> Slave {
-        let (c, log, cb) = Slave::instantiate_with(&api().guid, 1, false);
+        Slave::of_type(1)
+    }
+
+    /// A Model Exchange (0) or Co-Simulation (1) instance.
+    pub fn of_type(fmu_type: c_int) -> Slave {
+        let (c, log, cb) = Slave::instantiate_with(&api().guid, fmu_type, false);
         assert!(
             !c.is_null(),
             "instantiate failed: {:?}",
