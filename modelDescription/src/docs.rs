@@ -1,6 +1,6 @@
 //! documentation/index.html of the FMU, generated from the same table as the XML.
 
-use crate::table::{Access, Causality, FmuModel};
+use crate::table::FmuModel;
 
 fn escape(s: &str) -> String {
     s.replace('&', "&amp;")
@@ -15,16 +15,8 @@ pub fn documentation_html<M: FmuModel>() -> String {
     let start = M::with_start_values();
     let mut rows = String::new();
     for (vr, v) in M::variables().iter().enumerate() {
-        let (ty, unit, value) = match &v.access {
-            Access::Real { unit, get, .. } => ("Real", *unit, format!("{:?}", get(&start))),
-            Access::Integer { get, .. } => ("Integer", "", get(&start).to_string()),
-            Access::Boolean { get, .. } => ("Boolean", "", get(&start).to_string()),
-        };
-        let value = if v.causality == Causality::Output {
-            String::new()
-        } else {
-            value
-        };
+        let (ty, unit) = (v.type_name(), v.unit());
+        let value = v.start_text(&start).unwrap_or_default();
         rows.push_str(&format!(
             "<tr><td><code>{}</code></td><td>{vr}</td><td>{ty}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
             escape(v.name),

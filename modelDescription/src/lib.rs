@@ -22,16 +22,8 @@ pub fn guid<M: FmuModel>() -> String {
     let start = M::with_start_values();
     let mut canon = format!("{}|{}|{}\n", M::MODEL_IDENTIFIER, M::VERSION, "fmi2");
     for (vr, v) in M::variables().iter().enumerate() {
-        let (ty, unit, value) = match &v.access {
-            Access::Real { unit, get, .. } => ("Real", *unit, xml::real_text(get(&start))),
-            Access::Integer { get, .. } => ("Integer", "", get(&start).to_string()),
-            Access::Boolean { get, .. } => ("Boolean", "", get(&start).to_string()),
-        };
-        let value = if v.causality == Causality::Output {
-            String::new()
-        } else {
-            value
-        };
+        let (ty, unit) = (v.type_name(), v.unit());
+        let value = v.start_text(&start).unwrap_or_default();
         canon.push_str(&format!(
             "{vr}|{}|{ty}|{}|{}|{unit}|{value}\n",
             v.name,

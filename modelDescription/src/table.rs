@@ -113,6 +113,35 @@ impl<M: FmuModel> Variable<M> {
         matches!(self.causality, Causality::Parameter | Causality::Input)
     }
 
+    /// FMI type name.
+    pub fn type_name(&self) -> &'static str {
+        match self.base_type() {
+            BaseType::Real => "Real",
+            BaseType::Integer => "Integer",
+            BaseType::Boolean => "Boolean",
+        }
+    }
+
+    /// Unit of a Real, "" otherwise.
+    pub fn unit(&self) -> &'static str {
+        match self.access {
+            Access::Real { unit, .. } => unit,
+            _ => "",
+        }
+    }
+
+    /// The start value as modelDescription.xml writes it; none for computed variables.
+    pub fn start_text(&self, start: &M) -> Option<String> {
+        if self.is_computed() {
+            return None;
+        }
+        Some(match &self.access {
+            Access::Real { get, .. } => crate::xml::real_text(get(start)),
+            Access::Integer { get, .. } => get(start).to_string(),
+            Access::Boolean { get, .. } => get(start).to_string(),
+        })
+    }
+
     /// Whether its value is computed from the state (and so needs a refresh first).
     pub fn is_computed(&self) -> bool {
         matches!(self.causality, Causality::Output | Causality::Local)

@@ -308,13 +308,9 @@ pub fn model_description_xml<M: FmuModel>() -> String {
 
     let mut scalar = Vec::with_capacity(vars.len());
     for (vr, v) in vars.iter().enumerate() {
-        let has_start = v.is_settable();
         let ty = match &v.access {
             Access::Real {
-                unit,
-                display_unit,
-                get,
-                ..
+                unit, display_unit, ..
             } => {
                 assert!(
                     table_units.iter().any(|u| u.name == *unit),
@@ -324,7 +320,7 @@ pub fn model_description_xml<M: FmuModel>() -> String {
                 TypeElement::Real(RealAttributes {
                     unit,
                     display_unit: *display_unit,
-                    start: has_start.then(|| real_text(get(&start))),
+                    start: v.start_text(&start),
                     derivative: v.derivative_of.map(&index_of),
                 })
             }
@@ -346,12 +342,6 @@ pub fn model_description_xml<M: FmuModel>() -> String {
             ty,
         });
     }
-    let index_of = |name: &str| {
-        vars.iter()
-            .position(|v| v.name == name)
-            .unwrap_or_else(|| panic!("unknown dependency {name}"))
-            + 1
-    };
     // Indices of the continuous states: Model Exchange outputs depend on them as well.
     let states: Vec<usize> = vars
         .iter()
