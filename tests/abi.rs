@@ -406,7 +406,12 @@ fn a_mismatching_guid_or_an_unknown_fmu_type_is_refused_at_instantiation() {
 
     let (c, log, _cb) = Slave::instantiate_with(&api().guid, 5, false);
     assert!(c.is_null());
-    assert!(log.lock().unwrap().iter().any(|m| m.2.contains("fmuType 5")));
+    assert!(
+        log.lock()
+            .unwrap()
+            .iter()
+            .any(|m| m.2.contains("fmuType 5"))
+    );
 }
 
 #[test]

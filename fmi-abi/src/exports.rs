@@ -220,12 +220,19 @@ pub unsafe extern "C" fn fmi2Instantiate(
         let guid = model_description::guid::<Model>();
         match text(fmu_guid) {
             Some(g) if g == guid => {}
-            other => {
+            Some(other) => {
                 error(
                     &name,
                     &format!(
-                        "fmi2Instantiate: GUID {other:?} does not match this FMU's {guid}: the modelDescription.xml belongs to another build"
+                        "fmi2Instantiate: GUID {other} does not match this FMU's {guid}: the modelDescription.xml belongs to another build"
                     ),
+                );
+                return ptr::null_mut();
+            }
+            None => {
+                error(
+                    &name,
+                    &format!("fmi2Instantiate: fmuGUID is NULL; this FMU's GUID is {guid}"),
                 );
                 return ptr::null_mut();
             }
@@ -238,10 +245,8 @@ pub unsafe extern "C" fn fmi2Instantiate(
             fmu_type == FMI2_MODEL_EXCHANGE,
         );
         inst.trace(|| {
-            format!(
-                "fmi2Instantiate: resources at {:?} (not needed by this model)",
-                text(resource_location)
-            )
+            let at = text(resource_location).unwrap_or_else(|| "NULL".into());
+            format!("fmi2Instantiate: resources at {at} (not needed by this model)")
         });
         Box::into_raw(Box::new(inst)) as fmi2Component
     });
