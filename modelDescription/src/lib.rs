@@ -10,6 +10,7 @@
 
 pub mod docs;
 pub mod hpfc;
+pub mod structure;
 pub mod table;
 pub mod xml;
 
@@ -167,6 +168,53 @@ mod tests {
                 _ => assert!(v.is_computed(), "{} has no setter", v.name),
             }
         }
+    }
+
+    /// The inputs an output actually moves with must all be in its declared feedthrough
+    /// list (the CS masters' view of algebraic loops depends on it).
+    #[test]
+    fn probed_input_dependencies_match_the_declared_feedthrough() {
+        let vars = Hpfc::variables();
+        let deps = structure::dependencies::<Hpfc>();
+        let outputs: Vec<_> = vars
+            .iter()
+            .filter(|v| v.causality == Causality::Output)
+            .collect();
+        for (v, probed) in outputs.iter().zip(&deps.outputs) {
+            let declared: &[&str] = match v.feedthrough {
+                Feedthrough::None => &[],
+                Feedthrough::Inputs(names) => names,
+            };
+            for &k in probed
+                .iter()
+                .filter(|&&k| vars[k].causality == Causality::Input)
+            {
+                assert!(
+                    declared.contains(&vars[k].name),
+                    "{} moves with {} but does not declare it",
+                    v.name,
+                    vars[k].name
+                );
+            }
+        }
+        // Sanity of the probe itself: P_r = 1.5 v_r.i depends on i_d, i_q and Vr only.
+        let k = outputs.iter().position(|v| v.name == "P_r").unwrap();
+        let names: Vec<_> = deps.outputs[k].iter().map(|&j| vars[j].name).collect();
+        assert_eq!(names, ["Vr_mag", "Vr_angle", "state.i_d", "state.i_q"]);
+        // L di_d/dt = v_sd - v_cd - v_rd - R i_d + w L i_q: v_cq enters only di_q/dt.
+        let names: Vec<_> = deps.derivatives[0].iter().map(|&j| vars[j].name).collect();
+        assert_eq!(
+            names,
+            [
+                "Vs_mag",
+                "Vs_angle",
+                "Vr_mag",
+                "Vr_angle",
+                "state.i_d",
+                "state.i_q",
+                "state.v_cd"
+            ]
+        );
     }
 
     #[test]

@@ -342,40 +342,45 @@ pub fn model_description_xml<M: FmuModel>() -> String {
             ty,
         });
     }
-    // Indices of the continuous states: Model Exchange outputs depend on them as well.
-    let states: Vec<usize> = vars
-        .iter()
-        .filter_map(|v| v.derivative_of)
-        .map(&index_of)
-        .collect();
-    let state_list = states.iter().map(|k| k.to_string()).collect::<Vec<_>>();
+    // Which states (and inputs) each derivative and output depends on, probed from the
+    // model; the outputs' inputs are the table's declared feedthrough (tests check that the
+    // probe finds no other).
+    let deps = crate::structure::dependencies::<M>();
+    let list = |ks: &mut dyn Iterator<Item = usize>| {
+        ks.map(|k| (k + 1).to_string())
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
     let outputs: Vec<Unknown> = vars
         .iter()
         .enumerate()
         .filter(|(_, v)| v.causality == Causality::Output)
-        .map(|(k, v)| {
-            let mut deps: Vec<String> = match v.feedthrough {
+        .zip(&deps.outputs)
+        .map(|((k, v), probed)| {
+            let declared: Vec<usize> = match v.feedthrough {
                 Feedthrough::None => vec![],
-                Feedthrough::Inputs(names) => {
-                    names.iter().map(|n| index_of(n).to_string()).collect()
-                }
+                Feedthrough::Inputs(names) => names.iter().map(|n| index_of(n) - 1).collect(),
             };
-            deps.extend(state_list.iter().cloned());
+            let states = probed
+                .iter()
+                .copied()
+                .filter(|&j| vars[j].causality == Causality::Local);
+            let mut all: Vec<usize> = states.chain(declared).collect();
+            all.sort_unstable();
             Unknown {
                 index: k + 1,
-                dependencies: Some(deps.join(" ")),
+                dependencies: Some(list(&mut all.into_iter())),
             }
         })
         .collect();
-    // Derivatives may depend on every state and input: no dependency list is the standard's
-    // way of saying so.
     let derivatives: Vec<Unknown> = vars
         .iter()
         .enumerate()
         .filter(|(_, v)| v.derivative_of.is_some())
-        .map(|(k, _)| Unknown {
+        .zip(&deps.derivatives)
+        .map(|((k, _), probed)| Unknown {
             index: k + 1,
-            dependencies: None,
+            dependencies: Some(list(&mut probed.iter().copied())),
         })
         .collect();
     let mut initial: Vec<Unknown> = vars
