@@ -1,0 +1,941 @@
+//! # hpfc-bench: how fast, how small, how it scales
+//!
+//! Measures the HPFC FMU on this machine, in one run: scenario 1 in process through
+//! `fmu_core` and through the C ABI of the packaged `hpfc.so`, the per-call cost of the
+//! FMI functions, the accuracy of the default solver step against a 10x finer one, the
+//! memory of an instance, and the throughput of many instances on one and two threads.
+//! It prints Markdown tables on stdout and writes the figures and the P_r traces that the
+//! Python half of the suite (fmpy, the SciPy baseline) needs into `--out` (default
+//! target/bench). Not a test: nothing here asserts a target, it prints "met"/"not met".
+//!
+//!     hpfc-bench [--quick] [--out DIR]
+//!     hpfc-bench --time-scenario ftc_cen    # one configuration's best wall and CPU seconds
+//!
+//! Run it through `scripts/bench`, which builds it with the release profile.
+
+mod abi;
+mod alloc;
+
+use abi::{Api, Fmu};
+use fmu_core::scenario::{SCENARIO1_END, run_scenario1, scenario1_inputs};
+use fmu_core::{ControllerKind, Hpfc, Inputs, Parameters};
+use std::fmt::Write as _;
+use std::hint::black_box;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+#[global_allocator]
+static COUNTING: alloc::Counting = alloc::Counting;
+
+/// Master step of the scenario runs (s): 7000 communication points over 0.7 s.
+const MASTER_STEP: f64 = 1e-4;
+/// The reference run's internal step, 10x finer than the default 5 us.
+const FINE_STEP: f64 = 5e-7;
+/// The seven inputs, in the order a master sets them every step.
+const INPUTS: [&str; 7] = [
+    "Vs_mag", "Vs_angle", "Vr_mag", "Vr_angle", "P_ref", "Q_ref", "Qsh1_ref",
+];
+/// Ten outputs read by the fmi2GetReal-of-10 measurement.
+const TEN_OUTPUTS: [&str; 10] = [
+    "P_r", "Q_r", "P_s", "Q_s", "i_d", "i_q", "v_dc", "u1_d", "u1_q", "u2_d",
+];
+
+struct Config {
+    reps: usize,
+    out: PathBuf,
+    /// Calls per timed batch of the per-call measurements.
+    batch: usize,
+    /// Instance-seconds simulated by each scaling measurement.
+    scaling_work: f64,
+    scaling_rounds: usize,
+}
+
+/// Figures for the JSON file, in the order they were measured.
+#[derive(Default)]
+struct Figures(Vec<(String, f64)>);
+
+impl Figures {
+    fn put(&mut self, key: impl Into<String>, v: f64) {
+        self.0.push((key.into(), v));
+    }
+    fn json(&self) -> String {
+        let body: Vec<String> = self
+            .0
+            .iter()
+            .map(|(k, v)| {
+                let v = if v.is_finite() {
+                    format!("{v:e}")
+                } else {
+                    "null".into()
+                };
+                format!("  \"{k}\": {v}")
+            })
+            .collect();
+        format!("{{\n{}\n}}\n", body.join(",\n"))
+    }
+}
+
+fn verdict(met: bool) -> &'static str {
+    if met { "met" } else { "**not met**" }
+}
+
+fn mode(observer: bool) -> &'static str {
+    if observer {
+        "decentralised"
+    } else {
+        "centralised"
+    }
+}
+
+fn key(kind: ControllerKind, observer: bool) -> String {
+    format!(
+        "{}_{}",
+        kind.label().replace('-', "").to_lowercase(),
+        if observer { "dec" } else { "cen" }
+    )
+}
+
+fn params(kind: ControllerKind, observer: bool) -> Parameters {
+    Parameters {
+        controller: kind,
+        observer,
+        ..Parameters::default()
+    }
+}
+
+/// Best of `reps` timings of `f`.
+fn best<T>(reps: usize, mut f: impl FnMut() -> T) -> (Duration, T) {
+    let mut best = Duration::MAX;
+    let mut last = None;
+    for _ in 0..reps.max(1) {
+        let t0 = Instant::now();
+        let r = f();
+        let dt = t0.elapsed();
+        best = best.min(dt);
+        last = Some(r);
+    }
+    (best, last.unwrap())
+}
+
+#[repr(C)]
+struct Timespec {
+    sec: i64,
+    nsec: i64,
+}
+
+unsafe extern "C" {
+    fn clock_gettime(clock: i32, t: *mut Timespec) -> i32;
+}
+
+/// CPU time consumed by the calling thread (CLOCK_THREAD_CPUTIME_ID): on a shared machine
+/// it tells time spent computing from time spent waiting for a core.
+fn thread_cpu() -> Duration {
+    let mut t = Timespec { sec: 0, nsec: 0 };
+    unsafe { clock_gettime(3, &mut t) };
+    Duration::new(t.sec as u64, t.nsec as u32)
+}
+
+fn ms(d: Duration) -> f64 {
+    d.as_secs_f64() * 1e3
+}
+
+/// Scenario 1 in process with the master's 1e-4 s step, optionally recording P_r.
+fn scenario_in_process(p: &Parameters, trace: Option<&mut Vec<f64>>) -> Hpfc {
+    let mut m = Hpfc::new(p.clone());
+    match trace {
+        Some(tr) => run_scenario1(&mut m, MASTER_STEP, |m| tr.push(m.outputs().p_r)),
+        None => run_scenario1(&mut m, MASTER_STEP, |m| {
+            black_box(m.outputs().p_r);
+        }),
+    }
+    .expect("scenario 1 runs");
+    m
+}
+
+/// Scenario 1 in process with one `advance_to` per constant-input segment (4 calls).
+fn scenario_in_segments(p: &Parameters) -> Hpfc {
+    let mut m = Hpfc::new(p.clone());
+    m.set_inputs(|i| *i = scenario1_inputs(0.0)).unwrap();
+    m.initialize(0.0).unwrap();
+    for (t0, t1) in [(0.0, 0.1), (0.1, 0.3), (0.3, 0.5), (0.5, SCENARIO1_END)] {
+        m.set_inputs(|i| *i = scenario1_inputs(t0 + 1e-12)).unwrap();
+        m.advance_to(t1).unwrap();
+    }
+    black_box(m.outputs().p_r);
+    m
+}
+
+fn input_values(i: &Inputs) -> [f64; 7] {
+    [
+        i.vs_mag, i.vs_angle, i.vr_mag, i.vr_angle, i.p_ref, i.q_ref, i.qsh1_ref,
+    ]
+}
+
+/// Scenario 1 through the C ABI as a master runs it: per step fmi2SetReal of the seven
+/// inputs, fmi2DoStep and fmi2GetReal of P_r, Q_r. Instantiation to free included.
+fn scenario_abi(api: &Api, kind: ControllerKind, observer: bool, trace: Option<&mut Vec<f64>>) {
+    let in_vrs = api.vrs(&INPUTS);
+    let out_vrs = api.vrs(&["P_r", "Q_r"]);
+    let s = Fmu::instantiate(api);
+    let start: Vec<(&str, f64)> = INPUTS
+        .iter()
+        .copied()
+        .zip(input_values(&scenario1_inputs(0.0)))
+        .collect();
+    s.initialize(kind as i32, observer, &start);
+    let mut pq = [0.0; 2];
+    s.get(&out_vrs, &mut pq);
+    let n = (SCENARIO1_END / MASTER_STEP).round() as usize;
+    let mut tr = trace;
+    if let Some(tr) = tr.as_deref_mut() {
+        tr.push(pq[0]);
+    }
+    for k in 0..n {
+        let t = k as f64 * MASTER_STEP;
+        s.set(&in_vrs, &input_values(&scenario1_inputs(t + 1e-12)));
+        s.step(t, MASTER_STEP);
+        s.get(&out_vrs, &mut pq);
+        match tr.as_deref_mut() {
+            Some(tr) => tr.push(pq[0]),
+            None => {
+                black_box(pq);
+            }
+        }
+    }
+}
+
+fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(a.len(), b.len(), "traces of different length");
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
+fn write_trace(path: &std::path::Path, cols: &[(&str, &[f64])]) {
+    let mut s = String::from("time");
+    for (name, _) in cols {
+        s.push(',');
+        s.push_str(name);
+    }
+    s.push('\n');
+    for k in 0..cols[0].1.len() {
+        write!(s, "{:?}", k as f64 * MASTER_STEP).unwrap();
+        for (_, v) in cols {
+            write!(s, ",{:?}", v[k]).unwrap();
+        }
+        s.push('\n');
+    }
+    std::fs::write(path, s).unwrap();
+}
+
+/// Nanoseconds per call of `f`, best of `reps` batches of `n` calls.
+fn per_call(reps: usize, n: usize, mut f: impl FnMut()) -> f64 {
+    let (d, _) = best(reps, || {
+        for _ in 0..n {
+            f();
+        }
+    });
+    d.as_secs_f64() * 1e9 / n as f64
+}
+
+/// Per call of `a` and of `b`, alternating batches so that both see the same machine load.
+fn per_call_pair(reps: usize, n: usize, mut a: impl FnMut(), mut b: impl FnMut()) -> (f64, f64) {
+    let (mut ba, mut bb) = (f64::MAX, f64::MAX);
+    for _ in 0..reps {
+        ba = ba.min(per_call(1, n, &mut a));
+        bb = bb.min(per_call(1, n, &mut b));
+    }
+    (ba, bb)
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let quick = args.iter().any(|a| a == "--quick");
+    let out = args
+        .iter()
+        .position(|a| a == "--out")
+        .and_then(|k| args.get(k + 1))
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from("target/bench"));
+    let cfg = Config {
+        reps: if quick { 2 } else { 7 },
+        out,
+        batch: if quick { 2_000 } else { 5_000 },
+        scaling_work: if quick { 0.2 } else { 2.0 },
+        scaling_rounds: if quick { 2 } else { 5 },
+    };
+    if let Some(k) = args.iter().position(|a| a == "--time-scenario") {
+        time_scenario(args.get(k + 1).map(String::as_str).unwrap_or("ftc_cen"));
+        return;
+    }
+    std::fs::create_dir_all(&cfg.out).unwrap();
+    let api = Api::load(
+        std::path::Path::new(hpfc_fmu::FMU_PATH),
+        &std::env::temp_dir().join(format!("hpfc-bench-{}", std::process::id())),
+    );
+    let mut fig = Figures::default();
+    let mut md = String::new();
+
+    let run_t0 = Instant::now();
+    scenario_tables(&cfg, &api, &mut fig, &mut md);
+    eprintln!(
+        "hpfc-bench: scenario runs done ({:.1} s)",
+        run_t0.elapsed().as_secs_f64()
+    );
+    step_sweep_table(&cfg, &mut fig, &mut md);
+    eprintln!(
+        "hpfc-bench: step sweep done ({:.1} s)",
+        run_t0.elapsed().as_secs_f64()
+    );
+    call_table(&cfg, &api, &mut fig, &mut md);
+    eprintln!(
+        "hpfc-bench: per-call costs done ({:.1} s)",
+        run_t0.elapsed().as_secs_f64()
+    );
+    memory_table(&cfg, &api, &mut fig, &mut md);
+    eprintln!(
+        "hpfc-bench: memory done ({:.1} s)",
+        run_t0.elapsed().as_secs_f64()
+    );
+    scaling_table(&cfg, &api, &mut fig, &mut md);
+    eprintln!(
+        "hpfc-bench: scaling done ({:.1} s)",
+        run_t0.elapsed().as_secs_f64()
+    );
+    fig.put("rust_bench_seconds", run_t0.elapsed().as_secs_f64());
+
+    std::fs::write(cfg.out.join("rust.json"), fig.json()).unwrap();
+    print!("{md}");
+}
+
+/// Wall and thread-CPU time of one call of `f`.
+fn timed<T>(f: impl FnOnce() -> T) -> (Duration, Duration, T) {
+    let (c0, t0) = (thread_cpu(), Instant::now());
+    let r = f();
+    (t0.elapsed(), thread_cpu() - c0, r)
+}
+
+/// Keeps the smallest wall and CPU times seen.
+#[derive(Clone, Copy)]
+struct Best {
+    wall: Duration,
+    cpu: Duration,
+}
+
+impl Best {
+    const NONE: Best = Best {
+        wall: Duration::MAX,
+        cpu: Duration::MAX,
+    };
+    fn add(&mut self, wall: Duration, cpu: Duration) {
+        self.wall = self.wall.min(wall);
+        self.cpu = self.cpu.min(cpu);
+    }
+}
+
+/// `--time-scenario KEY` (e.g. ftc_cen, pic_dec): best wall and CPU seconds of three
+/// in-process scenario 1 runs, for python_bench.py to interleave with its own runs.
+fn time_scenario(which: &str) {
+    let (kind, observer) = ControllerKind::ALL
+        .iter()
+        .flat_map(|&k| [(k, false), (k, true)])
+        .find(|&(k, o)| key(k, o) == which)
+        .unwrap_or_else(|| panic!("--time-scenario: unknown configuration {which}"));
+    let p = params(kind, observer);
+    let mut best = Best::NONE;
+    for _ in 0..3 {
+        let (w, u, _) = timed(|| scenario_in_process(&p, None));
+        best.add(w, u);
+    }
+    println!("{:e} {:e}", best.wall.as_secs_f64(), best.cpu.as_secs_f64());
+}
+
+fn scenario_tables(cfg: &Config, api: &Api, fig: &mut Figures, md: &mut String) {
+    let reps = cfg.reps;
+    let configs: Vec<(ControllerKind, bool)> = ControllerKind::ALL
+        .iter()
+        .flat_map(|&k| [(k, false), (k, true)])
+        .collect();
+    let mut acc_rows = String::new();
+    let mut traces = Vec::new();
+    // Untimed: the P_r traces of the default step, of the 10x finer one and of the C ABI.
+    for &(kind, observer) in &configs {
+        let k = key(kind, observer);
+        let p = params(kind, observer);
+        let mut trace = Vec::new();
+        let m = scenario_in_process(&p, Some(&mut trace));
+        fig.put(format!("inproc_{k}_mise_p"), m.outputs().mise_p);
+        let mut fine = Vec::new();
+        let pf = Parameters {
+            solver_step: FINE_STEP,
+            ..p.clone()
+        };
+        scenario_in_process(&pf, Some(&mut fine));
+        let dp = max_abs_diff(&trace, &fine);
+        fig.put(format!("fine_{k}_max_dPr"), dp);
+        writeln!(
+            acc_rows,
+            "| {} | {} | {:.1e} | {} |",
+            kind.label(),
+            mode(observer),
+            dp,
+            verdict(dp <= 1e-4)
+        )
+        .unwrap();
+        if kind == ControllerKind::FiniteTime {
+            write_trace(
+                &cfg.out.join(format!("fmu_P_r_{}.csv", mode(observer))),
+                &[("P_r", &trace), ("P_r_fine", &fine)],
+            );
+        }
+        let mut abi_trace = Vec::new();
+        scenario_abi(api, kind, observer, Some(&mut abi_trace));
+        traces.push((m.steps(), max_abs_diff(&trace, &abi_trace)));
+    }
+    // Timed, in rounds over all configurations, so that a busy spell of the machine hits
+    // every configuration alike instead of all repetitions of one.
+    let mut comm = vec![Best::NONE; configs.len()];
+    let mut seg = comm.clone();
+    let mut abi = comm.clone();
+    for _ in 0..reps {
+        for (c, &(kind, observer)) in configs.iter().enumerate() {
+            let p = params(kind, observer);
+            let (w, u, _) = timed(|| scenario_in_process(&p, None));
+            comm[c].add(w, u);
+            let (w, u, _) = timed(|| scenario_in_segments(&p));
+            seg[c].add(w, u);
+            let (w, u, _) = timed(|| scenario_abi(api, kind, observer, None));
+            abi[c].add(w, u);
+        }
+    }
+    let mut rows = String::new();
+    let mut abi_rows = String::new();
+    for (c, &(kind, observer)) in configs.iter().enumerate() {
+        let k = key(kind, observer);
+        let (steps, same) = traces[c];
+        let ns = |d: Duration| d.as_secs_f64() * 1e9 / steps as f64;
+        writeln!(
+            rows,
+            "| {} | {} | {:.2} | {:.2} | {:.2} | {:.0} | {} | {:.0} | {:.0} |",
+            kind.label(),
+            mode(observer),
+            ms(comm[c].wall),
+            ms(comm[c].cpu),
+            ms(seg[c].wall),
+            SCENARIO1_END / comm[c].wall.as_secs_f64(),
+            steps,
+            ns(comm[c].wall),
+            ns(seg[c].wall)
+        )
+        .unwrap();
+        fig.put(format!("inproc_{k}_ms"), ms(comm[c].wall));
+        fig.put(format!("inproc_{k}_cpu_ms"), ms(comm[c].cpu));
+        fig.put(format!("inproc_segments_{k}_ms"), ms(seg[c].wall));
+        fig.put(format!("inproc_{k}_steps"), steps as f64);
+        fig.put(format!("inproc_{k}_ns_per_step"), ns(comm[c].wall));
+        fig.put(format!("abi_{k}_ms"), ms(abi[c].wall));
+        writeln!(
+            abi_rows,
+            "| {} | {} | {:.2} | {:.2} | {:.3} | {:.2} | {:.3} | {:.0e} |",
+            kind.label(),
+            mode(observer),
+            ms(abi[c].wall),
+            ms(comm[c].wall),
+            abi[c].wall.as_secs_f64() / comm[c].wall.as_secs_f64(),
+            ms(abi[c].cpu),
+            abi[c].cpu.as_secs_f64() / comm[c].cpu.as_secs_f64(),
+            same
+        )
+        .unwrap();
+    }
+    let ft_cen = fig_get(fig, "inproc_ftc_cen_ms");
+    let ft_dec = fig_get(fig, "inproc_ftc_dec_ms");
+    let worst_ft = fig_get(fig, "fine_ftc_cen_max_dPr").max(fig_get(fig, "fine_ftc_dec_max_dPr"));
+    writeln!(
+        md,
+        "### Scenario 1 in process (Rust API, release, best of {reps})\n\n\
+         Master step 1e-4 s (7000 `set_inputs` + `advance_to` calls, as `run_scenario1`), and one \
+         `advance_to` per constant-input segment (4 calls). CPU: the thread's CPU time of the \
+         7000-call run, which a busy machine inflates less than wall time. ns/step = wall / \
+         internal RK4 steps. Repetitions run in rounds over all rows.\n\n\
+         | controller | mode | wall, 7000 calls (ms) | CPU, 7000 calls (ms) | wall, 4 calls (ms) | sim s / wall s | internal steps | ns/step (7000 calls) | ns/step (4 calls) |\n\
+         |---|---|---:|---:|---:|---:|---:|---:|---:|\n{rows}\n\
+         Targets: centralised FT-C under 10 ms: {ft_cen:.2} ms, {}; decentralised FT-C under 30 ms: {ft_dec:.2} ms, {}.\n",
+        verdict(ft_cen < 10.0),
+        verdict(ft_dec < 30.0)
+    )
+    .unwrap();
+    writeln!(
+        md,
+        "### Accuracy of the default internal step (5e-6 s)\n\n\
+         max |dP_r| over the 7001 communication points against the same run with solver_step = 5e-7 s. \
+         DFT-C samples its sign on the solver grid, so a finer step is a faster-sampling controller \
+         with different chattering, not a converged reference.\n\n\
+         | controller | mode | max abs dP_r (pu) | within 1e-4 |\n|---|---|---:|---|\n{acc_rows}\n\
+         Target (FT-C, both modes) P_r within 1e-4 of the 10x finer run: {worst_ft:.1e}, {}.\n",
+        verdict(worst_ft <= 1e-4)
+    )
+    .unwrap();
+    writeln!(
+        md,
+        "### Scenario 1 through the C ABI (hpfc.so from hpfc.fmu, libloading, best of {reps})\n\n\
+         fmi2Instantiate ... fmi2FreeInstance with 7000 x (fmi2SetReal of the 7 inputs, fmi2DoStep of 1e-4 s, \
+         fmi2GetReal of P_r, Q_r). Last column: max |P_r(C ABI) - P_r(in process)| over the run.\n\n\
+         | controller | mode | C ABI wall (ms) | in process wall (ms) | ratio | C ABI CPU (ms) | CPU ratio | same P_r |\n\
+         |---|---|---:|---:|---:|---:|---:|---:|\n{abi_rows}"
+    )
+    .unwrap();
+}
+
+fn fig_get(fig: &Figures, k: &str) -> f64 {
+    fig.0
+        .iter()
+        .rev()
+        .find(|(n, _)| n == k)
+        .map(|x| x.1)
+        .unwrap_or(f64::NAN)
+}
+
+/// What a coarser internal step would buy: FT-C at several solver_step values against the
+/// 5e-7 s reference. Communication points stay on every grid (1e-4 s is a multiple of each).
+fn step_sweep_table(cfg: &Config, fig: &mut Figures, md: &mut String) {
+    const STEPS: [f64; 5] = [5e-6, 1e-5, 2e-5, 2.5e-5, 5e-5];
+    let mut cells = Vec::new();
+    for observer in [false, true] {
+        let mut fine = Vec::new();
+        let pf = Parameters {
+            solver_step: FINE_STEP,
+            ..params(ControllerKind::FiniteTime, observer)
+        };
+        scenario_in_process(&pf, Some(&mut fine));
+        for h in STEPS {
+            let p = Parameters {
+                solver_step: h,
+                ..params(ControllerKind::FiniteTime, observer)
+            };
+            let mut m = Hpfc::new(p.clone());
+            let mut trace = Vec::new();
+            let ok = run_scenario1(&mut m, MASTER_STEP, |m| trace.push(m.outputs().p_r));
+            let result = ok.map(|_| (m.steps(), max_abs_diff(&trace, &fine)));
+            cells.push((observer, h, p, result, Best::NONE));
+        }
+    }
+    for _ in 0..cfg.reps {
+        for (_, _, p, result, best) in cells.iter_mut() {
+            if result.is_ok() {
+                let (w, u, _) = timed(|| scenario_in_process(p, None));
+                best.add(w, u);
+            }
+        }
+    }
+    let mut rows = String::new();
+    for (observer, h, _, result, best) in &cells {
+        match result {
+            Err(e) => writeln!(rows, "| {} | {h:e} | fails: {e} | | | | |", mode(*observer)),
+            Ok((steps, dp)) => {
+                fig.put(
+                    format!("sweep_{}_{h:e}_ms", if *observer { "dec" } else { "cen" }),
+                    ms(best.wall),
+                );
+                writeln!(
+                    rows,
+                    "| {} | {h:e} | {:.2} | {:.2} | {steps} | {dp:.1e} | {} |",
+                    mode(*observer),
+                    ms(best.wall),
+                    ms(best.cpu),
+                    verdict(*dp <= 1e-4)
+                )
+            }
+        }
+        .unwrap();
+    }
+    writeln!(
+        md,
+        "### FT-C with a coarser internal step (not the default; what the fixed grid costs)\n\n\
+         Scenario 1 in process (7000 calls), best of {}; max |dP_r| against solver_step = 5e-7 s.\n\n\
+         | mode | solver_step (s) | wall (ms) | CPU (ms) | internal steps | max abs dP_r | within 1e-4 |\n\
+         |---|---:|---:|---:|---:|---:|---|\n{rows}",
+        cfg.reps
+    )
+    .unwrap();
+}
+
+/// An in-process instance and an FMU instance in the same state (default parameters,
+/// scenario 1's first inputs, 1 ms advanced so that the observer has settled).
+fn twin(api: &Api) -> (Hpfc, Fmu<'_>) {
+    let mut m = Hpfc::default();
+    m.set_inputs(|i| *i = scenario1_inputs(0.0)).unwrap();
+    m.initialize(0.0).unwrap();
+    m.advance_to(1e-3).unwrap();
+    let s = Fmu::instantiate(api);
+    let start: Vec<(&str, f64)> = INPUTS
+        .iter()
+        .copied()
+        .zip(input_values(&scenario1_inputs(0.0)))
+        .collect();
+    s.initialize(ControllerKind::FiniteTime as i32, true, &start);
+    s.step(0.0, 1e-3);
+    (m, s)
+}
+
+fn call_table(cfg: &Config, api: &Api, fig: &mut Figures, md: &mut String) {
+    // Many short batches: the best of them is the least disturbed by other processes.
+    let (reps, n) = (if cfg.reps > 2 { 31 } else { 5 }, cfg.batch);
+    let mut rows = String::new();
+    let mut row = |what: &str, abi: f64, native: Option<f64>, target: Option<(f64, f64)>| {
+        let (nat, over) = match native {
+            Some(v) => (format!("{v:.1}"), format!("{:.1}", abi - v)),
+            None => ("-".into(), "-".into()),
+        };
+        let tgt = match target {
+            Some((limit, value)) => format!("< {limit:.0} ns: {}", verdict(value < limit)),
+            None => String::new(),
+        };
+        writeln!(rows, "| {what} | {abi:.1} | {nat} | {over} | {tgt} |").unwrap();
+    };
+
+    // fmi2DoStep against advance_to over the same interval on an identical instance.
+    let (mut m, s) = twin(api);
+    let mut t_m = m.time();
+    let mut t_s = 1e-3;
+    let mut m_null = m.clone();
+    let t_null = m_null.time();
+    // A step of negligible work: h below the grid tolerance takes no internal step, only
+    // the output refresh that every step ends with.
+    let tiny = 1e-13;
+    let (abi_null, nat_null) = per_call_pair(
+        reps,
+        n,
+        || s.step(black_box(t_s), tiny),
+        || m_null.advance_to(black_box(t_null + tiny)).unwrap(),
+    );
+    let over_null = abi_null - nat_null;
+    row(
+        "fmi2DoStep, h = 1e-13 s (no internal step, output refresh only)",
+        abi_null,
+        Some(nat_null),
+        Some((100.0, over_null)),
+    );
+    let h = 5e-6;
+    let steps = n / 10;
+    let (abi_one, nat_one) = per_call_pair(
+        reps,
+        steps,
+        || {
+            s.step(t_s, h);
+            t_s += h;
+        },
+        || {
+            t_m += h;
+            m.advance_to(t_m).unwrap();
+        },
+    );
+    row(
+        "fmi2DoStep, h = 5e-6 s (one internal RK4 step)",
+        abi_one,
+        Some(nat_one),
+        None,
+    );
+    let rhs = per_call(reps, n, || {
+        black_box(black_box(&m).state_rate());
+    });
+    fig.put("rhs_ns", rhs);
+    fig.put("dostep_null_abi_ns", abi_null);
+    fig.put("dostep_null_native_ns", nat_null);
+    fig.put("dostep_overhead_ns", over_null);
+    fig.put("dostep_one_abi_ns", abi_one);
+    fig.put("dostep_one_native_ns", nat_one);
+
+    let one = [api.vr("P_r")];
+    let ten = api.vrs(&TEN_OUTPUTS);
+    let mut out = [0.0f64; 10];
+    let g1 = per_call(reps, n * 10, || s.get(black_box(&one), &mut out[..1]));
+    let g10 = per_call(reps, n * 10, || s.get(black_box(&ten), &mut out));
+    let g10_native = per_call(reps, n * 10, || {
+        let o = black_box(&m).outputs();
+        out = [
+            o.p_r, o.q_r, o.p_s, o.q_s, o.i[0], o.i[1], o.v_dc, o.u1[0], o.u1[1], o.u2[0],
+        ];
+        black_box(&out);
+    });
+    row("fmi2GetReal, 1 value", g1, None, None);
+    row(
+        "fmi2GetReal, 10 values",
+        g10,
+        Some(g10_native),
+        Some((100.0, g10)),
+    );
+    fig.put("getreal1_ns", g1);
+    fig.put("getreal10_ns", g10);
+
+    let p_ref = [api.vr("P_ref")];
+    // The seven inputs and three of them again: ten values in one call.
+    let mut ten_in: Vec<&str> = INPUTS.to_vec();
+    ten_in.extend(["Vr_angle", "P_ref", "Q_ref"]);
+    let ten_in = api.vrs(&ten_in);
+    let v0 = input_values(&scenario1_inputs(0.0));
+    let mut vals10 = v0.to_vec();
+    vals10.extend([v0[3], v0[4], v0[5]]);
+    let (s1, s1_native) = per_call_pair(
+        reps,
+        n * 10,
+        || s.set(black_box(&p_ref), &[0.8]),
+        || m.set_inputs(|i| i.p_ref = black_box(0.8)).unwrap(),
+    );
+    let s10 = per_call(reps, n * 10, || s.set(black_box(&ten_in), &vals10));
+    row("fmi2SetReal, 1 value", s1, Some(s1_native), None);
+    row(
+        "fmi2SetReal, 10 values (7 inputs + 3 again)",
+        s10,
+        None,
+        None,
+    );
+    fig.put("setreal1_ns", s1);
+    fig.put("setreal10_ns", s10);
+    drop(s);
+    writeln!(
+        rows,
+        "| (in process only) `Hpfc::state_rate`: one evaluation of the right-hand side | - | {rhs:.1} | - | |"
+    )
+    .unwrap();
+
+    writeln!(
+        md,
+        "### Per-call cost of the FMI functions (ns per call, best of {reps} batches)\n\n\
+         Decentralised FT-C instance 1 ms into scenario 1. \"in process\" is the same operation on \
+         an identical `fmu_core::Hpfc` (`advance_to`, reading `outputs()`, `set_inputs`); the \
+         difference is what the C ABI adds (state machine, pointer and value-reference checks, \
+         panic guard).\n\n\
+         | call | C ABI | in process | overhead | target |\n|---|---:|---:|---:|---|\n{rows}"
+    )
+    .unwrap();
+}
+
+fn memory_table(cfg: &Config, api: &Api, fig: &mut Figures, md: &mut String) {
+    const N: usize = 1000;
+    let size = std::mem::size_of::<Hpfc>();
+
+    // In process: heap owned by 1000 initialised instances, and allocations while stepping.
+    let mut v: Vec<Hpfc> = Vec::with_capacity(N);
+    let (a0, l0) = alloc::counters();
+    for _ in 0..N {
+        let mut m = Hpfc::default();
+        m.set_inputs(|i| *i = scenario1_inputs(0.0)).unwrap();
+        m.initialize(0.0).unwrap();
+        v.push(m);
+    }
+    let (a1, l1) = alloc::counters();
+    let heap = (l1 - l0) as f64 / N as f64;
+    let allocs_init = (a1 - a0) as f64 / N as f64;
+    let m = &mut v[0];
+    let steps0 = m.steps();
+    let (a2, _) = alloc::counters();
+    for k in 1..=100 {
+        m.advance_to(k as f64 * 1e-4).unwrap();
+    }
+    let (a3, _) = alloc::counters();
+    let allocs_per_step = (a3 - a2) as f64 / (m.steps() - steps0) as f64;
+    drop(v);
+
+    // Through the C ABI: glibc's heap and the RSS over 1000 initialised instances.
+    let start: Vec<(&str, f64)> = INPUTS
+        .iter()
+        .copied()
+        .zip(input_values(&scenario1_inputs(0.0)))
+        .collect();
+    let mut fmus = Vec::with_capacity(N);
+    let (h0, r0) = (alloc::malloc_in_use(), alloc::rss());
+    for _ in 0..N {
+        let s = Fmu::instantiate(api);
+        s.initialize(1, true, &start);
+        fmus.push(s);
+    }
+    let h1 = alloc::malloc_in_use();
+    // Stepping touches the propagator caches; count what that adds too.
+    for s in &fmus {
+        s.step(0.0, 1e-3);
+    }
+    let (h2, r2) = (alloc::malloc_in_use(), alloc::rss());
+    drop(fmus);
+    let abi_heap = h1.saturating_sub(h0) as f64 / N as f64;
+    let abi_heap_stepped = h2.saturating_sub(h0) as f64 / N as f64;
+    let abi_rss = r2.saturating_sub(r0) as f64 / N as f64;
+
+    // Life cycle cost, per instance.
+    let reps = cfg.reps.min(3);
+    let (t_abi, _) = best(reps, || {
+        for _ in 0..N {
+            let s = Fmu::instantiate(api);
+            s.initialize(1, true, &start);
+            drop(s);
+        }
+    });
+    let (t_inst, _) = best(reps, || {
+        for _ in 0..N {
+            drop(black_box(Fmu::instantiate(api)));
+        }
+    });
+    let (t_native, _) = best(reps, || {
+        for _ in 0..N {
+            let mut m = Hpfc::default();
+            m.set_inputs(|i| *i = scenario1_inputs(0.0)).unwrap();
+            m.initialize(0.0).unwrap();
+            black_box(&m);
+        }
+    });
+    let us = |d: Duration| d.as_secs_f64() * 1e6 / N as f64;
+
+    let per_instance = abi_heap_stepped.max(size as f64 + heap);
+    fig.put("size_of_hpfc", size as f64);
+    fig.put("inproc_heap_bytes", heap);
+    fig.put("abi_heap_bytes", abi_heap_stepped);
+    fig.put("abi_rss_bytes", abi_rss);
+    fig.put("allocs_per_step", allocs_per_step);
+    fig.put("abi_lifecycle_us", us(t_abi));
+    fig.put("inproc_lifecycle_us", us(t_native));
+    fig.put("abi_instantiate_free_us", us(t_inst));
+    writeln!(
+        md,
+        "### Memory and life cycle per instance (over {N} instances)\n\n\
+         | quantity | value |\n|---|---:|\n\
+         | `size_of::<Hpfc>()` | {size} B |\n\
+         | heap owned by an initialised `Hpfc` (counting allocator) | {heap:.0} B in {allocs_init:.1} allocations during new + initialize |\n\
+         | heap allocations per internal step while stepping | {allocs_per_step} |\n\
+         | C ABI: malloc heap in use per initialised instance (glibc mallinfo2) | {abi_heap:.0} B |\n\
+         | C ABI: the same after a 1 ms fmi2DoStep | {abi_heap_stepped:.0} B |\n\
+         | C ABI: RSS growth per instance | {abi_rss:.0} B |\n\
+         | C ABI: fmi2Instantiate + SetupExperiment + Enter/ExitInitializationMode + FreeInstance | {:.1} us |\n\
+         | C ABI: of which fmi2Instantiate + fmi2FreeInstance | {:.1} us |\n\
+         | in process: `Hpfc::default` + `set_inputs` + `initialize` + drop | {:.1} us |\n\n\
+         Target under 16 KiB per instance: {:.1} KiB, {}.\n",
+        us(t_abi),
+        us(t_inst),
+        us(t_native),
+        per_instance / 1024.0,
+        verdict(per_instance < 16.0 * 1024.0)
+    )
+    .unwrap();
+}
+
+/// Steps `fmus` (already initialised and 1 ms advanced) for `horizon` seconds each on
+/// `threads` threads, round-robin per 1e-4 s communication step as a master does, and
+/// returns the wall time.
+fn step_many(fmus: &mut [Fmu<'_>], t0: f64, horizon: f64, threads: usize) -> (Duration, Duration) {
+    let n = (horizon / MASTER_STEP).round() as usize;
+    let vrs = fmus[0].api.vrs(&["P_r", "Q_r"]);
+    let chunk = fmus.len().div_ceil(threads);
+    let start = Instant::now();
+    let cpu = std::thread::scope(|sc| {
+        let handles: Vec<_> = fmus
+            .chunks_mut(chunk)
+            .map(|part| {
+                let vrs = &vrs;
+                sc.spawn(move || {
+                    let c0 = thread_cpu();
+                    let mut pq = [0.0; 2];
+                    for k in 0..n {
+                        let t = t0 + k as f64 * MASTER_STEP;
+                        for s in part.iter() {
+                            s.step(t, MASTER_STEP);
+                            s.get(vrs, &mut pq);
+                        }
+                    }
+                    black_box(pq);
+                    thread_cpu() - c0
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().unwrap())
+            .sum::<Duration>()
+    });
+    (start.elapsed(), cpu)
+}
+
+fn scaling_table(cfg: &Config, api: &Api, fig: &mut Figures, md: &mut String) {
+    let start: Vec<(&str, f64)> = INPUTS
+        .iter()
+        .copied()
+        .zip(input_values(&scenario1_inputs(0.0)))
+        .collect();
+    let mut rows = String::new();
+    let mut ratio_1000 = f64::NAN;
+    let mut cpu_ratio_1000 = f64::NAN;
+    for n in [1usize, 2, 1000] {
+        // Equal work for every n: cfg.scaling_work instance-seconds in total.
+        let horizon = (cfg.scaling_work / n as f64 / MASTER_STEP).round().max(1.0) * MASTER_STEP;
+        let mut best_t = [Duration::MAX; 2];
+        let mut cpu_at_best = [Duration::ZERO; 2];
+        let thread_counts: &[usize] = if n == 1 { &[1] } else { &[1, 2] };
+        for _round in 0..cfg.scaling_rounds {
+            for &threads in thread_counts {
+                let mut fmus: Vec<Fmu> = (0..n)
+                    .map(|_| {
+                        let s = Fmu::instantiate(api);
+                        s.initialize(1, true, &start);
+                        s.step(0.0, 1e-3);
+                        s
+                    })
+                    .collect();
+                let (d, cpu) = step_many(&mut fmus, 1e-3, horizon, threads);
+                if d < best_t[threads - 1] {
+                    best_t[threads - 1] = d;
+                    cpu_at_best[threads - 1] = cpu;
+                }
+            }
+        }
+        let steps = n as f64 * (horizon / 5e-6).round();
+        for &threads in thread_counts {
+            let d = best_t[threads - 1].as_secs_f64();
+            let thr = steps / d;
+            let (speedup, eff) = if threads == 2 {
+                let s = best_t[0].as_secs_f64() / d;
+                (format!("{s:.2}x"), format!("{:.0} %", 50.0 * s))
+            } else {
+                ("1.00x".into(), "-".into())
+            };
+            writeln!(
+                rows,
+                "| {n} | {threads} | {horizon:.4} | {:.1} | {:.2} | {:.0} | {:.2} | {:.1} | {speedup} | {eff} |",
+                d * 1e3,
+                cpu_at_best[threads - 1].as_secs_f64() / d,
+                cpu_at_best[threads - 1].as_secs_f64() * 1e9 / steps,
+                thr / 1e6,
+                n as f64 * horizon / d,
+            )
+            .unwrap();
+            fig.put(format!("scaling_{n}x{threads}_msteps_per_s"), thr / 1e6);
+        }
+        if n == 1000 {
+            ratio_1000 = best_t[0].as_secs_f64() / best_t[1].as_secs_f64();
+            // Two threads on two free cores: twice the work per CPU-second, less any slowdown
+            // of each thread's steps.
+            cpu_ratio_1000 = 2.0 * cpu_at_best[0].as_secs_f64() / cpu_at_best[1].as_secs_f64();
+        }
+    }
+    fig.put("scaling_1000_ratio", ratio_1000);
+    fig.put("scaling_1000_cpu_ratio", cpu_ratio_1000);
+    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    writeln!(
+        md,
+        "### Many instances on 1 and 2 threads (C ABI, best of {})\n\n\
+         Decentralised FT-C instances, initialised and 1 ms advanced (untimed), then stepped by \
+         fmi2DoStep of 1e-4 s + fmi2GetReal of P_r, Q_r, round-robin over the instances at each \
+         communication point; instances split evenly between the threads. Every row simulates \
+         {:.1} instance-seconds in total. CPUs busy: the threads' CPU time over wall time (below \
+         the thread count when other processes held the cores); CPU ns/step: the threads' CPU \
+         time per internal step (equal for 1 and 2 threads if the instances do not slow each \
+         other down). Load average at the end: {}.\n\n\
+         | instances | threads | s per instance | wall (ms) | CPUs busy | CPU ns/step | M internal steps/s | instance-s / s | speed-up | efficiency |\n\
+         |---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n{rows}\n\
+         Target 2 threads >= 1.8x the throughput of 1 with 1000 instances: {ratio_1000:.2}x, {} \
+         (from CPU time per step, two otherwise idle cores would give {cpu_ratio_1000:.2}x).\n",
+        cfg.scaling_rounds,
+        cfg.scaling_work,
+        load.split_whitespace().take(3).collect::<Vec<_>>().join(" "),
+        verdict(ratio_1000 >= 1.8)
+    )
+    .unwrap();
+}
