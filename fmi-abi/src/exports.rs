@@ -20,6 +20,12 @@ pub type Model = fmu_core::Hpfc;
 type Inst = Instance<Model>;
 type Snap = Snapshot<Model>;
 
+/// The GUID of this build, computed once: it depends only on the compiled-in table.
+fn guid() -> &'static str {
+    static GUID: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    GUID.get_or_init(model_description::guid::<Model>)
+}
+
 /// Longer arrays than this are taken for a corrupted length, not a request.
 const MAX_LEN: usize = 1 << 24;
 
@@ -217,7 +223,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
             );
             return ptr::null_mut();
         }
-        let guid = model_description::guid::<Model>();
+        let guid = guid();
         match text(fmu_guid) {
             Some(g) if g == guid => {}
             Some(other) => {
@@ -241,7 +247,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
             name,
             logger,
             logging_on != FMI2_FALSE,
-            guid,
+            guid.to_string(),
             fmu_type == FMI2_MODEL_EXCHANGE,
         );
         inst.trace(|| {

@@ -70,6 +70,8 @@ pub struct Instance<M: FmuModel> {
     /// Model Exchange (true) or Co-Simulation, as instantiated.
     pub model_exchange: bool,
     start_time: f64,
+    /// fmi2SetupExperiment's stopTime, if defined: stepping past it is an error (FMI 2.0).
+    stop_time: Option<f64>,
     guid: String,
     pub model: M,
 }
@@ -97,6 +99,7 @@ impl<M: FmuModel> Instance<M> {
             state: FmiState::Instantiated,
             model_exchange,
             start_time: 0.0,
+            stop_time: None,
             guid,
             model: M::with_start_values(),
         }
@@ -195,6 +198,7 @@ impl<M: FmuModel> Instance<M> {
                 return Err(self.fail(fmi2Status::fmi2Error, &msg));
             }
             self.start_time = start;
+            self.stop_time = stop;
             Ok(())
         })())
     }
@@ -250,6 +254,7 @@ impl<M: FmuModel> Instance<M> {
             self.check(Call::Reset)?;
             self.model = M::with_start_values();
             self.start_time = 0.0;
+            self.stop_time = None;
             self.state = FmiState::Instantiated;
             Ok(())
         })())
@@ -288,16 +293,23 @@ impl<M: FmuModel> Instance<M> {
     /// Recomputes outputs if any of `vrs` is one.
     fn refresh_if_needed(&mut self, call: Call, vrs: &[fmi2ValueReference]) -> Outcome {
         let vars = M::variables();
-        let wants_output = vrs
-            .iter()
-            .any(|&vr| vars.get(vr as usize).is_some_and(|v| v.is_computed()));
-        if wants_output && let Err(e) = self.model.refresh_outputs() {
-            return Err(self.fail(
+        let wanted = |pick: fn(&Variable<M>) -> bool| {
+            vrs.iter()
+                .any(|&vr| vars.get(vr as usize).is_some_and(pick))
+        };
+        let result = if wanted(|v| v.derivative_of.is_some()) {
+            self.model.refresh_derivatives()
+        } else if wanted(|v| v.is_computed()) {
+            self.model.refresh_outputs()
+        } else {
+            Ok(())
+        };
+        result.map_err(|e| {
+            self.fail(
                 fmi2Status::fmi2Error,
                 &format!("{}: outputs cannot be computed: {e}", call.name()),
-            ));
-        }
-        Ok(())
+            )
+        })
     }
 
     fn get<T: Copy>(
@@ -512,6 +524,15 @@ impl<M: FmuModel> Instance<M> {
             if !t.is_finite() || (t - now).abs() > 1e-9 * t.abs().max(1.0) {
                 let msg = format!(
                     "fmi2DoStep: currentCommunicationPoint = {t} s is not the FMU's time {now} s"
+                );
+                return Err(self.fail(fmi2Status::fmi2Error, &msg));
+            }
+            if let Some(stop) = self.stop_time
+                && t + h > stop + 1e-9 * stop.abs().max(1.0)
+            {
+                let msg = format!(
+                    "fmi2DoStep: the step to t = {} s goes past stopTime = {stop} s of fmi2SetupExperiment",
+                    t + h
                 );
                 return Err(self.fail(fmi2Status::fmi2Error, &msg));
             }

@@ -42,6 +42,9 @@ pub enum CoreError {
         solver_step: f64,
         horizon: f64,
     },
+    /// The observer's equations are too stiff to integrate (huge rho_x, rho_th or m_obs,
+    /// or a tiny tau_f).
+    ObserverTooStiff { stiffness: f64, time: f64 },
     /// One call would need more internal steps than it may take.
     StepTooLong {
         from: f64,
@@ -110,6 +113,10 @@ impl fmt::Display for CoreError {
             } => write!(
                 f,
                 "t = {time:e} s is beyond what the solver grid of {solver_step:e} s resolves in double precision (|t| must stay below {horizon:e} s)"
+            ),
+            CoreError::ObserverTooStiff { stiffness, time } => write!(
+                f,
+                "adaptive observer too stiff to integrate at t = {time:.9} s (stiffness {stiffness:e} 1/s; rho_x, rho_th, m_obs too large or tau_f too small?)"
             ),
             CoreError::StepTooLong {
                 from,

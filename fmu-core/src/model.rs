@@ -259,6 +259,8 @@ pub struct Hpfc {
     derivatives: SVector<f64, N_CONTINUOUS>,
     #[serde(skip)]
     outputs_fresh: bool,
+    #[serde(skip)]
+    derivatives_fresh: bool,
 }
 
 fn zero_derivatives() -> SVector<f64, N_CONTINUOUS> {
@@ -314,6 +316,7 @@ impl Hpfc {
             outputs: Outputs::default(),
             derivatives: zero_derivatives(),
             outputs_fresh: false,
+            derivatives_fresh: false,
             params,
         }
     }
@@ -358,7 +361,7 @@ impl Hpfc {
         }
         self.params = p;
         self.derive_constants();
-        self.outputs_fresh = false;
+        self.invalidate();
         Ok(())
     }
 
@@ -368,7 +371,7 @@ impl Hpfc {
         edit(&mut i);
         i.validate()?;
         self.inputs = i;
-        self.outputs_fresh = false;
+        self.invalidate();
         Ok(())
     }
 
@@ -634,7 +637,7 @@ impl Hpfc {
         self.y = y;
         self.sample_dft_sign(&f);
         self.phase = Phase::Running;
-        self.outputs_fresh = false;
+        self.invalidate();
         self.refresh_outputs()
     }
 
@@ -681,7 +684,7 @@ impl Hpfc {
                 return Err(e);
             }
         }
-        self.outputs_fresh = false;
+        self.invalidate();
         self.refresh_outputs()
     }
 
@@ -729,9 +732,13 @@ impl Hpfc {
             SVector::<f64, 4>::new(y[ix::LINE], y[ix::LINE + 1], v_2.x, v_2.y)
         };
         let (w0, w1) = (meas(&self.y), meas(&y1));
-        self.observer
-            .advance(&self.obs_gains, h, self.params.solver_step, &w0, &w1);
-        let o = &self.observer;
+        // On a copy: a failed step leaves the last good observer state readable.
+        let mut o = self.observer.clone();
+        o.advance(&self.obs_gains, h, self.params.solver_step, &w0, &w1)
+            .map_err(|stiffness| CoreError::ObserverTooStiff {
+                stiffness,
+                time: t1,
+            })?;
         if !(o
             .theta_hat
             .iter()
@@ -745,6 +752,7 @@ impl Hpfc {
                 time: t1,
             });
         }
+        self.observer = o;
         self.delay.record(t0, t1, &f.v_r);
         self.y = y1;
         self.time = t1;
@@ -783,18 +791,35 @@ impl Hpfc {
             let mut probe = self.clone();
             probe.initialize(0.0)?;
             self.outputs = probe.outputs;
-            self.derivatives = probe.derivatives;
             // Not used until initialisation overwrites them, but readable meanwhile.
             self.y = probe.y;
             self.observer = probe.observer;
+            self.dft_sign = probe.dft_sign;
+            self.delay = probe.delay;
             self.outputs_fresh = true;
             return Ok(());
         }
         self.inputs.validate()?;
         self.outputs = self.compute_outputs();
-        self.derivatives = self.compute_derivatives();
         self.outputs_fresh = true;
         Ok(())
+    }
+
+    /// Recomputes the state derivatives (and the outputs) if anything changed. Kept apart
+    /// from the outputs: co-simulation masters rarely read them.
+    pub fn refresh_derivatives(&mut self) -> Result<(), CoreError> {
+        self.refresh_outputs()?;
+        if !self.derivatives_fresh {
+            self.derivatives = self.compute_derivatives();
+            self.derivatives_fresh = true;
+        }
+        Ok(())
+    }
+
+    /// Marks outputs and derivatives as out of date.
+    fn invalidate(&mut self) {
+        self.outputs_fresh = false;
+        self.derivatives_fresh = false;
     }
 
     /// The outputs as of the last [`Hpfc::refresh_outputs`].
@@ -845,7 +870,7 @@ impl Hpfc {
         }
     }
 
-    /// Derivatives of the continuous states as of the last [`Hpfc::refresh_outputs`].
+    /// Derivatives of the continuous states as of the last [`Hpfc::refresh_derivatives`].
     pub fn derivatives(&self) -> &SVector<f64, N_CONTINUOUS> {
         &self.derivatives
     }
@@ -890,7 +915,7 @@ impl Hpfc {
         self.y.copy_from_slice(&x[..N]);
         self.observer
             .set_packed(&Packed::from_column_slice(&x[N..]));
-        self.outputs_fresh = false;
+        self.invalidate();
         Ok(())
     }
 
@@ -902,7 +927,7 @@ impl Hpfc {
     /// Sets the time of the Model Exchange form.
     pub fn set_time(&mut self, t: f64) {
         self.time = t;
-        self.outputs_fresh = false;
+        self.invalidate();
     }
 
     /// The next time at which the right-hand side jumps (the metric window's bounds).
@@ -1257,7 +1282,7 @@ mod tests {
             let rhs = |m: &mut Hpfc, x: &SVector<f64, N_CONTINUOUS>, t: f64| {
                 m.set_time(t);
                 m.set_continuous_states(x.as_slice()).unwrap();
-                m.refresh_outputs().unwrap();
+                m.refresh_derivatives().unwrap();
                 *m.derivatives()
             };
             let mut x = me.continuous_states();

@@ -81,6 +81,10 @@ pub struct AdaptiveObserver {
 /// Number of observer states when it is integrated as one ODE.
 pub const N_OBSERVER: usize = 18;
 
+/// RK4 sub-steps one [`AdaptiveObserver::advance`] may take before the observer counts as
+/// too stiff to integrate (the defaults take about ten).
+pub const MAX_SUBSTEPS: f64 = 1e5;
+
 /// Full observer state, packed: S_x, Lambda, S_th (column-major), z_hat, theta_hat, v_r^u.
 pub type Packed = SVector<f64, N_OBSERVER>;
 
@@ -173,7 +177,8 @@ impl AdaptiveObserver {
 
     /// Advances by `h` with the measurements moving linearly from `w0` to `w1`
     /// (`w = [i_d, i_q, v_2d, v_2q]`). `full_step` is the solver's regular step length, whose
-    /// propagator is kept.
+    /// propagator is kept. An observer too stiff to integrate in [`MAX_SUBSTEPS`] sub-steps
+    /// is an error carrying the stiffness; the observer is then left part-way.
     pub fn advance(
         &mut self,
         g: &ObserverGains,
@@ -181,16 +186,17 @@ impl AdaptiveObserver {
         full_step: f64,
         w0: &SVector<f64, NW>,
         w1: &SVector<f64, NW>,
-    ) {
+    ) -> Result<(), f64> {
         if self.frozen {
             self.advance_frozen(g, h, full_step, w0, w1);
         } else {
-            self.advance_rk4(g, h, w0, w1);
+            self.advance_rk4(g, h, w0, w1)?;
             self.frozen = self.matrices_settled(g, full_step);
         }
         if g.tau_f == 0.0 {
             self.v_ru = self.theta_hat;
         }
+        Ok(())
     }
 
     fn matrices_settled(&self, g: &ObserverGains, h: f64) -> bool {
@@ -242,10 +248,18 @@ impl AdaptiveObserver {
         h: f64,
         w0: &SVector<f64, NW>,
         w1: &SVector<f64, NW>,
-    ) {
+    ) -> Result<(), f64> {
         let mut done = 0.0;
+        let mut substeps = 0.0;
         while done < h {
-            let dt = (1.0 / self.stiffness(g)).min(h - done);
+            let stiffness = self.stiffness(g);
+            let dt = (1.0 / stiffness).min(h - done);
+            // Huge gains, a tiny filter constant or a singular S make dt vanish: without
+            // this bound the loop would never end.
+            substeps += 1.0;
+            if !(dt > 0.0) || substeps + (h - done - dt) / dt > MAX_SUBSTEPS {
+                return Err(stiffness);
+            }
             let s0 = done;
             let f = |s: f64, p: &Packed| {
                 let w = w0 + (w1 - w0) * ((s0 + s) / h);
@@ -259,6 +273,7 @@ impl AdaptiveObserver {
                 done + dt
             };
         }
+        Ok(())
     }
 
     fn advance_frozen(
@@ -426,7 +441,7 @@ mod tests {
         let mut obs = AdaptiveObserver::new(z, Vector2::new(1.0, 0.0));
         let h = 5e-6;
         for _ in 0..200 {
-            obs.advance(&g, h, h, &w, &w);
+            obs.advance(&g, h, h, &w, &w).unwrap();
         }
         assert!(obs.is_frozen());
         assert!(
@@ -454,14 +469,14 @@ mod tests {
         let w = SVector::<f64, 4>::new(z.x, z.y, 1.0, 0.2);
         let mut obs = AdaptiveObserver::new(z, Vector2::new(1.0, 0.0));
         for _ in 0..100 {
-            obs.advance(&g, 5e-6, 5e-6, &w, &w);
+            obs.advance(&g, 5e-6, 5e-6, &w, &w).unwrap();
         }
         assert!(obs.is_frozen());
         let w1 = SVector::<f64, 4>::new(0.52, -0.29, 1.01, 0.18);
         let mut fine = obs.clone();
         fine.frozen = false;
-        obs.advance(&g, 5e-6, 5e-6, &w, &w1);
-        fine.advance_rk4(&g, 5e-6, &w, &w1);
+        obs.advance(&g, 5e-6, 5e-6, &w, &w1).unwrap();
+        fine.advance_rk4(&g, 5e-6, &w, &w1).unwrap();
         assert!(
             (obs.theta_hat - fine.theta_hat).norm() < 1e-6,
             "{:?} vs {:?}",

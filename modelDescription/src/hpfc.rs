@@ -36,6 +36,10 @@ impl FmuModel for Hpfc {
         Hpfc::refresh_outputs(self)
     }
 
+    fn refresh_derivatives(&mut self) -> Result<(), CoreError> {
+        Hpfc::refresh_derivatives(self)
+    }
+
     const CONTINUOUS_STATES: usize = N_CONTINUOUS;
 
     fn model_exchange_support(&self) -> Result<(), CoreError> {
@@ -54,7 +58,7 @@ impl FmuModel for Hpfc {
 
     fn derivatives(&mut self, dx: &mut [f64]) -> Result<(), CoreError> {
         self.check_continuous_states()?;
-        self.refresh_outputs()?;
+        self.refresh_derivatives()?;
         dx.copy_from_slice(Hpfc::derivatives(self).as_slice());
         Ok(())
     }

@@ -171,6 +171,8 @@ pub trait FmuModel: Clone + Send + Serialize + DeserializeOwned + Sized + 'stati
     /// Brings the outputs up to date with inputs, parameters and state; the getters read
     /// what this computed.
     fn refresh_outputs(&mut self) -> Result<(), Self::Error>;
+    /// As [`FmuModel::refresh_outputs`], and the state derivatives as well.
+    fn refresh_derivatives(&mut self) -> Result<(), Self::Error>;
 
     // Model Exchange.
 
