@@ -38,7 +38,8 @@ impl DelayLine {
     }
 
     pub fn is_active(&self) -> bool {
-        self.delay > 0.0
+        // An empty buffer only comes from a corrupted FMU state; it cannot delay anything.
+        self.delay > 0.0 && !self.samples.is_empty()
     }
 
     /// Records that v_r held the value `v` over `[t0, t1)`.
@@ -47,8 +48,13 @@ impl DelayLine {
             return;
         }
         let len = self.samples.len() as i64;
-        let first = self.next.max((t0 / self.dt - 1e-9).ceil() as i64);
         let last = (t1 / self.dt - 1e-9).ceil() as i64; // exclusive
+        // Only the last `len` samples survive in the ring, so never write more: a corrupted
+        // `dt` or `next` from a deserialised state would otherwise loop for ever.
+        let first = self
+            .next
+            .max((t0 / self.dt - 1e-9).ceil() as i64)
+            .max(last.saturating_sub(len));
         for k in first..last {
             self.samples[k.rem_euclid(len) as usize] = [v.x, v.y];
         }

@@ -659,7 +659,7 @@ impl Hpfc {
                 requested: t_end,
             });
         }
-        if !(t_end.abs() <= grid.horizon()) {
+        if t_end.is_nan() || t_end.abs() > grid.horizon() {
             return Err(CoreError::TimeBeyondGrid {
                 time: t_end,
                 solver_step: grid.h,

@@ -188,7 +188,7 @@ impl AdaptiveObserver {
         w1: &SVector<f64, NW>,
     ) -> Result<(), f64> {
         if self.frozen {
-            self.advance_frozen(g, h, full_step, w0, w1);
+            self.advance_frozen(g, h, full_step, w0, w1)?;
         } else {
             self.advance_rk4(g, h, w0, w1)?;
             self.frozen = self.matrices_settled(g, full_step);
@@ -257,7 +257,7 @@ impl AdaptiveObserver {
             // Huge gains, a tiny filter constant or a singular S make dt vanish: without
             // this bound the loop would never end.
             substeps += 1.0;
-            if !(dt > 0.0) || substeps + (h - done - dt) / dt > MAX_SUBSTEPS {
+            if dt.is_nan() || dt <= 0.0 || substeps + (h - done - dt) / dt > MAX_SUBSTEPS {
                 return Err(stiffness);
             }
             let s0 = done;
@@ -283,14 +283,14 @@ impl AdaptiveObserver {
         full_step: f64,
         w0: &SVector<f64, NW>,
         w1: &SVector<f64, NW>,
-    ) {
+    ) -> Result<(), f64> {
         // Grid steps k h - (k-1) h differ from h by rounding that grows with k.
         let is_full = (h - full_step).abs() <= 1e-9 * full_step;
         let cached = if is_full { self.full } else { self.partial };
         let prop = match cached {
             Some(p) if is_full || p.h == h => p,
             _ => {
-                let p = self.propagator(g, h);
+                let p = self.propagator(g, h)?;
                 if is_full {
                     self.full = Some(p);
                 } else {
@@ -307,10 +307,12 @@ impl AdaptiveObserver {
         self.z_hat = o1.fixed_rows::<2>(0).into();
         self.theta_hat = o1.fixed_rows::<2>(2).into();
         self.v_ru = o1.fixed_rows::<2>(4).into();
+        Ok(())
     }
 
-    /// Exact discretisation of the frozen observer `o' = F o + G w` for `w` linear in time.
-    fn propagator(&self, g: &ObserverGains, h: f64) -> Propagator {
+    /// Exact discretisation of the frozen observer `o' = F o + G w` for `w` linear in time;
+    /// an error with the stiffness if the matrix exponential cannot be taken.
+    fn propagator(&self, g: &ObserverGains, h: f64) -> Result<Propagator, f64> {
         let (k1, k2) = self.gains(g);
         let mut f = SMatrix::<f64, NO, NO>::zeros();
         let mut gm = SMatrix::<f64, NO, NW>::zeros();
@@ -331,13 +333,19 @@ impl AdaptiveObserver {
         aug.fixed_view_mut::<NO, NW>(0, NO).copy_from(&(gm * h));
         aug.fixed_view_mut::<NW, NW>(NO, NO + NW)
             .copy_from(&(SMatrix::<f64, NW, NW>::identity() * h));
+        // exp() squares 2^-s-scaled copies with s ~ log2 |aug|: a non-finite norm (a
+        // corrupted FMU state) would never end, a huge one is as stiff as the RK4 bound.
+        let norm = aug.norm();
+        if norm.is_nan() || norm > MAX_SUBSTEPS {
+            return Err(norm / h);
+        }
         let e = aug.exp();
-        Propagator {
+        Ok(Propagator {
             h,
             phi: e.fixed_view::<NO, NO>(0, 0).into(),
             gamma0: e.fixed_view::<NO, NW>(0, NO).into(),
             gamma1: e.fixed_view::<NO, NW>(0, NO + NW).into(),
-        }
+        })
     }
 
     /// Output injection gains `K1 = m (Lam S_th^-1 Lam^T + S_x^-1)` and `K2 = m S_th^-1 Lam^T`.

@@ -1,0 +1,68 @@
+//! fmi2SetReal, fmi2SetInteger and fmi2SetBoolean with arbitrary bytes as values, in the
+//! states where setting is legal, then initialisation, output reads and steps. Records of
+//! 13 bytes: value reference (4), type (1), value (8).
+
+#![no_main]
+
+use hpfc::exports::*;
+use hpfc_fuzz::*;
+use libfuzzer_sys::fuzz_target;
+
+fuzz_target!(|data: &[u8]| {
+    let Some((&phase, records)) = data.split_first() else {
+        return;
+    };
+    let fmu = Fmu::new(phase & 8 != 0);
+    unsafe {
+        match phase % 3 {
+            0 => {}
+            1 => {
+                check(fmi2SetupExperiment(fmu.c, 0, 0.0, 0.0, 0, 0.0));
+                check(fmi2EnterInitializationMode(fmu.c));
+            }
+            _ => {
+                fmu.initialise();
+            }
+        }
+    }
+    // Mostly known references, sometimes any 32-bit value.
+    let known = n_variables();
+    for r in records.chunks_exact(13) {
+        let raw = u32::from_le_bytes(r[0..4].try_into().unwrap());
+        let vr = if raw & 0x8000_0000 != 0 {
+            raw
+        } else {
+            raw % known
+        };
+        let bits: [u8; 8] = r[5..13].try_into().unwrap();
+        let s = unsafe {
+            match r[4] % 3 {
+                0 => fmi2SetReal(fmu.c, &vr, 1, &f64::from_le_bytes(bits)),
+                1 => fmi2SetInteger(
+                    fmu.c,
+                    &vr,
+                    1,
+                    &i32::from_le_bytes(bits[..4].try_into().unwrap()),
+                ),
+                _ => fmi2SetBoolean(
+                    fmu.c,
+                    &vr,
+                    1,
+                    &i32::from_le_bytes(bits[..4].try_into().unwrap()),
+                ),
+            }
+        };
+        if check(s) != OK {
+            assert!(*fmu.messages > 0, "a refusal is logged");
+        }
+    }
+    if phase % 3 != 2 {
+        unsafe {
+            check(fmi2SetupExperiment(fmu.c, 0, 0.0, 0.0, 0, 0.0));
+            check(fmi2EnterInitializationMode(fmu.c));
+            fmu.read_outputs();
+            check(fmi2ExitInitializationMode(fmu.c));
+        }
+    }
+    exercise(&fmu);
+});
