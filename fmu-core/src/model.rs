@@ -732,27 +732,35 @@ impl Hpfc {
             SVector::<f64, 4>::new(y[ix::LINE], y[ix::LINE + 1], v_2.x, v_2.y)
         };
         let (w0, w1) = (meas(&self.y), meas(&y1));
-        // On a copy: a failed step leaves the last good observer state readable.
-        let mut o = self.observer.clone();
-        o.advance(&self.obs_gains, h, self.params.solver_step, &w0, &w1)
+        // A failed step must leave the last good observer state readable; its evolving part
+        // is small, so save that rather than the whole observer with its cached propagators.
+        let saved = self.observer.checkpoint();
+        let o = &mut self.observer;
+        let advanced = o
+            .advance(&self.obs_gains, h, self.params.solver_step, &w0, &w1)
             .map_err(|stiffness| CoreError::ObserverTooStiff {
                 stiffness,
                 time: t1,
-            })?;
-        if !(o
-            .theta_hat
-            .iter()
-            .chain(o.v_ru.iter())
-            .chain(o.z_hat.iter())
-            .all(|v| v.is_finite() && v.abs() < DIVERGENCE_LIMIT))
-        {
-            return Err(CoreError::Diverged {
+            });
+        let healthy = || {
+            o.theta_hat
+                .iter()
+                .chain(o.v_ru.iter())
+                .chain(o.z_hat.iter())
+                .all(|v| v.is_finite() && v.abs() < DIVERGENCE_LIMIT)
+        };
+        let outcome = advanced.and_then(|()| match healthy() {
+            true => Ok(()),
+            false => Err(CoreError::Diverged {
                 variable: "vr_hat",
                 value: o.theta_hat.norm(),
                 time: t1,
-            });
+            }),
+        });
+        if let Err(e) = outcome {
+            self.observer.restore(&saved);
+            return Err(e);
         }
-        self.observer = o;
         self.delay.record(t0, t1, &f.v_r);
         self.y = y1;
         self.time = t1;

@@ -78,6 +78,13 @@ pub struct AdaptiveObserver {
     partial: Option<Propagator>,
 }
 
+/// A copy of the observer's states, to undo a failed step.
+#[derive(Debug, Clone, Copy)]
+pub struct Checkpoint {
+    packed: Packed,
+    frozen: bool,
+}
+
 /// Number of observer states when it is integrated as one ODE.
 pub const N_OBSERVER: usize = 18;
 
@@ -124,6 +131,21 @@ impl AdaptiveObserver {
             full: None,
             partial: None,
         }
+    }
+
+    /// What [`AdaptiveObserver::restore`] needs to undo a step: the states, not the cached
+    /// propagators (they depend only on the gains and the step).
+    pub fn checkpoint(&self) -> Checkpoint {
+        Checkpoint {
+            packed: self.pack(),
+            frozen: self.frozen,
+        }
+    }
+
+    /// Returns to a [`AdaptiveObserver::checkpoint`].
+    pub fn restore(&mut self, c: &Checkpoint) {
+        self.unpack(&c.packed);
+        self.frozen = c.frozen;
     }
 
     /// The whole observer state as one vector.
