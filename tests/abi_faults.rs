@@ -145,8 +145,10 @@ const DIVERGED: &[&str] = &["diverged", "DC-link voltage collapsed"];
 #[test]
 fn pi_gains_far_beyond_the_stable_range_stop_with_an_error() {
     let fault = within(Duration::from_secs(60), "PI gains", || {
+        // The error-controlled solver integrates this 0.5 us loop correctly (fmu-core's
+        // tests check it against a fine grid); RK4 on the fixed 5 us grid cannot.
         run_to_fault(
-            &[("Kp1", 1e3), ("Kp2", 1e3)],
+            &[("Kp1", 1e3), ("Kp2", 1e3), ("solver_tolerance", 0.0)],
             &[("controller", 4)],
             &[],
             &[],
@@ -177,10 +179,14 @@ fn a_tiny_series_capacitor_without_active_damping_stops_with_an_error() {
     for c in [1e-9, 1e-14, 1e-300] {
         let fault = within(Duration::from_secs(60), "tiny C", move || {
             run_to_fault(
+                // Without active damping the fixed 5 us grid cannot follow the resonance of
+                // so small a capacitor (the loop itself is stable at 1e-9, as a fine grid and
+                // the error-controlled solver show).
                 &[
                     ("plant.C_series", c),
                     ("nominal.C_series", c),
                     ("k_ad", 0.0),
+                    ("solver_tolerance", 0.0),
                 ],
                 &[],
                 &[],
@@ -206,7 +212,12 @@ fn huge_controller_observer_and_dc_link_values_stop_with_an_error() {
         let fault = within(Duration::from_secs(60), "huge gains", move || {
             run_to_fault(params, &[], &[], &[], 1e-4, 0.05)
         });
-        assert_contained(fault, &format!("{params:?}"), DIVERGED);
+        // The error-controlled solver may notice first that no step is short enough.
+        assert_contained(
+            fault,
+            &format!("{params:?}"),
+            &[DIVERGED, &["cannot meet solver_tolerance"]].concat(),
+        );
     }
 }
 

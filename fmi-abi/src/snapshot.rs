@@ -1,6 +1,6 @@
 //! Saved FMU states (fmi2GetFMUstate) and their serialised form.
 //!
-//! Byte format, version 1 (little endian):
+//! Byte format, version 2 (little endian; 2 added the error-controlled solver's state):
 //! `"hpfcSTAT"` | u16 format version | u16 GUID length | GUID | u64 payload length |
 //! payload (CBOR, self-describing: FMI state, start time, the model) | u64 FNV-1a of all
 //! preceding bytes. A blob of another model, another version of the variable table, a
@@ -11,7 +11,7 @@ use model_description::FmuModel;
 use serde::{Deserialize, Serialize};
 
 const MAGIC: &[u8; 8] = b"hpfcSTAT";
-const FORMAT_VERSION: u16 = 1;
+const FORMAT_VERSION: u16 = 2;
 /// Marks a live [`Snapshot`] so that a foreign or freed pointer is likely to be caught.
 pub const SNAPSHOT_TAG: u64 = 0x6870_6663_5354_4154;
 

@@ -45,6 +45,13 @@ pub enum CoreError {
     /// The observer's equations are too stiff to integrate (huge rho_x, rho_th or m_obs,
     /// or a tiny tau_f).
     ObserverTooStiff { stiffness: f64, time: f64 },
+    /// The error-controlled solver cannot meet its tolerance even with its shortest step.
+    ToleranceNotMet {
+        time: f64,
+        step: f64,
+        error: f64,
+        tolerance: f64,
+    },
     /// One call would need more internal steps than it may take.
     StepTooLong {
         from: f64,
@@ -117,6 +124,15 @@ impl fmt::Display for CoreError {
             CoreError::ObserverTooStiff { stiffness, time } => write!(
                 f,
                 "adaptive observer too stiff to integrate at t = {time:.9} s (stiffness {stiffness:e} 1/s; rho_x, rho_th, m_obs too large or tau_f too small?)"
+            ),
+            CoreError::ToleranceNotMet {
+                time,
+                step,
+                error,
+                tolerance,
+            } => write!(
+                f,
+                "the solver cannot meet solver_tolerance = {tolerance:e} at t = {time:.9} s even with its shortest step of {step:e} s (local error {error:.3e} times the tolerance): the closed loop is too fast or unstable for these parameters (a smaller solver_step lowers the shortest step)"
             ),
             CoreError::StepTooLong {
                 from,

@@ -13,24 +13,34 @@
 //! The states split into two groups with very different speeds.
 //!
 //! * The plant, the DC-voltage and PI integrators and the performance integrals (24 states)
-//!   are integrated by classical fourth-order Runge-Kutta with a fixed step `h`
-//!   (`solver_step`, default 5 us). The fastest of their dynamics is the lightly damped
-//!   line/series-capacitor resonance near 3.3 kHz (`h w = 0.1` at the default step, well
-//!   inside RK4's stability region and accurate to ~1e-7 per period), and the
-//!   non-Lipschitz `sig^alpha` and discontinuous sign terms, which RK4 resolves down to an
-//!   error band of size `(h beta / 2 L)^(1/(1-alpha))` (below 1e-12 pu at the defaults).
+//!   are integrated by the Dormand-Prince 5(4) pair with error control
+//!   (`solver_tolerance`, default 1e-7, on each state relative to its scale). Its steps are
+//!   `solver_step 2^k` (default 5 us, k from -6 to 7: 78 ns to 640 us), so that the
+//!   observer's propagators for them can be computed once and kept. A step whose error
+//!   estimate exceeds the tolerance is repeated at a lower rung; a step well inside it
+//!   lets the next one double. The fastest dynamics are the lightly damped
+//!   line/series-capacitor resonance near 3.3 kHz and the non-Lipschitz `sig^alpha` term,
+//!   whose stiffness near e = 0 limits the steps in the steady states to some 40-100 us.
 //! * The adaptive observer has time constants near 1 us. Its gain matrices are integrated
-//!   with RK4 sub-steps sized to their stiffness until they settle (about 50 us), then
-//!   frozen; from then on the observer is linear and is advanced exactly by a matrix
-//!   exponential with the measured line current and node voltage taken as linear over the
-//!   step (see [`observer`]). Within an RK4 step the filtered estimate v_r^u that the
-//!   references use is extrapolated linearly from the step's start.
+//!   with RK4 sub-steps sized to their stiffness until they settle (about 50 us; the plant
+//!   stays at steps of at most `solver_step` until then), then frozen; from then on the
+//!   observer is linear and is advanced exactly by matrix exponentials with the measured
+//!   line current and node voltage taken as linear over the step (see [`observer`]).
+//!   Within a plant step the filtered estimate v_r^u that the references use is
+//!   extrapolated to second order from the step's start; the error control also weighs the
+//!   gap between that extrapolation and the observer's result, scaled by how far it can
+//!   move the converter currents within the step.
 //!
-//! Step control: there is no error-based step adaptation. Internal steps end at every
-//! multiple of `h` (the grid is anchored at t = 0), at the bounds of the metrics window and
-//! at every communication point. Communication points on the grid therefore give results
-//! that do not depend on how the master splits time; an off-grid point adds one shortened
-//! step (see [`solver`]). Inputs are held constant over a communication step.
+//! Steps end at every communication point and at the bounds of the metrics window, and
+//! inputs are held constant over a communication step. The results therefore depend on
+//! how the master splits time only at the level of the tolerance (P_r within 1e-6 between
+//! communication steps of 1e-3 and 1e-5 s in scenario 1).
+//!
+//! DFT-C samples its sign once per `solver_step` like a digital controller, and the
+//! communication delay is a line of samples: these, and `solver_tolerance = 0`, use
+//! classical RK4 on the fixed grid `solver_step` anchored at t = 0 (see [`solver`]). There,
+//! communication points on the grid give results that do not depend at all on how the
+//! master splits time.
 //!
 //! Every step ends with a check: a non-finite state, a current or voltage beyond 1000 pu,
 //! or a DC-link energy `<= 0` stops the run with a [`CoreError`], never a NaN.

@@ -9,7 +9,7 @@ use crate::observer::{AdaptiveObserver, N_OBSERVER, ObserverGains, PACKED_NAMES,
 use crate::params::{ControllerKind, Parameters};
 use crate::plant::{self, Circuit, PlantState};
 use crate::reference::{self, References, Setpoints};
-use crate::solver::{Grid, rk4_step_t};
+use crate::solver::{Grid, dp5_step_t, rk4_step_t};
 use nalgebra::{SVector, Vector2};
 use serde::{Deserialize, Serialize};
 
@@ -78,6 +78,18 @@ const DIVERGENCE_LIMIT: f64 = 1e3;
 /// Internal steps one [`Hpfc::advance_to`] may take (500 s at the default 5 us, minutes of
 /// computing): a longer request is refused rather than left running for hours.
 const MAX_STEPS_PER_CALL: f64 = 1e8;
+
+/// The error-controlled solver's steps are `solver_step 2^rung`, rung in MIN_RUNG..=MAX_RUNG.
+const MIN_RUNG: i32 = -crate::observer::FINER;
+const MAX_RUNG: i32 = crate::observer::COARSER;
+
+/// A full-length step with an error below this (relative to the tolerance) doubles the next
+/// one: at fifth order the doubled step's error is then expected below 0.6.
+const GROW_BELOW: f64 = 0.45 * 0.45 * 0.45 * 0.45 * 0.45;
+
+/// Scale of the DC-voltage and PI integrator states in the error norm: their effect on a
+/// current reference is Ki times their error, with Ki ~ 10.
+const INTEGRATOR_SCALE: f64 = 0.1;
 
 /// The master's inputs: bus voltage phasors and the set-points.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -204,6 +216,8 @@ enum Belief {
     Held(Vector2<f64>),
     /// `v0 + s rate` at `s` seconds into the step.
     Linear(Vector2<f64>, Vector2<f64>),
+    /// `v0 + s rate + s^2 accel / 2`.
+    Quadratic(Vector2<f64>, Vector2<f64>, Vector2<f64>),
 }
 
 impl Belief {
@@ -211,6 +225,7 @@ impl Belief {
         match *self {
             Belief::Held(v) => v,
             Belief::Linear(v0, rate) => v0 + rate * s,
+            Belief::Quadratic(v0, rate, accel) => v0 + (rate + accel * (0.5 * s)) * s,
         }
     }
 }
@@ -253,6 +268,14 @@ pub struct Hpfc {
     /// flipped inside RK4's stages would make the chattering - and so every measure - hinge
     /// on rounding and on where the master puts its communication points.
     dft_sign: [f64; 4],
+    /// The error-controlled solver's current step is `solver_step 2^rung`.
+    rung: i32,
+    /// Steps the error control rejected since initialisation.
+    rejected: u64,
+    /// The right-hand side at the current state, left by the last step (first same as last)
+    /// while nothing has changed since. Recomputing it gives the same bits.
+    #[serde(skip)]
+    rate_now: Option<State>,
     outputs: Outputs,
     /// Derivatives of the continuous states, refreshed with the outputs.
     #[serde(skip, default = "zero_derivatives")]
@@ -313,6 +336,9 @@ impl Hpfc {
             obs_gains,
             steps: 0,
             dft_sign: [0.0; 4],
+            rung: 0,
+            rejected: 0,
+            rate_now: None,
             outputs: Outputs::default(),
             derivatives: zero_derivatives(),
             outputs_fresh: false,
@@ -343,6 +369,19 @@ impl Hpfc {
         self.steps
     }
 
+    /// Internal steps the error control rejected since initialisation.
+    pub fn rejected_steps(&self) -> u64 {
+        self.rejected
+    }
+
+    /// Whether the error-controlled solver runs (else classical RK4 on the fixed grid).
+    pub fn error_controlled(&self) -> bool {
+        let p = &self.params;
+        p.solver_tolerance > 0.0
+            && p.controller != ControllerKind::DiscontinuousFiniteTime
+            && (p.observer || p.comm_delay == 0.0)
+    }
+
     /// Whether the observer's gain matrices have reached their fixed point.
     pub fn observer_settled(&self) -> bool {
         self.observer.is_frozen()
@@ -361,7 +400,7 @@ impl Hpfc {
         }
         self.params = p;
         self.derive_constants();
-        self.invalidate();
+        self.changed();
         Ok(())
     }
 
@@ -370,8 +409,10 @@ impl Hpfc {
         let mut i = self.inputs;
         edit(&mut i);
         i.validate()?;
-        self.inputs = i;
-        self.invalidate();
+        if i != self.inputs {
+            self.inputs = i;
+            self.changed();
+        }
         Ok(())
     }
 
@@ -635,9 +676,11 @@ impl Hpfc {
             }
         }
         self.y = y;
+        self.rung = 0;
+        self.rejected = 0;
         self.sample_dft_sign(&f);
         self.phase = Phase::Running;
-        self.invalidate();
+        self.changed();
         self.refresh_outputs()
     }
 
@@ -677,9 +720,16 @@ impl Hpfc {
         }
         let f = self.frame();
         let window = [self.params.metric_t_start, self.params.metric_t_end];
+        let controlled = self.error_controlled();
         while t_end - self.time > grid.tolerance() {
-            let t1 = grid.next_stop(self.time, t_end, &window);
-            if let Err(e) = self.step(&f, t1) {
+            let done = if controlled {
+                let stop = grid.next_breakpoint(self.time, t_end, &window);
+                self.step_dp5(&f, stop)
+            } else {
+                let t1 = grid.next_stop(self.time, t_end, &window);
+                self.step(&f, t1)
+            };
+            if let Err(e) = done {
                 self.phase = Phase::Failed;
                 return Err(e);
             }
@@ -688,50 +738,41 @@ impl Hpfc {
         self.refresh_outputs()
     }
 
-    /// Samples DFT-C's error signs from the current state.
-    fn sample_dft_sign(&mut self, f: &Frame) {
-        if self.params.controller != ControllerKind::DiscontinuousFiniteTime {
-            return;
-        }
-        let v_ru = self.v_ru_now(f);
-        let refs = self.closed_loop(f, &self.y, &v_ru).refs;
-        let e1 = v2(&self.y, ix::SH1) - refs.shunt1;
-        let e2 = v2(&self.y, ix::SH2) - refs.shunt2;
-        let sgn = |e: f64| control::switching(ControllerKind::DiscontinuousFiniteTime, 0.0, e);
-        self.dft_sign = [sgn(e1.x), sgn(e1.y), sgn(e2.x), sgn(e2.y)];
-    }
-
-    /// One internal step to `t1`.
-    fn step(&mut self, f: &Frame, t1: f64) -> Result<(), CoreError> {
-        let t0 = self.time;
-        let grid = Grid {
-            h: self.params.solver_step,
-        };
-        if grid.snap(t0) == (t0 / grid.h).round() * grid.h {
-            self.sample_dft_sign(f);
-        }
-        let h = t1 - t0;
+    /// The receiving voltage the references believe in over a step from the current time.
+    fn belief(&self, f: &Frame) -> Belief {
         let p = &self.params;
-        let belief = if p.observer {
+        if p.observer {
             if p.tau_f > 0.0 {
                 Belief::Linear(self.observer.v_ru, self.observer.v_ru_rate(&self.obs_gains))
             } else {
                 Belief::Held(self.observer.theta_hat)
             }
         } else {
-            Belief::Held(self.delay.delayed(t0, &f.v_r))
-        };
-        let mid = t0 + 0.5 * h;
-        let in_window = mid >= p.metric_t_start && mid < p.metric_t_end;
-        let rhs = |s: f64, y: &State| self.rate(f, y, &belief.at(s), t0 + s, in_window);
-        let y1 = rk4_step_t(&rhs, &self.y, h);
-        self.check(&y1, t1)?;
+            Belief::Held(self.delay.delayed(self.time, &f.v_r))
+        }
+    }
 
+    /// Whether a step from `t0` to `t1` integrates the performance integrals.
+    fn in_window(&self, t0: f64, t1: f64) -> bool {
+        let mid = t0 + 0.5 * (t1 - t0);
+        mid >= self.params.metric_t_start && mid < self.params.metric_t_end
+    }
+
+    /// Advances the observer over the plant step `y0 -> y1` of length `h` ending at `t1`,
+    /// with the measurements linear in between; on failure it is left as it was.
+    fn advance_observer(
+        &mut self,
+        f: &Frame,
+        h: f64,
+        t1: f64,
+        y0: &State,
+        y1: &State,
+    ) -> Result<(), CoreError> {
         let meas = |y: &State| {
             let v_2 = f.v_s - v2(y, ix::VC);
             SVector::<f64, 4>::new(y[ix::LINE], y[ix::LINE + 1], v_2.x, v_2.y)
         };
-        let (w0, w1) = (meas(&self.y), meas(&y1));
+        let (w0, w1) = (meas(y0), meas(y1));
         // A failed step must leave the last good observer state readable; its evolving part
         // is small, so save that rather than the whole observer with its cached propagators.
         let saved = self.observer.checkpoint();
@@ -761,6 +802,169 @@ impl Hpfc {
             self.observer.restore(&saved);
             return Err(e);
         }
+        Ok(())
+    }
+
+    /// One attempt of an error-controlled step towards `stop` (the next communication point
+    /// or metric bound). Steps are `solver_step 2^rung` long, stretched to reach `stop` when
+    /// it is at most half a step further. A step whose error estimate exceeds the tolerance
+    /// is undone and the rung lowered; at the lowest rung it is an error.
+    fn step_dp5(&mut self, f: &Frame, stop: f64) -> Result<(), CoreError> {
+        let grid = Grid {
+            h: self.params.solver_step,
+        };
+        let tolerance = self.params.solver_tolerance;
+        let t0 = self.time;
+        // Until the observer's matrices settle it is sub-stepped with its inputs linear over
+        // the step; the base step keeps that accurate.
+        let rung = if self.observer.is_frozen() {
+            self.rung
+        } else {
+            self.rung.min(0)
+        };
+        let h_rung = grid.h * f64::from(rung).exp2();
+        let t1 = if stop - t0 <= 1.5 * h_rung + grid.tolerance() {
+            stop
+        } else if rung >= 0 {
+            grid.snap(t0 + h_rung)
+        } else {
+            t0 + h_rung
+        };
+        let h = t1 - t0;
+        let belief = match self.belief(f) {
+            Belief::Linear(v0, rate) => Belief::Quadratic(
+                v0,
+                rate,
+                self.observer
+                    .v_ru_accel(&self.obs_gains, &v2(&self.y, ix::LINE)),
+            ),
+            b => b,
+        };
+        let in_window = self.in_window(t0, t1);
+        let at = |s: f64| if s == h { t1 } else { t0 + s };
+        let rhs = |s: f64, y: &State| self.rate(f, y, &belief.at(s), at(s), in_window);
+        let k1 = match self.rate_now {
+            Some(k) if matches!(belief, Belief::Held(_)) && self.in_window(t0, t0) == in_window => {
+                k
+            }
+            _ => rhs(0.0, &self.y),
+        };
+        let step = dp5_step_t(&rhs, &self.y, &k1, h);
+        let mut error = self.error_norm(&self.y, &step.y, &step.error);
+        let y0 = self.y;
+        let saved = self.observer.checkpoint();
+        self.advance_observer(f, h, t1, &y0, &step.y)?;
+        if let Belief::Quadratic(..) = belief {
+            // The references saw v_r^u extrapolated from the step's start; the observer has
+            // now computed it. Their difference is this step's error in the coupling.
+            // Through a converter loop of time constant tau it moves the plant by about
+            // h / tau of that within the step.
+            let off = (belief.at(h) - self.observer.v_ru).amax();
+            let reach = (h / self.current_loop_time_constant()).min(1.0);
+            error = error.max(reach * off / tolerance);
+        }
+        let stretched = h > 1.000001 * h_rung;
+
+        if error > 1.0 && rung == MIN_RUNG {
+            self.observer.restore(&saved);
+            return Err(CoreError::ToleranceNotMet {
+                time: t0,
+                step: h,
+                error,
+                tolerance,
+            });
+        }
+        if error > 1.0 {
+            self.observer.restore(&saved);
+            // The step that failed may have been shortened to reach `stop`.
+            let tried = ((h / grid.h).log2().floor() as i32).clamp(MIN_RUNG, rung);
+            let drop = ((-(0.9 * error.powf(-0.2)).log2()).ceil() as i32).max(1);
+            self.rung = (tried - drop.max(i32::from(stretched))).max(MIN_RUNG);
+            self.rejected += 1;
+            return Ok(());
+        }
+        if let Err(e) = self.check(&step.y, t1) {
+            self.observer.restore(&saved);
+            return Err(e);
+        }
+        self.y = step.y;
+        self.time = t1;
+        self.steps += 1;
+        self.rate_now = match belief {
+            Belief::Held(_) if self.in_window(t1, t1) == in_window => Some(step.rate_end),
+            _ => None,
+        };
+        // Grow only from a step that used the rung's full length.
+        let grown = error <= GROW_BELOW && h >= 0.999999 * h_rung && self.observer.is_frozen();
+        if grown && rung < MAX_RUNG {
+            self.rung = rung + 1;
+        } else {
+            self.rung = rung;
+        }
+        Ok(())
+    }
+
+    /// The converter current loops' time constant from their linear gains: how fast an
+    /// error in the current references reaches the currents.
+    fn current_loop_time_constant(&self) -> f64 {
+        let (c1, c2) = self.converters();
+        let p = &self.params;
+        let gain = |c: &Converter| match p.controller {
+            ControllerKind::ProportionalIntegral => c.kp,
+            _ => p.mu + p.rho * p.g_m * p.eps,
+        };
+        // Zero gains leave the loop open; the plant's own R/L then sets the pace.
+        (c1.l_hat / (gain(&c1) + c1.r_hat)).min(c2.l_hat / (gain(&c2) + c2.r_hat))
+    }
+
+    /// The local error estimate against the tolerance: the largest over the plant and
+    /// controller states of |error| / (tolerance x scale). The performance integrals are
+    /// quadratures of the state and do not steer the step.
+    fn error_norm(&self, y0: &State, y1: &State, err: &State) -> f64 {
+        let w_ref = self.plant_c.dc_energy(self.params.v_dc_ref);
+        let mut worst: f64 = 0.0;
+        for k in 0..ix::MET {
+            let scale = match k {
+                ix::W => w_ref,
+                // x_dc and the PI integrators.
+                k if k >= ix::XDC => INTEGRATOR_SCALE,
+                _ => y0[k].abs().max(y1[k].abs()).max(1.0),
+            };
+            worst = worst.max(err[k].abs() / scale);
+        }
+        worst / self.params.solver_tolerance
+    }
+
+    /// Samples DFT-C's error signs from the current state.
+    fn sample_dft_sign(&mut self, f: &Frame) {
+        if self.params.controller != ControllerKind::DiscontinuousFiniteTime {
+            return;
+        }
+        let v_ru = self.v_ru_now(f);
+        let refs = self.closed_loop(f, &self.y, &v_ru).refs;
+        let e1 = v2(&self.y, ix::SH1) - refs.shunt1;
+        let e2 = v2(&self.y, ix::SH2) - refs.shunt2;
+        let sgn = |e: f64| control::switching(ControllerKind::DiscontinuousFiniteTime, 0.0, e);
+        self.dft_sign = [sgn(e1.x), sgn(e1.y), sgn(e2.x), sgn(e2.y)];
+    }
+
+    /// One internal RK4 step to `t1` on the fixed grid.
+    fn step(&mut self, f: &Frame, t1: f64) -> Result<(), CoreError> {
+        let t0 = self.time;
+        let grid = Grid {
+            h: self.params.solver_step,
+        };
+        if grid.snap(t0) == (t0 / grid.h).round() * grid.h {
+            self.sample_dft_sign(f);
+        }
+        let h = t1 - t0;
+        let belief = self.belief(f);
+        let in_window = self.in_window(t0, t1);
+        let rhs = |s: f64, y: &State| self.rate(f, y, &belief.at(s), t0 + s, in_window);
+        let y1 = rk4_step_t(&rhs, &self.y, h);
+        self.check(&y1, t1)?;
+        let y0 = self.y;
+        self.advance_observer(f, h, t1, &y0, &y1)?;
         self.delay.record(t0, t1, &f.v_r);
         self.y = y1;
         self.time = t1;
@@ -828,6 +1032,12 @@ impl Hpfc {
     fn invalidate(&mut self) {
         self.outputs_fresh = false;
         self.derivatives_fresh = false;
+    }
+
+    /// Marks everything derived from the state, inputs or parameters as out of date.
+    fn changed(&mut self) {
+        self.invalidate();
+        self.rate_now = None;
     }
 
     /// The outputs as of the last [`Hpfc::refresh_outputs`].
@@ -923,7 +1133,7 @@ impl Hpfc {
         self.y.copy_from_slice(&x[..N]);
         self.observer
             .set_packed(&Packed::from_column_slice(&x[N..]));
-        self.invalidate();
+        self.changed();
         Ok(())
     }
 
@@ -935,7 +1145,7 @@ impl Hpfc {
     /// Sets the time of the Model Exchange form.
     pub fn set_time(&mut self, t: f64) {
         self.time = t;
-        self.invalidate();
+        self.changed();
     }
 
     /// The next time at which the right-hand side jumps (the metric window's bounds).
@@ -1015,6 +1225,7 @@ fn first_fixed_change(a: &Parameters, b: &Parameters) -> Option<&'static str> {
         ("metric_t_start", a.metric_t_start, b.metric_t_start),
         ("metric_t_end", a.metric_t_end, b.metric_t_end),
         ("solver_step", a.solver_step, b.solver_step),
+        ("solver_tolerance", a.solver_tolerance, b.solver_tolerance),
     ];
     if let Some((name, _, _)) = scalars.iter().find(|(_, u, v)| u != v) {
         return Some(name);
@@ -1216,6 +1427,48 @@ mod tests {
         }
     }
 
+    /// The error-controlled solver at its default tolerance against RK4 on a grid 5x finer
+    /// than the default, through the first step of scenario 1 and its transient.
+    #[test]
+    fn error_controlled_solver_matches_a_fine_fixed_grid() {
+        for observer in [false, true] {
+            let trace = |edit: fn(&mut Parameters)| {
+                let mut p = Parameters {
+                    observer,
+                    ..Parameters::default()
+                };
+                edit(&mut p);
+                let mut m = Hpfc::new(p);
+                m.set_inputs(|i| *i = scenario1_inputs(0.0)).unwrap();
+                m.initialize(0.0).unwrap();
+                let mut out = Vec::new();
+                for k in 1..=1150 {
+                    let t = k as f64 * 1e-4;
+                    m.set_inputs(|i| *i = scenario1_inputs(t - 1e-4 + 1e-12))
+                        .unwrap();
+                    m.advance_to(t).unwrap();
+                    out.push(m.outputs().p_r);
+                }
+                (out, m.steps())
+            };
+            let (controlled, steps) = trace(|_| ());
+            let (fine, fine_steps) = trace(|p| {
+                p.solver_tolerance = 0.0;
+                p.solver_step = 1e-6;
+            });
+            let worst = controlled
+                .iter()
+                .zip(&fine)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(worst < 2e-5, "observer {observer}: max |dP_r| {worst:e}");
+            assert!(
+                steps * 20 < fine_steps,
+                "observer {observer}: {steps} steps against {fine_steps}"
+            );
+        }
+    }
+
     #[test]
     fn a_clone_continues_bit_identically() {
         let mut a = with(ControllerKind::FiniteTime, true);
@@ -1337,11 +1590,36 @@ mod tests {
 
     #[test]
     fn an_unstable_loop_stops_with_an_error_not_a_nan() {
-        let mut m = Hpfc::new(Parameters {
+        let stiff = Parameters {
             controller: ControllerKind::ProportionalIntegral,
             kp1: 1e3,
             kp2: 1e3,
             ..Parameters::default()
+        };
+        // The loop itself is stable (L / Kp = 0.5 us): the error control finds steps for it,
+        // and agrees with RK4 on a grid 100x finer than the default.
+        let run = |edit: fn(&mut Parameters)| {
+            let mut p = stiff.clone();
+            edit(&mut p);
+            let mut m = Hpfc::new(p);
+            m.initialize(0.0).unwrap();
+            m.advance_to(2e-3).unwrap();
+            (m.outputs().p_r, m.steps())
+        };
+        let (controlled, steps) = run(|_| ());
+        let (fine, _) = run(|p| {
+            p.solver_tolerance = 0.0;
+            p.solver_step = 5e-8;
+        });
+        assert!(
+            (controlled - fine).abs() < 1e-5,
+            "P_r {controlled} vs {fine}"
+        );
+        assert!(steps > 400, "{steps} steps for a 0.5 us loop");
+        // RK4 on the fixed 5 us grid is not.
+        let mut m = Hpfc::new(Parameters {
+            solver_tolerance: 0.0,
+            ..stiff
         });
         m.initialize(0.0).unwrap();
         let err = m

@@ -53,7 +53,8 @@ impl ObserverGains {
     }
 }
 
-/// Exact one-step map of the frozen observer: `o1 = phi o0 + gamma0 w0 + gamma1 (w1 - w0) / h`.
+/// Exact one-step map of the frozen observer over `h` for measurements `w0 + s w'`:
+/// `o1 = phi o0 + gamma0 w0 + gamma1 w'`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 struct Propagator {
     h: f64,
@@ -73,10 +74,20 @@ pub struct AdaptiveObserver {
     /// The filtered estimate v_r^u that the reference calculator uses.
     pub v_ru: Vector2<f64>,
     frozen: bool,
-    /// Propagators for the full internal step and for the most recent partial step.
-    full: Option<Propagator>,
+    /// Propagators for the steps `base 2^k` of the solver's ladder, and for the most recent
+    /// step of another length.
+    ladder: [Option<Propagator>; LADDER],
     partial: Option<Propagator>,
 }
+
+/// Largest norm of `F h` whose exponential is taken (2^40: 40 squarings).
+const MAX_EXP_NORM: f64 = 1.1e12;
+
+/// The solver's steps are `solver_step 2^k` for k from `-FINER` to `COARSER`; the
+/// observer keeps a propagator for each of them.
+pub const FINER: i32 = 6;
+pub const COARSER: i32 = 7;
+const LADDER: usize = (FINER + COARSER + 1) as usize;
 
 /// A copy of the observer's states, to undo a failed step.
 #[derive(Debug, Clone, Copy)]
@@ -128,7 +139,7 @@ impl AdaptiveObserver {
             theta_hat: theta0,
             v_ru: theta0,
             frozen: false,
-            full: None,
+            ladder: [None; LADDER],
             partial: None,
         }
     }
@@ -184,7 +195,7 @@ impl AdaptiveObserver {
 
     /// Forgets cached propagators (after the gains changed).
     pub fn invalidate(&mut self) {
-        self.full = None;
+        self.ladder = [None; LADDER];
         self.partial = None;
     }
 
@@ -197,23 +208,36 @@ impl AdaptiveObserver {
         }
     }
 
+    /// The filter's second derivative at the start of a step, from the estimate's rate
+    /// `theta_hat' = K2 (z - z_hat)` with the measured line current `z`.
+    pub fn v_ru_accel(&self, g: &ObserverGains, z: &Vector2<f64>) -> Vector2<f64> {
+        if g.tau_f > 0.0 {
+            let (_, k2) = self.gains(g);
+            (k2 * (z - self.z_hat) - self.v_ru_rate(g)) / g.tau_f
+        } else {
+            Vector2::zeros()
+        }
+    }
+
     /// Advances by `h` with the measurements moving linearly from `w0` to `w1`
-    /// (`w = [i_d, i_q, v_2d, v_2q]`). `full_step` is the solver's regular step length, whose
-    /// propagator is kept. An observer too stiff to integrate in [`MAX_SUBSTEPS`] sub-steps
-    /// is an error carrying the stiffness; the observer is then left part-way.
+    /// (`w = [i_d, i_q, v_2d, v_2q]`). `solver_step` is the solver's regular step: the
+    /// propagators of steps `solver_step 2^k` are kept, and the matrices count as settled
+    /// when they would not move over one. An observer too stiff to integrate in
+    /// [`MAX_SUBSTEPS`] sub-steps is an error carrying the stiffness; the observer is then
+    /// left part-way.
     pub fn advance(
         &mut self,
         g: &ObserverGains,
         h: f64,
-        full_step: f64,
+        solver_step: f64,
         w0: &SVector<f64, NW>,
         w1: &SVector<f64, NW>,
     ) -> Result<(), f64> {
         if self.frozen {
-            self.advance_frozen(g, h, full_step, w0, w1)?;
+            self.advance_frozen(g, h, solver_step * (-FINER as f64).exp2(), w0, w1)?;
         } else {
             self.advance_rk4(g, h, w0, w1)?;
-            self.frozen = self.matrices_settled(g, full_step);
+            self.frozen = self.matrices_settled(g, solver_step);
         }
         if g.tau_f == 0.0 {
             self.v_ru = self.theta_hat;
@@ -302,33 +326,62 @@ impl AdaptiveObserver {
         &mut self,
         g: &ObserverGains,
         h: f64,
-        full_step: f64,
+        base: f64,
         w0: &SVector<f64, NW>,
         w1: &SVector<f64, NW>,
     ) -> Result<(), f64> {
-        // Grid steps k h - (k-1) h differ from h by rounding that grows with k.
-        let is_full = (h - full_step).abs() <= 1e-9 * full_step;
-        let cached = if is_full { self.full } else { self.partial };
-        let prop = match cached {
-            Some(p) if is_full || p.h == h => p,
-            _ => {
-                let p = self.propagator(g, h)?;
-                if is_full {
-                    self.full = Some(p);
-                } else {
-                    self.partial = Some(p);
-                }
-                p
-            }
+        // The step is cut into pieces base 2^k (the binary digits of h / base, longest
+        // first), plus a remainder if h is not a multiple of base. The measurements stay
+        // on the same line across the cuts, so the composition is still exact, and only the
+        // ladder's few propagators are ever computed. Grid steps k h - (k-1) h differ from a
+        // multiple of base by rounding that grows with k: that is no remainder.
+        let units = h / base;
+        let multiple = (units - units.round()).abs() <= 1e-9 * units.max(1.0);
+        let whole = if multiple {
+            units.round()
+        } else {
+            units.floor()
         };
+        let slope = (w1 - w0) / h;
         let mut o = SVector::<f64, NO>::zeros();
         o.fixed_rows_mut::<2>(0).copy_from(&self.z_hat);
         o.fixed_rows_mut::<2>(2).copy_from(&self.theta_hat);
         o.fixed_rows_mut::<2>(4).copy_from(&self.v_ru);
-        let o1 = prop.phi * o + prop.gamma0 * w0 + prop.gamma1 * ((w1 - w0) / h);
-        self.z_hat = o1.fixed_rows::<2>(0).into();
-        self.theta_hat = o1.fixed_rows::<2>(2).into();
-        self.v_ru = o1.fixed_rows::<2>(4).into();
+        let mut done = 0.0;
+        let mut apply = |o: &mut SVector<f64, NO>, p: &Propagator| {
+            *o = p.phi * *o + p.gamma0 * (w0 + slope * done) + p.gamma1 * slope;
+            done += p.h;
+        };
+        let mut left = whole as u64;
+        let top = (LADDER - 1) as u32;
+        while left > 0 {
+            let k = (63 - left.leading_zeros()).min(top);
+            let prop = match self.ladder[k as usize] {
+                Some(p) => p,
+                None => {
+                    let p = self.propagator(g, base * f64::from(1u32 << k))?;
+                    self.ladder[k as usize] = Some(p);
+                    p
+                }
+            };
+            apply(&mut o, &prop);
+            left -= 1u64 << k;
+        }
+        let rest = h - whole * base;
+        if !multiple && rest > 0.0 {
+            let prop = match self.partial.filter(|p| p.h == rest) {
+                Some(p) => p,
+                None => {
+                    let p = self.propagator(g, rest)?;
+                    self.partial = Some(p);
+                    p
+                }
+            };
+            apply(&mut o, &prop);
+        }
+        self.z_hat = o.fixed_rows::<2>(0).into();
+        self.theta_hat = o.fixed_rows::<2>(2).into();
+        self.v_ru = o.fixed_rows::<2>(4).into();
         Ok(())
     }
 
@@ -356,9 +409,9 @@ impl AdaptiveObserver {
         aug.fixed_view_mut::<NW, NW>(NO, NO + NW)
             .copy_from(&(SMatrix::<f64, NW, NW>::identity() * h));
         // exp() squares 2^-s-scaled copies with s ~ log2 |aug|: a non-finite norm (a
-        // corrupted FMU state) would never end, a huge one is as stiff as the RK4 bound.
+        // corrupted FMU state) would never end. At the paper's gains |aug| is ~1.6e9 h.
         let norm = aug.norm();
-        if norm.is_nan() || norm > MAX_SUBSTEPS {
+        if norm.is_nan() || norm > MAX_EXP_NORM {
             return Err(norm / h);
         }
         let e = aug.exp();
@@ -514,5 +567,41 @@ mod tests {
             fine.theta_hat
         );
         assert!((obs.v_ru - fine.v_ru).norm() < 1e-9);
+    }
+
+    /// A long step cut into the ladder's pieces (100 us = 64 + 32 + 4 units of 5 us / 64 x
+    /// 2^k) agrees with fine RK4 sub-steps, and with the same step taken in two calls.
+    #[test]
+    fn long_steps_compose_from_the_ladder() {
+        let g = gains();
+        let z = Vector2::new(0.5, -0.3);
+        let w = SVector::<f64, 4>::new(z.x, z.y, 1.0, 0.2);
+        let mut obs = AdaptiveObserver::new(z, Vector2::new(1.0, 0.0));
+        for _ in 0..100 {
+            obs.advance(&g, 5e-6, 5e-6, &w, &w).unwrap();
+        }
+        assert!(obs.is_frozen());
+        let w1 = SVector::<f64, 4>::new(0.52, -0.29, 1.01, 0.18);
+        let mut fine = obs.clone();
+        fine.frozen = false;
+        let mut halves = obs.clone();
+        obs.advance(&g, 1e-4, 5e-6, &w, &w1).unwrap();
+        fine.advance_rk4(&g, 1e-4, &w, &w1).unwrap();
+        let mid = (w + w1) / 2.0;
+        halves.advance(&g, 5e-5, 5e-6, &w, &mid).unwrap();
+        halves.advance(&g, 5e-5, 5e-6, &mid, &w1).unwrap();
+        for other in [&fine, &halves] {
+            assert!(
+                (obs.theta_hat - other.theta_hat).norm() < 1e-8,
+                "{:?} vs {:?}",
+                obs.theta_hat,
+                other.theta_hat
+            );
+            assert!((obs.v_ru - other.v_ru).norm() < 1e-10);
+        }
+        // An off-ladder remainder (1e-4 + 1 ns) takes its own propagator.
+        let mut odd = halves.clone();
+        odd.advance(&g, 1e-4 + 1e-9, 5e-6, &w1, &w1).unwrap();
+        assert!(odd.partial.is_some_and(|p| (p.h - 1e-9).abs() < 1e-15));
     }
 }

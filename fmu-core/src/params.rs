@@ -166,9 +166,13 @@ pub struct Parameters {
     // Section 7.
     pub metric_t_start: f64,
     pub metric_t_end: f64,
-    /// Internal fixed step of the solver (s); communication points on its grid give
-    /// results independent of the master's step.
+    /// The solver's base step (s): the step of the fixed-grid solver, DFT-C's sampling
+    /// period, and the smallest step of the error-controlled solver, whose steps are
+    /// `solver_step 2^k`.
     pub solver_step: f64,
+    /// Local error tolerance of the error-controlled solver (relative to each state's
+    /// scale); 0 selects classical RK4 on the fixed grid `solver_step`.
+    pub solver_tolerance: f64,
 }
 
 impl Default for Parameters {
@@ -203,6 +207,7 @@ impl Default for Parameters {
             metric_t_start: 0.3,
             metric_t_end: 0.7,
             solver_step: 5e-6,
+            solver_tolerance: 1e-7,
         }
     }
 }
@@ -305,6 +310,15 @@ impl Parameters {
                 reason: "must lie in [1e-8, 1e-4] s (the 3.3 kHz resonance needs at most 1e-4)",
             });
         }
+        finite("solver_tolerance", self.solver_tolerance)?;
+        // Below 1e-9 the kinks of sig^alpha at e = 0 need steps shorter than the shortest.
+        if self.solver_tolerance != 0.0 && !(1e-9..=1e-3).contains(&self.solver_tolerance) {
+            return Err(CoreError::InvalidParameter {
+                name: "solver_tolerance",
+                value: self.solver_tolerance,
+                reason: "must be 0 (fixed-grid RK4) or lie in [1e-9, 1e-3]",
+            });
+        }
         Ok(())
     }
 }
@@ -321,7 +335,7 @@ mod tests {
     #[test]
     fn bad_values_name_the_parameter() {
         type Edit = fn(&mut Parameters);
-        let cases: [(&str, Edit); 12] = [
+        let cases: [(&str, Edit); 14] = [
             ("plant.R_line", |p| p.plant.r_line = -0.1),
             ("plant.X_sh1", |p| p.plant.x_sh1 = 0.0),
             ("nominal.X_line", |p| p.nominal.x_line = -1.0),
@@ -334,6 +348,8 @@ mod tests {
             ("Vr_hat_start", |p| p.vr_hat_start = 0.0),
             ("metric_t_end", |p| p.metric_t_end = 0.1),
             ("solver_step", |p| p.solver_step = 1e-3),
+            ("solver_tolerance", |p| p.solver_tolerance = 0.01),
+            ("solver_tolerance", |p| p.solver_tolerance = -1e-6),
         ];
         for (name, edit) in cases {
             let mut p = Parameters::default();

@@ -49,11 +49,16 @@ optionally with a communication delay.</p>
 <p>The plant uses its own parameter set (<code>plant.*</code>, by default 10 % above nominal) while the
 controllers and the observer use <code>nominal.*</code>: the paper's robustness study.</p>
 <h2>Solver</h2>
-<p>Classical RK4 on a fixed internal grid <code>solver_step</code> (default 5 us) anchored at t = 0; the
-observer is advanced exactly (matrix exponential) once its gain matrices settle. Communication points
-on the grid give results that do not depend on the master's step size. Inputs are held constant over a
-communication step. A state that diverges or a DC-link voltage that collapses ends the step with
-fmi2Error and a log message naming the cause.</p>
+<p>An error-controlled Dormand-Prince 5(4) method (<code>solver_tolerance</code>, default 1e-7) with
+steps <code>solver_step</code> 2^k (default 5 us; k = -6 ... 7, so 78 ns to 640 us), ending at every
+communication point and at the bounds of the metrics window. The observer is advanced exactly (matrix
+exponentials of the ladder's step lengths) once its gain matrices settle, and the error control also
+weighs how far the references' extrapolated v_r^u is from the observer's. Results depend on the
+master's step size only at the level of the tolerance. DFT-C (a sign sampled every
+<code>solver_step</code>), a communication delay, and <code>solver_tolerance = 0</code> use classical
+RK4 on the fixed grid <code>solver_step</code>, whose results do not depend at all on communication points
+on that grid. Inputs are held constant over a communication step. A state that diverges or a DC-link
+voltage that collapses ends the step with fmi2Error and a log message naming the cause.</p>
 <h2>Scenarios</h2>
 <p><b>Scenario 1</b> (paper 4.1, the default experiment, 0 to 0.7 s, step 1e-4 s): |v_s| = |v_r| = 1,
 P* = 0.8, 1.2 from 0.1 s, 1.0 from 0.3 s; Q* = -0.5, -0.8 from 0.1 s, 0 from 0.3 s;

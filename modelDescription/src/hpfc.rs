@@ -486,8 +486,15 @@ table! {[
         "solver_step",
         Fixed,
         "s",
-        "internal RK4 step; communication points on its grid give step-size-independent results",
+        "solver base step: the fixed-grid RK4 step, DFT-C's sampling period, and the unit of the error-controlled steps solver_step 2^k (k = -6 ... 7)",
         solver_step
+    ),
+    param!(
+        "solver_tolerance",
+        Fixed,
+        "1",
+        "local error tolerance of the error-controlled Dormand-Prince 5(4) solver, relative to each state's scale; 0 selects classical RK4 on the fixed grid solver_step (DFT-C and a communication delay always use that grid)",
+        solver_tolerance
     ),
     // Inputs.
     input!(

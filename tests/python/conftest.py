@@ -51,13 +51,15 @@ def scenario_input(scenario_csv):
 
 @pytest.fixture(scope="session")
 def sim(fmu_path, scenario_input):
-    """sim(controller, observer, step) -> fmpy result of scenario 1 (memoised)."""
+    """sim(controller, observer, step, **start_values) -> fmpy result of scenario 1
+    (memoised)."""
     cache = {}
 
-    def run(controller, observer, step):
-        key = (int(controller), bool(observer), float(step))
+    def run(controller, observer, step, **start_values):
+        key = (int(controller), bool(observer), float(step), tuple(sorted(start_values.items())))
         if key not in cache:
-            cache[key] = lib.simulate(fmu_path, scenario_input, controller, observer, step)
+            cache[key] = lib.simulate(fmu_path, scenario_input, controller, observer, step,
+                                      start_values=start_values)
         return cache[key]
 
     return run

@@ -1,5 +1,7 @@
-"""Results do not depend on the communication step (all steps are multiples of the
-FMU's 5 us solver grid): FT-C scenario 1 with steps 1e-3, 1e-4 and 1e-5 s."""
+"""Results do not depend on the communication step: FT-C scenario 1 with steps 1e-3, 1e-4
+and 1e-5 s, with the default error-controlled solver (agreement at the level of its
+tolerance) and with RK4 on the fixed 5 us grid, to which all three steps are aligned (the
+same internal steps, so agreement to rounding)."""
 
 import numpy as np
 import pytest
@@ -8,11 +10,20 @@ import hpfc_testlib as lib
 
 STEPS = (1e-3, 1e-4, 1e-5)
 COARSE = STEPS[0]
+SOLVERS = {
+    "error-controlled": {},
+    "fixed grid": {"solver_tolerance": 0.0},
+}
+# Largest relative difference of the final performance measures between the steps. The
+# error-controlled solver's measures are within about 2e-5 of a 10x finer fixed grid (MIAE,
+# whose integrand |e| has kinks, is the worst), so different step sequences differ by as much.
+MEASURES_REL = {"error-controlled": 1e-4, "fixed grid": 1e-9}
 
 
-@pytest.fixture(scope="module")
-def runs(sim):
-    return {h: sim(lib.CONTROLLERS["FT-C"], False, h) for h in STEPS}
+@pytest.fixture(scope="module", params=list(SOLVERS))
+def runs(request, sim):
+    solver = request.param
+    return solver, {h: sim(lib.CONTROLLERS["FT-C"], False, h, **SOLVERS[solver]) for h in STEPS}
 
 
 def on_coarse_grid(result, h):
@@ -22,6 +33,7 @@ def on_coarse_grid(result, h):
 
 
 def test_communication_points(runs):
+    _, runs = runs
     for h, r in runs.items():
         n = int(round(lib.STOP_TIME / h))
         assert len(r) == n + 1, (h, len(r))
@@ -31,6 +43,7 @@ def test_communication_points(runs):
 @pytest.mark.parametrize("h", STEPS[1:])
 @pytest.mark.parametrize("var", ["P_r", "Q_r"])
 def test_same_results_on_coarse_grid(runs, h, var):
+    solver, runs = runs
     ref = runs[COARSE]
     sub = on_coarse_grid(runs[h], h)
     assert len(sub) == len(ref)
@@ -38,11 +51,14 @@ def test_same_results_on_coarse_grid(runs, h, var):
     diff = np.abs(sub[var] - ref[var])
     i = int(np.argmax(diff))
     assert diff[i] < 1e-6, (
-        f"{var}: step {h} vs {COARSE}: max difference {diff[i]:.3e} at t={ref['time'][i]:.4f}")
+        f"{solver}: {var}: step {h} vs {COARSE}: max difference {diff[i]:.3e} "
+        f"at t={ref['time'][i]:.4f}")
 
 
 def test_same_final_measures(runs):
+    solver, runs = runs
     ref = runs[COARSE]
     for h in STEPS[1:]:
         for m in lib.MEASURES:
-            assert runs[h][m][-1] == pytest.approx(ref[m][-1], rel=1e-9, abs=1e-15), (h, m)
+            assert runs[h][m][-1] == pytest.approx(
+                ref[m][-1], rel=MEASURES_REL[solver], abs=1e-15), (solver, h, m)
