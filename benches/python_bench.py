@@ -187,8 +187,9 @@ def baseline_section(bench_bin, traces, rust, rounds, modes):
     print(f"### Baseline: the model in NumPy/SciPy (solve_ivp, best of {rounds})\n")
     print("benches/baseline/hpfc_scipy.py, written from MODEL.md: one ODE of the closed loop "
           "(24 states centralised, 42 with the observer), restarted at each input step, P_r on "
-          "the same 1e-4 s grid, FT-C. dP_r: max |P_r(SciPy) - P_r(FMU)|, and against the FMU "
-          "run with a 10x finer internal step (in brackets: the FMU's own deviation from it). "
+          "the same 1e-4 s grid, FT-C. dP_r: max |P_r(SciPy) - P_r(FMU)|, and against the FMU's "
+          "reference run, RK4 on a fixed 5e-7 s grid (in brackets: the default FMU's own "
+          "deviation from it). "
           "Speed-up: SciPy's time over the in-process FMU run (Rust API, 7000 calls, measured "
           "in rounds with the SciPy runs), wall (CPU in brackets); the first row of each mode "
           "is the target's comparison.\n")
@@ -212,7 +213,7 @@ def targets_table(r, p):
          g(r, "inproc_ftc_cen_ms") < 10),
         ("Scenario 1 decentralised FT-C in process < 30 ms",
          f"{g(r, 'inproc_ftc_dec_ms'):.1f} ms", g(r, "inproc_ftc_dec_ms") < 30),
-        ("P_r within 1e-4 of the 10x finer internal step (FT-C, both modes)",
+        ("P_r within 1e-4 of RK4 on a grid 10x finer than the base step (FT-C, both modes)",
          f"{fine:.1e} pu (FT-C, ECN-C, PI-C: {fine_all:.1e}; DFT-C: "
          f"{max(g(r, 'fine_dftc_cen_max_dPr'), g(r, 'fine_dftc_dec_max_dPr')):.1e})",
          fine <= 1e-4),

@@ -29,8 +29,18 @@ static COUNTING: alloc::Counting = alloc::Counting;
 
 /// Master step of the scenario runs (s): 7000 communication points over 0.7 s.
 const MASTER_STEP: f64 = 1e-4;
-/// The reference run's internal step, 10x finer than the default 5 us.
+/// The reference run: classical RK4 on a fixed grid of 5e-7 s, 10x finer than the solver's
+/// base step of 5 us (and some 170x finer than the error-controlled solver's mean step).
 const FINE_STEP: f64 = 5e-7;
+
+/// The reference run's parameters for `p`.
+fn fine(p: &Parameters) -> Parameters {
+    Parameters {
+        solver_step: FINE_STEP,
+        solver_tolerance: 0.0,
+        ..p.clone()
+    }
+}
 /// The seven inputs, in the order a master sets them every step.
 const INPUTS: [&str; 7] = [
     "Vs_mag", "Vs_angle", "Vr_mag", "Vr_angle", "P_ref", "Q_ref", "Qsh1_ref",
@@ -283,9 +293,9 @@ fn main() {
         "hpfc-bench: scenario runs done ({:.1} s)",
         run_t0.elapsed().as_secs_f64()
     );
-    step_sweep_table(&cfg, &mut fig, &mut md);
+    tolerance_sweep_table(&cfg, &mut fig, &mut md);
     eprintln!(
-        "hpfc-bench: step sweep done ({:.1} s)",
+        "hpfc-bench: tolerance sweep done ({:.1} s)",
         run_t0.elapsed().as_secs_f64()
     );
     call_table(&cfg, &api, &mut fig, &mut md);
@@ -366,13 +376,9 @@ fn scenario_tables(cfg: &Config, api: &Api, fig: &mut Figures, md: &mut String) 
         let mut trace = Vec::new();
         let m = scenario_in_process(&p, Some(&mut trace));
         fig.put(format!("inproc_{k}_mise_p"), m.outputs().mise_p);
-        let mut fine = Vec::new();
-        let pf = Parameters {
-            solver_step: FINE_STEP,
-            ..p.clone()
-        };
-        scenario_in_process(&pf, Some(&mut fine));
-        let dp = max_abs_diff(&trace, &fine);
+        let mut fine_trace = Vec::new();
+        scenario_in_process(&fine(&p), Some(&mut fine_trace));
+        let dp = max_abs_diff(&trace, &fine_trace);
         fig.put(format!("fine_{k}_max_dPr"), dp);
         writeln!(
             acc_rows,
@@ -386,12 +392,16 @@ fn scenario_tables(cfg: &Config, api: &Api, fig: &mut Figures, md: &mut String) 
         if kind == ControllerKind::FiniteTime {
             write_trace(
                 &cfg.out.join(format!("fmu_P_r_{}.csv", mode(observer))),
-                &[("P_r", &trace), ("P_r_fine", &fine)],
+                &[("P_r", &trace), ("P_r_fine", &fine_trace)],
             );
         }
         let mut abi_trace = Vec::new();
         scenario_abi(api, kind, observer, Some(&mut abi_trace));
-        traces.push((m.steps(), max_abs_diff(&trace, &abi_trace)));
+        traces.push((
+            m.steps(),
+            m.rejected_steps(),
+            max_abs_diff(&trace, &abi_trace),
+        ));
     }
     // Timed, in rounds over all configurations, so that a busy spell of the machine hits
     // every configuration alike instead of all repetitions of one.
@@ -413,11 +423,12 @@ fn scenario_tables(cfg: &Config, api: &Api, fig: &mut Figures, md: &mut String) 
     let mut abi_rows = String::new();
     for (c, &(kind, observer)) in configs.iter().enumerate() {
         let k = key(kind, observer);
-        let (steps, same) = traces[c];
-        let ns = |d: Duration| d.as_secs_f64() * 1e9 / steps as f64;
+        let (steps, rejected, same) = traces[c];
+        let attempts = (steps + rejected) as f64;
+        let ns = |d: Duration| d.as_secs_f64() * 1e9 / attempts;
         writeln!(
             rows,
-            "| {} | {} | {:.2} | {:.2} | {:.2} | {:.0} | {} | {:.0} | {:.0} |",
+            "| {} | {} | {:.2} | {:.2} | {:.2} | {:.0} | {} | {} | {:.0} |",
             kind.label(),
             mode(observer),
             ms(comm[c].wall),
@@ -425,14 +436,15 @@ fn scenario_tables(cfg: &Config, api: &Api, fig: &mut Figures, md: &mut String) 
             ms(seg[c].wall),
             SCENARIO1_END / comm[c].wall.as_secs_f64(),
             steps,
+            rejected,
             ns(comm[c].wall),
-            ns(seg[c].wall)
         )
         .unwrap();
         fig.put(format!("inproc_{k}_ms"), ms(comm[c].wall));
         fig.put(format!("inproc_{k}_cpu_ms"), ms(comm[c].cpu));
         fig.put(format!("inproc_segments_{k}_ms"), ms(seg[c].wall));
         fig.put(format!("inproc_{k}_steps"), steps as f64);
+        fig.put(format!("inproc_{k}_rejected"), rejected as f64);
         fig.put(format!("inproc_{k}_ns_per_step"), ns(comm[c].wall));
         fig.put(format!("abi_{k}_ms"), ms(abi[c].wall));
         writeln!(
@@ -457,9 +469,11 @@ fn scenario_tables(cfg: &Config, api: &Api, fig: &mut Figures, md: &mut String) 
         "### Scenario 1 in process (Rust API, release, best of {reps})\n\n\
          Master step 1e-4 s (7000 `set_inputs` + `advance_to` calls, as `run_scenario1`), and one \
          `advance_to` per constant-input segment (4 calls). CPU: the thread's CPU time of the \
-         7000-call run, which a busy machine inflates less than wall time. ns/step = wall / \
-         internal RK4 steps. Repetitions run in rounds over all rows.\n\n\
-         | controller | mode | wall, 7000 calls (ms) | CPU, 7000 calls (ms) | wall, 4 calls (ms) | sim s / wall s | internal steps | ns/step (7000 calls) | ns/step (4 calls) |\n\
+         7000-call run, which a busy machine inflates less than wall time. Internal steps: those \
+         the solver took in the 7000-call run, and those its error control rejected and repeated \
+         (DFT-C: RK4 on the fixed 5 us grid, no rejections). ns/step = wall / (taken + rejected). \
+         Repetitions run in rounds over all rows.\n\n\
+         | controller | mode | wall, 7000 calls (ms) | CPU, 7000 calls (ms) | wall, 4 calls (ms) | sim s / wall s | internal steps | rejected | ns/step |\n\
          |---|---|---:|---:|---:|---:|---:|---:|---:|\n{rows}\n\
          Targets: centralised FT-C under 10 ms: {ft_cen:.2} ms, {}; decentralised FT-C under 30 ms: {ft_dec:.2} ms, {}.\n",
         verdict(ft_cen < 10.0),
@@ -468,12 +482,13 @@ fn scenario_tables(cfg: &Config, api: &Api, fig: &mut Figures, md: &mut String) 
     .unwrap();
     writeln!(
         md,
-        "### Accuracy of the default internal step (5e-6 s)\n\n\
-         max |dP_r| over the 7001 communication points against the same run with solver_step = 5e-7 s. \
-         DFT-C samples its sign on the solver grid, so a finer step is a faster-sampling controller \
-         with different chattering, not a converged reference.\n\n\
+        "### Accuracy of the default solver\n\n\
+         max |dP_r| over the 7001 communication points against the same run with classical RK4 on \
+         a fixed grid of 5e-7 s (`solver_tolerance = 0`, `solver_step = 5e-7`), 10x finer than \
+         the base step. DFT-C samples its sign on the solver grid, so a finer step is a \
+         faster-sampling controller with different chattering, not a converged reference.\n\n\
          | controller | mode | max abs dP_r (pu) | within 1e-4 |\n|---|---|---:|---|\n{acc_rows}\n\
-         Target (FT-C, both modes) P_r within 1e-4 of the 10x finer run: {worst_ft:.1e}, {}.\n",
+         Target (FT-C, both modes) P_r within 1e-4 of the fine run: {worst_ft:.1e}, {}.\n",
         verdict(worst_ft <= 1e-4)
     )
     .unwrap();
@@ -497,28 +512,32 @@ fn fig_get(fig: &Figures, k: &str) -> f64 {
         .unwrap_or(f64::NAN)
 }
 
-/// What a coarser internal step would buy: FT-C at several solver_step values against the
-/// 5e-7 s reference. Communication points stay on every grid (1e-4 s is a multiple of each).
-fn step_sweep_table(cfg: &Config, fig: &mut Figures, md: &mut String) {
-    const STEPS: [f64; 5] = [5e-6, 1e-5, 2e-5, 2.5e-5, 5e-5];
+/// What the tolerance buys: FT-C with the error-controlled solver at several tolerances,
+/// and with RK4 on the fixed 5 us grid (the solver before the error control), against the
+/// fine reference.
+fn tolerance_sweep_table(cfg: &Config, fig: &mut Figures, md: &mut String) {
+    const TOLERANCES: [f64; 5] = [0.0, 1e-5, 1e-6, 1e-7, 1e-8];
     let mut cells = Vec::new();
     for observer in [false, true] {
-        let mut fine = Vec::new();
-        let pf = Parameters {
-            solver_step: FINE_STEP,
-            ..params(ControllerKind::FiniteTime, observer)
-        };
-        scenario_in_process(&pf, Some(&mut fine));
-        for h in STEPS {
+        let base = params(ControllerKind::FiniteTime, observer);
+        let mut fine_trace = Vec::new();
+        scenario_in_process(&fine(&base), Some(&mut fine_trace));
+        for tol in TOLERANCES {
             let p = Parameters {
-                solver_step: h,
-                ..params(ControllerKind::FiniteTime, observer)
+                solver_tolerance: tol,
+                ..base.clone()
             };
             let mut m = Hpfc::new(p.clone());
             let mut trace = Vec::new();
             let ok = run_scenario1(&mut m, MASTER_STEP, |m| trace.push(m.outputs().p_r));
-            let result = ok.map(|_| (m.steps(), max_abs_diff(&trace, &fine)));
-            cells.push((observer, h, p, result, Best::NONE));
+            let result = ok.map(|_| {
+                (
+                    m.steps(),
+                    m.rejected_steps(),
+                    max_abs_diff(&trace, &fine_trace),
+                )
+            });
+            cells.push((observer, tol, p, result, Best::NONE));
         }
     }
     for _ in 0..cfg.reps {
@@ -530,17 +549,33 @@ fn step_sweep_table(cfg: &Config, fig: &mut Figures, md: &mut String) {
         }
     }
     let mut rows = String::new();
-    for (observer, h, _, result, best) in &cells {
+    for (observer, tol, _, result, best) in &cells {
+        let solver = if *tol == 0.0 {
+            "fixed-grid RK4, 5e-6 s".to_string()
+        } else {
+            format!("Dormand-Prince 5(4), tolerance {tol:e}")
+        };
         match result {
-            Err(e) => writeln!(rows, "| {} | {h:e} | fails: {e} | | | | |", mode(*observer)),
-            Ok((steps, dp)) => {
+            Err(e) => writeln!(
+                rows,
+                "| {} | {solver} | fails: {e} | | | | | |",
+                mode(*observer)
+            ),
+            Ok((steps, rejected, dp)) => {
                 fig.put(
-                    format!("sweep_{}_{h:e}_ms", if *observer { "dec" } else { "cen" }),
+                    format!("sweep_{}_{tol:e}_ms", if *observer { "dec" } else { "cen" }),
                     ms(best.wall),
+                );
+                fig.put(
+                    format!(
+                        "sweep_{}_{tol:e}_max_dPr",
+                        if *observer { "dec" } else { "cen" }
+                    ),
+                    *dp,
                 );
                 writeln!(
                     rows,
-                    "| {} | {h:e} | {:.2} | {:.2} | {steps} | {dp:.1e} | {} |",
+                    "| {} | {solver} | {:.2} | {:.2} | {steps} | {rejected} | {dp:.1e} | {} |",
                     mode(*observer),
                     ms(best.wall),
                     ms(best.cpu),
@@ -552,10 +587,11 @@ fn step_sweep_table(cfg: &Config, fig: &mut Figures, md: &mut String) {
     }
     writeln!(
         md,
-        "### FT-C with a coarser internal step (not the default; what the fixed grid costs)\n\n\
-         Scenario 1 in process (7000 calls), best of {}; max |dP_r| against solver_step = 5e-7 s.\n\n\
-         | mode | solver_step (s) | wall (ms) | CPU (ms) | internal steps | max abs dP_r | within 1e-4 |\n\
-         |---|---:|---:|---:|---:|---:|---|\n{rows}",
+        "### FT-C with other solver settings (the default is tolerance 1e-7)\n\n\
+         Scenario 1 in process (7000 calls), best of {}; max |dP_r| against RK4 on the fixed \
+         5e-7 s grid.\n\n\
+         | mode | solver | wall (ms) | CPU (ms) | internal steps | rejected | max abs dP_r | within 1e-4 |\n\
+         |---|---|---:|---:|---:|---:|---:|---|\n{rows}",
         cfg.reps
     )
     .unwrap();
@@ -632,7 +668,7 @@ fn call_table(cfg: &Config, api: &Api, fig: &mut Figures, md: &mut String) {
         },
     );
     row(
-        "fmi2DoStep, h = 5e-6 s (one internal RK4 step)",
+        "fmi2DoStep, h = 5e-6 s (one internal step)",
         abi_one,
         Some(nat_one),
         None,
@@ -854,6 +890,20 @@ fn step_many(fmus: &mut [Fmu<'_>], t0: f64, horizon: f64, threads: usize) -> (Du
     (start.elapsed(), cpu)
 }
 
+/// Internal steps (taken and rejected) of one scaling-table instance over `horizon` after
+/// its untimed first millisecond, counted on an identical in-process instance.
+fn steps_over(horizon: f64) -> f64 {
+    let mut m = Hpfc::new(params(ControllerKind::FiniteTime, true));
+    m.set_inputs(|i| *i = scenario1_inputs(0.0)).unwrap();
+    m.initialize(0.0).unwrap();
+    m.advance_to(1e-3).unwrap();
+    let before = m.steps() + m.rejected_steps();
+    for k in 1..=(horizon / MASTER_STEP).round() as usize {
+        m.advance_to(1e-3 + k as f64 * MASTER_STEP).unwrap();
+    }
+    (m.steps() + m.rejected_steps() - before) as f64
+}
+
 fn scaling_table(cfg: &Config, api: &Api, fig: &mut Figures, md: &mut String) {
     let start: Vec<(&str, f64)> = INPUTS
         .iter()
@@ -886,7 +936,7 @@ fn scaling_table(cfg: &Config, api: &Api, fig: &mut Figures, md: &mut String) {
                 }
             }
         }
-        let steps = n as f64 * (horizon / 5e-6).round();
+        let steps = n as f64 * steps_over(horizon);
         for &threads in thread_counts {
             let d = best_t[threads - 1].as_secs_f64();
             let thr = steps / d;
