@@ -52,41 +52,88 @@ pub fn dp5_step_t<const N: usize, F>(
 where
     F: Fn(f64, &SVector<f64, N>) -> SVector<f64, N>,
 {
-    let k2 = f(h / 5.0, &(y + k1 * (h / 5.0)));
-    let k3 = f(0.3 * h, &(y + (k1 * (3.0 / 40.0) + k2 * (9.0 / 40.0)) * h));
+    // `y + h sum a_j k_j` in one pass over the components.
+    let at = |terms: &[(f64, &SVector<f64, N>)]| {
+        let mut out = *y;
+        for &(a, k) in terms {
+            out.axpy(h * a, k, 1.0);
+        }
+        out
+    };
+    let k2 = f(h / 5.0, &at(&[(1.0 / 5.0, k1)]));
+    let k3 = f(0.3 * h, &at(&[(3.0 / 40.0, k1), (9.0 / 40.0, &k2)]));
     let k4 = f(
         0.8 * h,
-        &(y + (k1 * (44.0 / 45.0) - k2 * (56.0 / 15.0) + k3 * (32.0 / 9.0)) * h),
+        &at(&[(44.0 / 45.0, k1), (-56.0 / 15.0, &k2), (32.0 / 9.0, &k3)]),
     );
     let k5 = f(
         h * (8.0 / 9.0),
-        &(y + (k1 * (19372.0 / 6561.0) - k2 * (25360.0 / 2187.0) + k3 * (64448.0 / 6561.0)
-            - k4 * (212.0 / 729.0))
-            * h),
+        &at(&[
+            (19372.0 / 6561.0, k1),
+            (-25360.0 / 2187.0, &k2),
+            (64448.0 / 6561.0, &k3),
+            (-212.0 / 729.0, &k4),
+        ]),
     );
     let k6 = f(
         h,
-        &(y + (k1 * (9017.0 / 3168.0) - k2 * (355.0 / 33.0)
-            + k3 * (46732.0 / 5247.0)
-            + k4 * (49.0 / 176.0)
-            - k5 * (5103.0 / 18656.0))
-            * h),
+        &at(&[
+            (9017.0 / 3168.0, k1),
+            (-355.0 / 33.0, &k2),
+            (46732.0 / 5247.0, &k3),
+            (49.0 / 176.0, &k4),
+            (-5103.0 / 18656.0, &k5),
+        ]),
     );
-    let y1 = y
-        + (k1 * (35.0 / 384.0) + k3 * (500.0 / 1113.0) + k4 * (125.0 / 192.0)
-            - k5 * (2187.0 / 6784.0)
-            + k6 * (11.0 / 84.0))
-            * h;
+    let y1 = at(&[
+        (35.0 / 384.0, k1),
+        (500.0 / 1113.0, &k3),
+        (125.0 / 192.0, &k4),
+        (-2187.0 / 6784.0, &k5),
+        (11.0 / 84.0, &k6),
+    ]);
     let k7 = f(h, &y1);
-    let error = (k1 * (71.0 / 57600.0) - k3 * (71.0 / 16695.0) + k4 * (71.0 / 1920.0)
-        - k5 * (17253.0 / 339200.0)
-        + k6 * (22.0 / 525.0)
-        - k7 * (1.0 / 40.0))
-        * h;
+    let mut error = SVector::<f64, N>::zeros();
+    for (i, e) in error.iter_mut().enumerate() {
+        *e = h
+            * (71.0 / 57600.0 * k1[i] - 71.0 / 16695.0 * k3[i] + 71.0 / 1920.0 * k4[i]
+                - 17253.0 / 339200.0 * k5[i]
+                + 22.0 / 525.0 * k6[i]
+                - 1.0 / 40.0 * k7[i]);
+    }
     Dp5Step {
         y: y1,
         rate_end: k7,
         error,
+    }
+}
+
+/// A Bogacki-Shampine 3(2) step, as [`dp5_step_t`]: third-order solution, end rate (first
+/// same as last) and the error estimate against the embedded second-order solution.
+pub fn bs3_step_t<const N: usize, F>(
+    f: &F,
+    y: &SVector<f64, N>,
+    k1: &SVector<f64, N>,
+    h: f64,
+) -> Dp5Step<N>
+where
+    F: Fn(f64, &SVector<f64, N>) -> SVector<f64, N>,
+{
+    let k2 = f(0.5 * h, &(y + k1 * (0.5 * h)));
+    let k3 = f(0.75 * h, &(y + k2 * (0.75 * h)));
+    let mut y1 = *y;
+    y1.axpy(h * 2.0 / 9.0, k1, 1.0);
+    y1.axpy(h / 3.0, &k2, 1.0);
+    y1.axpy(h * 4.0 / 9.0, &k3, 1.0);
+    let k4 = f(h, &y1);
+    let mut error = k1 * (-5.0 / 72.0);
+    error.axpy(1.0 / 12.0, &k2, 1.0);
+    error.axpy(1.0 / 9.0, &k3, 1.0);
+    error.axpy(-1.0 / 8.0, &k4, 1.0);
+    Dp5Step {
+        y: y1,
+        rate_end: k4,
+        error: error * h,
     }
 }
 
