@@ -141,6 +141,13 @@ fn assert_contained(fault: Option<Fault>, case: &str, cause: &[&str]) {
 }
 
 const DIVERGED: &[&str] = &["diverged", "DC-link voltage collapsed"];
+/// A loop that blows up within one step: the error-controlled solver may notice first that
+/// no step is short enough.
+const UNSTABLE: &[&str] = &[
+    "diverged",
+    "DC-link voltage collapsed",
+    "cannot meet solver_tolerance",
+];
 
 #[test]
 fn pi_gains_far_beyond_the_stable_range_stop_with_an_error() {
@@ -171,7 +178,7 @@ fn integral_gains_raised_mid_run_stop_with_an_error() {
             0.05,
         )
     });
-    assert_contained(fault, "Ki = 1e12 mid-run", DIVERGED);
+    assert_contained(fault, "Ki = 1e12 mid-run", UNSTABLE);
 }
 
 #[test]
@@ -212,12 +219,7 @@ fn huge_controller_observer_and_dc_link_values_stop_with_an_error() {
         let fault = within(Duration::from_secs(60), "huge gains", move || {
             run_to_fault(params, &[], &[], &[], 1e-4, 0.05)
         });
-        // The error-controlled solver may notice first that no step is short enough.
-        assert_contained(
-            fault,
-            &format!("{params:?}"),
-            &[DIVERGED, &["cannot meet solver_tolerance"]].concat(),
-        );
+        assert_contained(fault, &format!("{params:?}"), UNSTABLE);
     }
 }
 

@@ -231,6 +231,7 @@ impl Belief {
 }
 
 /// What stays constant over one step: the inputs, resolved into dq.
+#[derive(Debug, Clone, Copy, PartialEq)]
 struct Frame {
     v_s: Vector2<f64>,
     v_r: Vector2<f64>,
@@ -276,6 +277,9 @@ pub struct Hpfc {
     /// while nothing has changed since. Recomputing it gives the same bits.
     #[serde(skip)]
     rate_now: Option<State>,
+    /// The inputs resolved into dq (two sin/cos pairs), while they have not changed.
+    #[serde(skip)]
+    frame: Option<Frame>,
     outputs: Outputs,
     /// Derivatives of the continuous states, refreshed with the outputs.
     #[serde(skip, default = "zero_derivatives")]
@@ -339,6 +343,7 @@ impl Hpfc {
             rung: 0,
             rejected: 0,
             rate_now: None,
+            frame: None,
             outputs: Outputs::default(),
             derivatives: zero_derivatives(),
             outputs_fresh: false,
@@ -412,6 +417,7 @@ impl Hpfc {
         if i != self.inputs {
             self.inputs = i;
             self.changed();
+            self.frame = Some(self.resolve_inputs());
         }
         Ok(())
     }
@@ -428,7 +434,13 @@ impl Hpfc {
         self.obs_gains = ObserverGains::new(&self.nominal_c, p.m_obs, p.rho_x, p.rho_th, p.tau_f);
     }
 
+    /// The inputs in dq: kept from the last change of the inputs (a restored state
+    /// recomputes them until the next).
     fn frame(&self) -> Frame {
+        self.frame.unwrap_or_else(|| self.resolve_inputs())
+    }
+
+    fn resolve_inputs(&self) -> Frame {
         let i = &self.inputs;
         Frame {
             v_s: from_polar(i.vs_mag, i.vs_angle),
@@ -718,6 +730,9 @@ impl Hpfc {
                 limit: MAX_STEPS_PER_CALL,
             });
         }
+        if self.frame.is_none() {
+            self.frame = Some(self.resolve_inputs());
+        }
         let f = self.frame();
         let window = [self.params.metric_t_start, self.params.metric_t_end];
         let controlled = self.error_controlled();
@@ -853,15 +868,18 @@ impl Hpfc {
         let mut error = self.error_norm(&self.y, &step.y, &step.error);
         let y0 = self.y;
         let saved = self.observer.checkpoint();
-        self.advance_observer(f, h, t1, &y0, &step.y)?;
-        if let Belief::Quadratic(..) = belief {
-            // The references saw v_r^u extrapolated from the step's start; the observer has
-            // now computed it. Their difference is this step's error in the coupling.
-            // Through a converter loop of time constant tau it moves the plant by about
-            // h / tau of that within the step.
-            let off = (belief.at(h) - self.observer.v_ru).amax();
-            let reach = (h / self.current_loop_time_constant()).min(1.0);
-            error = error.max(reach * off / tolerance);
+        // A step that the plant's error already rejects need not move the observer.
+        if error <= 1.0 {
+            self.advance_observer(f, h, t1, &y0, &step.y)?;
+            if let Belief::Quadratic(..) = belief {
+                // The references saw v_r^u extrapolated from the step's start; the observer
+                // has now computed it. Their difference is this step's error in the
+                // coupling. Through a converter loop of time constant tau it moves the plant
+                // by about h / tau of that within the step.
+                let off = (belief.at(h) - self.observer.v_ru).amax();
+                let reach = (h / self.current_loop_time_constant()).min(1.0);
+                error = error.max(reach * off / tolerance);
+            }
         }
         let stretched = h > 1.000001 * h_rung;
 

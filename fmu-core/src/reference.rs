@@ -18,6 +18,7 @@ pub struct References {
 }
 
 /// What the reference calculator reads at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Setpoints {
     pub p_ref: f64,
     pub q_ref: f64,
