@@ -13,12 +13,12 @@ use crate::solver::{Grid, dp5_step_t, rk4_step_t};
 use nalgebra::{SVector, Vector2};
 use serde::{Deserialize, Serialize};
 
-/// Number of states integrated by RK4: plant (9), DC PI (1), PI-C integrators (4) and the
-/// performance-measure integrals (10).
+/// Number of states integrated by the plant solver: plant (9), DC PI (1), PI-C integrators
+/// (4) and the performance-measure integrals (10).
 pub const N: usize = 24;
 type State = SVector<f64, N>;
 
-/// Positions in the RK4 state vector.
+/// Positions in the plant solver's state vector.
 mod ix {
     pub const LINE: usize = 0;
     pub const SH1: usize = 2;
@@ -32,7 +32,7 @@ mod ix {
     pub const MET: usize = 14;
 }
 
-/// Names of the RK4 states, for error messages.
+/// Names of the plant solver's states, for error messages.
 const STATE_NAMES: [&str; N] = [
     "i_d",
     "i_q",
@@ -60,8 +60,8 @@ const STATE_NAMES: [&str; N] = [
     "int_u2q2",
 ];
 
-/// Number of continuous states of the Model Exchange form: the RK4 states, then the
-/// observer's packed states.
+/// Number of continuous states of the Model Exchange form: the plant solver's states, then
+/// the observer's packed states.
 pub const N_CONTINUOUS: usize = N + N_OBSERVER;
 
 /// Names of the continuous states, in order.
@@ -369,7 +369,7 @@ impl Hpfc {
         self.time
     }
 
-    /// Internal RK4 steps taken since initialisation.
+    /// Internal steps taken since initialisation (rejected ones not counted).
     pub fn steps(&self) -> u64 {
         self.steps
     }
@@ -535,7 +535,7 @@ impl Hpfc {
         }
     }
 
-    /// The right-hand side of the RK4 states at absolute time `t`.
+    /// The right-hand side of the plant solver's states at absolute time `t`.
     fn rate(&self, f: &Frame, y: &State, v_ru: &Vector2<f64>, t: f64, in_window: bool) -> State {
         let x = Self::plant_state(y);
         let s = self.closed_loop(f, y, v_ru);
@@ -1126,7 +1126,7 @@ impl Hpfc {
         Ok(())
     }
 
-    /// The continuous states: the RK4 states, then the observer's.
+    /// The continuous states: the plant solver's, then the observer's.
     pub fn continuous_states(&self) -> SVector<f64, N_CONTINUOUS> {
         let mut x = SVector::<f64, N_CONTINUOUS>::zeros();
         x.fixed_rows_mut::<N>(0).copy_from(&self.y);
@@ -1197,7 +1197,7 @@ impl Hpfc {
         d
     }
 
-    /// Time derivative of the RK4 states at the current state (for tests and linearisation).
+    /// Time derivative of the plant solver's states at the current state (for tests and linearisation).
     pub fn state_rate(&self) -> SVector<f64, N> {
         let f = self.frame();
         let v_ru = self.v_ru_now(&f);
