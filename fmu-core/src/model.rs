@@ -87,6 +87,13 @@ const MAX_RUNG: i32 = crate::observer::COARSER;
 /// one: at fifth order the doubled step's error is then expected below 0.6.
 const GROW_BELOW: f64 = 0.45 * 0.45 * 0.45 * 0.45 * 0.45;
 
+/// How strongly an error in v_r^u reaches the converter currents, beyond the linear gains of
+/// [`Hpfc::current_loop_time_constant`]: |di*/dv_r^u| ~ |i*| / |v_r| is up to 1.5 in
+/// scenario 1, and the slope of FT-C's sig^alpha at its small steady errors adds about as
+/// much as mu + rho g_m eps. With 3, communication steps of 1e-3 and 1e-5 s give the same
+/// decentralised P_r to 1e-7 (with 1: 2e-6) for 12 % more steps.
+const COUPLING_GAIN: f64 = 3.0;
+
 /// Scale of the DC-voltage and PI integrator states in the error norm: their effect on a
 /// current reference is Ki times their error, with Ki ~ 10.
 const INTEGRATOR_SCALE: f64 = 0.1;
@@ -875,9 +882,9 @@ impl Hpfc {
                 // The references saw v_r^u extrapolated from the step's start; the observer
                 // has now computed it. Their difference is this step's error in the
                 // coupling. Through a converter loop of time constant tau it moves the plant
-                // by about h / tau of that within the step.
+                // by about COUPLING_GAIN h / tau of that within the step.
                 let off = (belief.at(h) - self.observer.v_ru).amax();
-                let reach = (h / self.current_loop_time_constant()).min(1.0);
+                let reach = (COUPLING_GAIN * h / self.current_loop_time_constant()).min(1.0);
                 error = error.max(reach * off / tolerance);
             }
         }

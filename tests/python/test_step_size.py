@@ -1,5 +1,5 @@
-"""Results do not depend on the communication step: FT-C scenario 1 with steps 1e-3, 1e-4
-and 1e-5 s, with the default error-controlled solver (agreement at the level of its
+"""Results do not depend on the communication step: FT-C scenario 1, centralised and
+decentralised, with steps 1e-3, 1e-4 and 1e-5 s, with the default error-controlled solver (agreement at the level of its
 tolerance) and with RK4 on the fixed 5 us grid, to which all three steps are aligned (the
 same internal steps, so agreement to rounding)."""
 
@@ -20,10 +20,13 @@ SOLVERS = {
 MEASURES_REL = {"error-controlled": 1e-4, "fixed grid": 1e-9}
 
 
-@pytest.fixture(scope="module", params=list(SOLVERS))
+@pytest.fixture(scope="module", params=[(solver, observer) for solver in SOLVERS
+                                         for observer in (False, True)],
+                ids=lambda p: f"{p[0]}-{'decentralised' if p[1] else 'centralised'}")
 def runs(request, sim):
-    solver = request.param
-    return solver, {h: sim(lib.CONTROLLERS["FT-C"], False, h, **SOLVERS[solver]) for h in STEPS}
+    solver, observer = request.param
+    return solver, {h: sim(lib.CONTROLLERS["FT-C"], observer, h, **SOLVERS[solver])
+                    for h in STEPS}
 
 
 def on_coarse_grid(result, h):
