@@ -781,7 +781,8 @@ impl Hpfc {
     }
 
     /// Advances the observer over the plant step `y0 -> y1` of length `h` ending at `t1`,
-    /// with the measurements linear in between; on failure it is left as it was.
+    /// with the measurements linear in between. On failure it may be left part-way: the
+    /// caller restores its checkpoint.
     fn advance_observer(
         &mut self,
         f: &Frame,
@@ -795,9 +796,6 @@ impl Hpfc {
             SVector::<f64, 4>::new(y[ix::LINE], y[ix::LINE + 1], v_2.x, v_2.y)
         };
         let (w0, w1) = (meas(y0), meas(y1));
-        // A failed step must leave the last good observer state readable; its evolving part
-        // is small, so save that rather than the whole observer with its cached propagators.
-        let saved = self.observer.checkpoint();
         let o = &mut self.observer;
         let advanced = o
             .advance(&self.obs_gains, h, self.params.solver_step, &w0, &w1)
@@ -812,19 +810,14 @@ impl Hpfc {
                 .chain(o.z_hat.iter())
                 .all(|v| v.is_finite() && v.abs() < DIVERGENCE_LIMIT)
         };
-        let outcome = advanced.and_then(|()| match healthy() {
+        advanced.and_then(|()| match healthy() {
             true => Ok(()),
             false => Err(CoreError::Diverged {
                 variable: "vr_hat",
                 value: o.theta_hat.norm(),
                 time: t1,
             }),
-        });
-        if let Err(e) = outcome {
-            self.observer.restore(&saved);
-            return Err(e);
-        }
-        Ok(())
+        })
     }
 
     /// One attempt of an error-controlled step towards `stop` (the next communication point
@@ -877,7 +870,10 @@ impl Hpfc {
         let saved = self.observer.checkpoint();
         // A step that the plant's error already rejects need not move the observer.
         if error <= 1.0 {
-            self.advance_observer(f, h, t1, &y0, &step.y)?;
+            if let Err(e) = self.advance_observer(f, h, t1, &y0, &step.y) {
+                self.observer.restore(&saved);
+                return Err(e);
+            }
             if let Belief::Quadratic(..) = belief {
                 // The references saw v_r^u extrapolated from the step's start; the observer
                 // has now computed it. Their difference is this step's error in the
@@ -989,7 +985,13 @@ impl Hpfc {
         let y1 = rk4_step_t(&rhs, &self.y, h);
         self.check(&y1, t1)?;
         let y0 = self.y;
-        self.advance_observer(f, h, t1, &y0, &y1)?;
+        // A failed step must leave the last good observer state readable; its evolving part
+        // is small, so save that rather than the whole observer with its cached propagators.
+        let saved = self.observer.checkpoint();
+        if let Err(e) = self.advance_observer(f, h, t1, &y0, &y1) {
+            self.observer.restore(&saved);
+            return Err(e);
+        }
         self.delay.record(t0, t1, &f.v_r);
         self.y = y1;
         self.time = t1;

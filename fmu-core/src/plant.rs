@@ -77,7 +77,7 @@ impl PlantState {
 
 /// `L di/dt` of an inductor with resistance `r` driven by voltage `v`, in the rotating frame.
 fn inductor(w: f64, r: f64, l: f64, i: &Vector2<f64>, v: &Vector2<f64>) -> Vector2<f64> {
-    (v - r * i - w * l * j(i)) / l
+    (v - r * i - w * l * j(i)) * (1.0 / l)
 }
 
 /// Converter terminal power `1.5 u.i` (paper Eq. 9).
@@ -100,7 +100,7 @@ pub fn derivative(
         line_current: inductor(c.w, c.r_line, c.l_line, &x.line_current, &(v_2 - v_r)),
         shunt1_current: inductor(c.w, c.r_sh1, c.l_sh1, &x.shunt1_current, &(u1 - v_s)),
         shunt2_current: inductor(c.w, c.r_sh2, c.l_sh2, &x.shunt2_current, &(u2 - v_2)),
-        capacitor_voltage: (i_c - c.w * c.c_series * j(&x.capacitor_voltage)) / c.c_series,
+        capacitor_voltage: (i_c - c.w * c.c_series * j(&x.capacitor_voltage)) * (1.0 / c.c_series),
         dc_energy: -(converter_power(u1, &x.shunt1_current)
             + converter_power(u2, &x.shunt2_current)),
     }
