@@ -52,6 +52,14 @@ pub enum CoreError {
         error: f64,
         tolerance: f64,
     },
+    /// The error-controlled solver took as many step attempts as one call may take without
+    /// reaching the call's end.
+    StepBudgetExceeded {
+        from: f64,
+        reached: f64,
+        to: f64,
+        attempts: f64,
+    },
     /// One call would need more internal steps than it may take.
     StepTooLong {
         from: f64,
@@ -133,6 +141,15 @@ impl fmt::Display for CoreError {
             } => write!(
                 f,
                 "the solver cannot meet solver_tolerance = {tolerance:e} at t = {time:.9} s even with its shortest step of {step:e} s (local error {error:.3e} times the tolerance): the closed loop is too fast or unstable for these parameters (a smaller solver_step lowers the shortest step)"
+            ),
+            CoreError::StepBudgetExceeded {
+                from,
+                reached,
+                to,
+                attempts,
+            } => write!(
+                f,
+                "integrating from t = {from} s to t = {to} s took {attempts:e} internal step attempts and reached only t = {reached:.9} s: the error control keeps the steps very short (a very fast or chattering loop); use shorter communication steps or a larger solver_tolerance"
             ),
             CoreError::StepTooLong {
                 from,

@@ -706,6 +706,12 @@ impl Hpfc {
     /// Integrates to `t_end` with the inputs held. On error the state stays at the last
     /// good step and the instance is marked failed.
     pub fn advance_to(&mut self, t_end: f64) -> Result<(), CoreError> {
+        self.advance_within(t_end, MAX_STEPS_PER_CALL)
+    }
+
+    /// [`Hpfc::advance_to`] with at most `budget` step attempts of the error-controlled
+    /// solver (its steps may be far shorter than `solver_step`, which bounds the fixed grid's).
+    fn advance_within(&mut self, t_end: f64, budget: f64) -> Result<(), CoreError> {
         if self.phase != Phase::Running {
             return Err(CoreError::NoSteadyState {
                 reason: "the instance is not initialised".into(),
@@ -743,7 +749,19 @@ impl Hpfc {
         let f = self.frame();
         let window = [self.params.metric_t_start, self.params.metric_t_end];
         let controlled = self.error_controlled();
+        let (from, attempts_before) = (self.time, self.steps + self.rejected);
         while t_end - self.time > grid.tolerance() {
+            let attempts = (self.steps + self.rejected - attempts_before) as f64;
+            if controlled && attempts >= budget {
+                self.phase = Phase::Failed;
+                self.invalidate();
+                return Err(CoreError::StepBudgetExceeded {
+                    from,
+                    reached: self.time,
+                    to: t_end,
+                    attempts,
+                });
+            }
             let done = if controlled {
                 let stop = grid.next_breakpoint(self.time, t_end, &window);
                 self.step_dp5(&f, stop)
@@ -1494,6 +1512,26 @@ mod tests {
                 "observer {observer}: {steps} steps against {fine_steps}"
             );
         }
+    }
+
+    /// A call that cannot finish within its budget of step attempts stops with an error
+    /// naming how far it got, instead of running for hours.
+    #[test]
+    fn a_call_stops_when_its_step_budget_is_spent() {
+        let mut m = with(ControllerKind::FiniteTime, true);
+        m.initialize(0.0).unwrap();
+        let err = m.advance_within(0.2, 500.0).unwrap_err();
+        match err {
+            CoreError::StepBudgetExceeded {
+                reached, attempts, ..
+            } => {
+                assert_eq!(attempts, 500.0);
+                assert!(reached > 0.0 && reached < 0.2, "reached {reached}");
+            }
+            other => panic!("expected StepBudgetExceeded, got {other:?}"),
+        }
+        assert_eq!(m.phase(), Phase::Failed);
+        assert!(m.outputs().p_r.is_finite());
     }
 
     #[test]
