@@ -544,18 +544,26 @@ mod tests {
         );
     }
 
-    /// The exact frozen propagator agrees with fine RK4 sub-steps of the same equations.
-    #[test]
-    fn frozen_propagator_matches_fine_integration() {
-        let g = gains();
+    /// An observer whose matrices have settled under constant measurements `w`, and the
+    /// measurements `w1` a step later.
+    fn frozen_with_measurements(
+        g: &ObserverGains,
+    ) -> (AdaptiveObserver, SVector<f64, 4>, SVector<f64, 4>) {
         let z = Vector2::new(0.5, -0.3);
         let w = SVector::<f64, 4>::new(z.x, z.y, 1.0, 0.2);
         let mut obs = AdaptiveObserver::new(z, Vector2::new(1.0, 0.0));
         for _ in 0..100 {
-            obs.advance(&g, 5e-6, 5e-6, &w, &w).unwrap();
+            obs.advance(g, 5e-6, 5e-6, &w, &w).unwrap();
         }
         assert!(obs.is_frozen());
-        let w1 = SVector::<f64, 4>::new(0.52, -0.29, 1.01, 0.18);
+        (obs, w, SVector::<f64, 4>::new(0.52, -0.29, 1.01, 0.18))
+    }
+
+    /// The exact frozen propagator agrees with fine RK4 sub-steps of the same equations.
+    #[test]
+    fn frozen_propagator_matches_fine_integration() {
+        let g = gains();
+        let (mut obs, w, w1) = frozen_with_measurements(&g);
         let mut fine = obs.clone();
         fine.frozen = false;
         obs.advance(&g, 5e-6, 5e-6, &w, &w1).unwrap();
@@ -569,19 +577,12 @@ mod tests {
         assert!((obs.v_ru - fine.v_ru).norm() < 1e-9);
     }
 
-    /// A long step cut into the ladder's pieces (100 us = 64 + 32 + 4 units of 5 us / 64 x
-    /// 2^k) agrees with fine RK4 sub-steps, and with the same step taken in two calls.
+    /// A long step cut into the ladder's pieces (100 us = 1024 + 256 units of 5 us / 64)
+    /// agrees with fine RK4 sub-steps, and with the same step taken in two calls.
     #[test]
     fn long_steps_compose_from_the_ladder() {
         let g = gains();
-        let z = Vector2::new(0.5, -0.3);
-        let w = SVector::<f64, 4>::new(z.x, z.y, 1.0, 0.2);
-        let mut obs = AdaptiveObserver::new(z, Vector2::new(1.0, 0.0));
-        for _ in 0..100 {
-            obs.advance(&g, 5e-6, 5e-6, &w, &w).unwrap();
-        }
-        assert!(obs.is_frozen());
-        let w1 = SVector::<f64, 4>::new(0.52, -0.29, 1.01, 0.18);
+        let (mut obs, w, w1) = frozen_with_measurements(&g);
         let mut fine = obs.clone();
         fine.frozen = false;
         let mut halves = obs.clone();

@@ -52,7 +52,7 @@ pub fn dp5_step_t<const N: usize, F>(
 where
     F: Fn(f64, &SVector<f64, N>) -> SVector<f64, N>,
 {
-    // `y + h sum a_j k_j` in one pass over the components.
+    // `y + h sum a_j k_j`, one axpy per term and no temporaries.
     let at = |terms: &[(f64, &SVector<f64, N>)]| {
         let mut out = *y;
         for &(a, k) in terms {
@@ -105,35 +105,6 @@ where
         y: y1,
         rate_end: k7,
         error,
-    }
-}
-
-/// A Bogacki-Shampine 3(2) step, as [`dp5_step_t`]: third-order solution, end rate (first
-/// same as last) and the error estimate against the embedded second-order solution.
-pub fn bs3_step_t<const N: usize, F>(
-    f: &F,
-    y: &SVector<f64, N>,
-    k1: &SVector<f64, N>,
-    h: f64,
-) -> Dp5Step<N>
-where
-    F: Fn(f64, &SVector<f64, N>) -> SVector<f64, N>,
-{
-    let k2 = f(0.5 * h, &(y + k1 * (0.5 * h)));
-    let k3 = f(0.75 * h, &(y + k2 * (0.75 * h)));
-    let mut y1 = *y;
-    y1.axpy(h * 2.0 / 9.0, k1, 1.0);
-    y1.axpy(h / 3.0, &k2, 1.0);
-    y1.axpy(h * 4.0 / 9.0, &k3, 1.0);
-    let k4 = f(h, &y1);
-    let mut error = k1 * (-5.0 / 72.0);
-    error.axpy(1.0 / 12.0, &k2, 1.0);
-    error.axpy(1.0 / 9.0, &k3, 1.0);
-    error.axpy(-1.0 / 8.0, &k4, 1.0);
-    Dp5Step {
-        y: y1,
-        rate_end: k4,
-        error: error * h,
     }
 }
 
