@@ -7,3 +7,5 @@
 
 /// Where `cargo build` left the FMU.
 pub const FMU_PATH: &str = env!("HPFC_FMU_PATH");
+
+pub mod master;

@@ -1,42 +1,18 @@
 //! The part of the FMI 2.0 C ABI the benchmarks drive, loaded with libloading from the
 //! `hpfc.so` inside target/fmu/hpfc.fmu (value references and GUID from its XML), the way
-//! a co-simulation master loads it. A trimmed copy of tests/common/mod.rs.
+//! a co-simulation master loads it. The C declarations are shared with tests/common/mod.rs
+//! (`hpfc_fmu::master`).
 
-#![allow(non_camel_case_types)]
 
 use libloading::Library;
 use std::collections::HashMap;
-use std::ffi::{CString, c_char, c_int, c_uint, c_void};
+use std::ffi::{CString, c_char, c_int, c_void};
 use std::io::Read;
 use std::path::Path;
 
-pub type Status = c_int;
-pub const OK: Status = 0;
-pub type Comp = *mut c_void;
-pub type Vr = c_uint;
+pub use hpfc_fmu::master::{Callbacks, Comp, OK, Status, Vr};
 
-type VariadicLogger =
-    unsafe extern "C" fn(*mut c_void, *const c_char, Status, *const c_char, *const c_char, ...);
-type FixedLogger = unsafe extern "C" fn(
-    *mut c_void,
-    *const c_char,
-    Status,
-    *const c_char,
-    *const c_char,
-    *const c_char,
-);
-
-#[repr(C)]
-pub struct Callbacks {
-    logger: Option<VariadicLogger>,
-    allocate: Option<unsafe extern "C" fn(usize, usize) -> *mut c_void>,
-    free: Option<unsafe extern "C" fn(*mut c_void)>,
-    step_finished: *const c_void,
-    env: *mut c_void,
-}
-
-/// The FMU logs with "%s" and one string, which on x86-64 System V arrives where a sixth
-/// fixed pointer parameter would (stable Rust cannot define a variadic function).
+/// The logger (a [`hpfc_fmu::master::FixedLogger`]): warnings and errors to stderr.
 unsafe extern "C" fn log_to_stderr(
     _env: *mut c_void,
     _name: *const c_char,
@@ -123,7 +99,6 @@ impl Api {
                 )
             })
             .collect();
-        let fixed: FixedLogger = log_to_stderr;
         Api {
             instantiate: sym!(b"fmi2Instantiate"),
             free_instance: sym!(b"fmi2FreeInstance"),
@@ -137,13 +112,7 @@ impl Api {
             do_step: sym!(b"fmi2DoStep"),
             guid: CString::new(attr(&xml, "guid").expect("guid")).unwrap(),
             vrs,
-            callbacks: Box::new(Callbacks {
-                logger: Some(unsafe { std::mem::transmute::<FixedLogger, VariadicLogger>(fixed) }),
-                allocate: None,
-                free: None,
-                step_finished: std::ptr::null(),
-                env: std::ptr::null_mut(),
-            }),
+            callbacks: Box::new(Callbacks::new(log_to_stderr, std::ptr::null_mut())),
             _lib: lib,
         }
     }

@@ -1,50 +1,22 @@
 //! Loads hpfc.so out of target/fmu/hpfc.fmu and drives it through its C ABI the way a
 //! master does: value references and the GUID come from the FMU's modelDescription.xml.
 
-#![allow(dead_code, non_camel_case_types)]
+#![allow(dead_code)]
 
 use libloading::Library;
 use std::collections::HashMap;
-use std::ffi::{CStr, CString, c_char, c_int, c_uint, c_void};
+use std::ffi::{CStr, CString, c_char, c_int, c_void};
 use std::io::Read;
 use std::sync::{Mutex, OnceLock};
 
-pub type Status = c_int;
-pub const OK: Status = 0;
-pub const WARNING: Status = 1;
-pub const DISCARD: Status = 2;
-pub const ERROR: Status = 3;
-pub const FATAL: Status = 4;
-
-pub type Comp = *mut c_void;
-pub type Vr = c_uint;
+// Each test binary uses its own part of these.
+#[allow(unused_imports)]
+pub use hpfc_fmu::master::{Callbacks, Comp, DISCARD, ERROR, FATAL, OK, Status, Vr, WARNING};
 
 /// Messages the FMU sent to our logger: (status, category, message).
 pub type Log = Mutex<Vec<(Status, String, String)>>;
 
-type VariadicLogger =
-    unsafe extern "C" fn(*mut c_void, *const c_char, Status, *const c_char, *const c_char, ...);
-type FixedLogger = unsafe extern "C" fn(
-    *mut c_void,
-    *const c_char,
-    Status,
-    *const c_char,
-    *const c_char,
-    *const c_char,
-);
-
-#[repr(C)]
-pub struct Callbacks {
-    logger: Option<VariadicLogger>,
-    allocate: Option<unsafe extern "C" fn(usize, usize) -> *mut c_void>,
-    free: Option<unsafe extern "C" fn(*mut c_void)>,
-    step_finished: *const c_void,
-    env: *mut c_void,
-}
-
-/// Stable Rust cannot define a C-variadic function. The FMU always logs with the format
-/// "%s" and one string argument, which on x86-64 System V arrives in the same register
-/// as a sixth pointer parameter, so a fixed-arity function reads it correctly.
+/// The logger (a [`hpfc_fmu::master::FixedLogger`]): appends to the instance's [`Log`].
 unsafe extern "C" fn record(
     env: *mut c_void,
     _name: *const c_char,
@@ -219,14 +191,7 @@ impl Slave {
     ) -> (Comp, Box<Log>, Box<Callbacks>) {
         let api = api();
         let log: Box<Log> = Box::new(Mutex::new(Vec::new()));
-        let fixed: FixedLogger = record;
-        let callbacks = Box::new(Callbacks {
-            logger: Some(unsafe { std::mem::transmute::<FixedLogger, VariadicLogger>(fixed) }),
-            allocate: None,
-            free: None,
-            step_finished: std::ptr::null(),
-            env: &*log as *const Log as *mut c_void,
-        });
+        let callbacks = Box::new(Callbacks::new(record, &*log as *const Log as *mut c_void));
         let name = CString::new("test").unwrap();
         let guid = CString::new(guid).unwrap();
         let res = c"file:///tmp/hpfc/resources";
