@@ -3,7 +3,6 @@
 //! a co-simulation master loads it. The C declarations are shared with tests/common/mod.rs
 //! (`hpfc_fmu::master`).
 
-
 use libloading::Library;
 use std::collections::HashMap;
 use std::ffi::{CString, c_char, c_int, c_void};

@@ -749,9 +749,11 @@ impl Hpfc {
         let f = self.frame();
         let window = [self.params.metric_t_start, self.params.metric_t_end];
         let controlled = self.error_controlled();
-        let (from, attempts_before) = (self.time, self.steps + self.rejected);
+        // Wrapping: a restored state may carry any counts.
+        let attempts_so_far = |m: &Hpfc| m.steps.wrapping_add(m.rejected);
+        let (from, attempts_before) = (self.time, attempts_so_far(self));
         while t_end - self.time > grid.tolerance() {
-            let attempts = (self.steps + self.rejected - attempts_before) as f64;
+            let attempts = attempts_so_far(self).wrapping_sub(attempts_before) as f64;
             if controlled && attempts >= budget {
                 self.phase = Phase::Failed;
                 self.invalidate();
@@ -850,10 +852,12 @@ impl Hpfc {
         let t0 = self.time;
         // Until the observer's matrices settle it is sub-stepped with its inputs linear over
         // the step; the base step keeps that accurate.
+        // A restored state carries its rung; keep it on the ladder whatever it says.
+        let rung = self.rung.clamp(MIN_RUNG, MAX_RUNG);
         let rung = if self.observer.is_frozen() {
-            self.rung
+            rung
         } else {
-            self.rung.min(0)
+            rung.min(0)
         };
         let h_rung = grid.h * f64::from(rung).exp2();
         let t1 = if stop - t0 <= 1.5 * h_rung + grid.tolerance() {
@@ -919,7 +923,7 @@ impl Hpfc {
             let tried = ((h / grid.h).log2().floor() as i32).clamp(MIN_RUNG, rung);
             let drop = ((-(0.9 * error.powf(-0.2)).log2()).ceil() as i32).max(1);
             self.rung = (tried - drop.max(i32::from(stretched))).max(MIN_RUNG);
-            self.rejected += 1;
+            self.rejected = self.rejected.wrapping_add(1);
             return Ok(());
         }
         if let Err(e) = self.check(&step.y, t1) {
@@ -928,7 +932,7 @@ impl Hpfc {
         }
         self.y = step.y;
         self.time = t1;
-        self.steps += 1;
+        self.steps = self.steps.wrapping_add(1);
         self.rate_now = match belief {
             Belief::Held(_) if self.in_window(t1, t1) == in_window => Some(step.rate_end),
             _ => None,
@@ -1013,7 +1017,7 @@ impl Hpfc {
         self.delay.record(t0, t1, &f.v_r);
         self.y = y1;
         self.time = t1;
-        self.steps += 1;
+        self.steps = self.steps.wrapping_add(1);
         Ok(())
     }
 
@@ -1532,6 +1536,23 @@ mod tests {
         }
         assert_eq!(m.phase(), Phase::Failed);
         assert!(m.outputs().p_r.is_finite());
+    }
+
+    /// A restored state may carry any rung and counts (a corrupted blob with a valid
+    /// checksum): the solver stays on its ladder and keeps making progress.
+    #[test]
+    fn corrupted_solver_counters_do_not_stall_the_solver() {
+        for (rung, count) in [(i32::MIN, u64::MAX), (i32::MAX, u64::MAX - 3), (-7, 0)] {
+            let mut m = with(ControllerKind::FiniteTime, true);
+            m.initialize(0.0).unwrap();
+            m.advance_to(1e-3).unwrap();
+            m.rung = rung;
+            m.steps = count;
+            m.rejected = count;
+            m.advance_to(2e-3).unwrap();
+            assert_eq!(m.time(), 2e-3);
+            assert!((MIN_RUNG..=MAX_RUNG).contains(&m.rung), "rung {}", m.rung);
+        }
     }
 
     #[test]
