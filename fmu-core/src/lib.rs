@@ -15,7 +15,7 @@
 //! * The plant, the DC-voltage and PI integrators and the performance integrals (24 states)
 //!   are integrated by the Dormand-Prince 5(4) pair with error control
 //!   (`solver_tolerance`, default 1e-7, on each state relative to its scale). Its steps are
-//!   `solver_step 2^k` (default 5 us, k from -6 to 7: 78 ns to 640 us), so that the
+//!   `solver_step 2^k` (default 5 us, k from -4 to 6: 0.31 us to 320 us), so that the
 //!   observer's propagators for them can be computed once and kept. A step whose error
 //!   estimate exceeds the tolerance is repeated at a lower rung; a step well inside it
 //!   lets the next one double. The fastest dynamics are the lightly damped

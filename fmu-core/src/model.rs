@@ -5,7 +5,7 @@ use crate::control::{self, Converter};
 use crate::delay::DelayLine;
 use crate::dq::{current_for_power, from_polar, j, port_power};
 use crate::error::CoreError;
-use crate::observer::{AdaptiveObserver, N_OBSERVER, ObserverGains, PACKED_NAMES, Packed};
+use crate::observer::{AdaptiveObserver, Hold, N_OBSERVER, ObserverGains, PACKED_NAMES, Packed};
 use crate::params::{ControllerKind, Parameters};
 use crate::plant::{self, Circuit, PlantState};
 use crate::reference::{self, References, Setpoints};
@@ -810,15 +810,24 @@ impl Hpfc {
         t1: f64,
         y0: &State,
         y1: &State,
+        rates: Option<(&State, &State)>,
     ) -> Result<(), CoreError> {
         let meas = |y: &State| {
             let v_2 = f.v_s - v2(y, ix::VC);
             SVector::<f64, 4>::new(y[ix::LINE], y[ix::LINE + 1], v_2.x, v_2.y)
         };
+        // v_s is held over the step, so v_2' = -v_c'.
+        let meas_rate = |d: &State| {
+            SVector::<f64, 4>::new(d[ix::LINE], d[ix::LINE + 1], -d[ix::VC], -d[ix::VC + 1])
+        };
         let (w0, w1) = (meas(y0), meas(y1));
+        let hold = match rates {
+            Some((d0, d1)) => Hold::hermite(&w0, &w1, &meas_rate(d0), &meas_rate(d1), h),
+            None => Hold::linear(&w0, &w1, h),
+        };
         let o = &mut self.observer;
         let advanced = o
-            .advance(&self.obs_gains, h, self.params.solver_step, &w0, &w1)
+            .advance(&self.obs_gains, h, self.params.solver_step, &hold)
             .map_err(|stiffness| CoreError::ObserverTooStiff {
                 stiffness,
                 time: t1,
@@ -892,7 +901,9 @@ impl Hpfc {
         let saved = self.observer.checkpoint();
         // A step that the plant's error already rejects need not move the observer.
         if error <= 1.0 {
-            if let Err(e) = self.advance_observer(f, h, t1, &y0, &step.y) {
+            if let Err(e) =
+                self.advance_observer(f, h, t1, &y0, &step.y, Some((&k1, &step.rate_end)))
+            {
                 self.observer.restore(&saved);
                 return Err(e);
             }
@@ -965,7 +976,9 @@ impl Hpfc {
     /// quadratures of the state and do not steer the step.
     fn error_norm(&self, y0: &State, y1: &State, err: &State) -> f64 {
         let w_ref = self.plant_c.dc_energy(self.params.v_dc_ref);
-        let mut worst: f64 = 0.0;
+        // The largest |error| / scale, as a fraction (num, den): a division only when a
+        // component beats the current worst.
+        let (mut num, mut den) = (0.0, 1.0);
         for k in 0..ix::MET {
             let scale = match k {
                 ix::W => w_ref,
@@ -973,9 +986,13 @@ impl Hpfc {
                 k if k >= ix::XDC => INTEGRATOR_SCALE,
                 _ => y0[k].abs().max(y1[k].abs()).max(1.0),
             };
-            worst = worst.max(err[k].abs() / scale);
+            let e = err[k].abs();
+            // A NaN error must not be passed over.
+            if e * den > num * scale || e.is_nan() {
+                (num, den) = (e, scale);
+            }
         }
-        worst / self.params.solver_tolerance
+        num / den / self.params.solver_tolerance
     }
 
     /// Samples DFT-C's error signs from the current state.
@@ -1010,7 +1027,7 @@ impl Hpfc {
         // A failed step must leave the last good observer state readable; its evolving part
         // is small, so save that rather than the whole observer with its cached propagators.
         let saved = self.observer.checkpoint();
-        if let Err(e) = self.advance_observer(f, h, t1, &y0, &y1) {
+        if let Err(e) = self.advance_observer(f, h, t1, &y0, &y1, None) {
             self.observer.restore(&saved);
             return Err(e);
         }

@@ -19,7 +19,62 @@ use serde::{Deserialize, Serialize};
 const NO: usize = 6;
 /// Measurements: z = i (2), v_2 (2).
 const NW: usize = 4;
-const NAUG: usize = NO + 2 * NW;
+/// The frozen observer and the measurements with their first three derivatives.
+const NAUG: usize = NO + 4 * NW;
+
+type Meas = SVector<f64, NW>;
+
+/// The measurements over one step as a cubic `w(s) = w0 + d0 s + c2 s^2 + c3 s^3`: the
+/// Hermite interpolant of their values and rates at both ends, or the line between the
+/// values when the rates are not known.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Hold {
+    w0: Meas,
+    d0: Meas,
+    c2: Meas,
+    c3: Meas,
+}
+
+impl Hold {
+    /// The line from `w0` to `w1` over `h`.
+    pub fn linear(w0: &Meas, w1: &Meas, h: f64) -> Hold {
+        Hold {
+            w0: *w0,
+            d0: (w1 - w0) / h,
+            c2: Meas::zeros(),
+            c3: Meas::zeros(),
+        }
+    }
+
+    /// The cubic through `w0`, `w1` with rates `d0`, `d1` at the ends of a step of `h`.
+    pub fn hermite(w0: &Meas, w1: &Meas, d0: &Meas, d1: &Meas, h: f64) -> Hold {
+        let slope = (w1 - w0) / h;
+        Hold {
+            w0: *w0,
+            d0: *d0,
+            c2: (slope * 3.0 - d0 * 2.0 - d1) / h,
+            c3: (d0 + d1 - slope * 2.0) / (h * h),
+        }
+    }
+
+    /// The measurements `s` into the step.
+    pub fn at(&self, s: f64) -> Meas {
+        self.w0 + (self.d0 + (self.c2 + self.c3 * s) * s) * s
+    }
+
+    /// The measurements and their first three derivatives `s` into the step, stacked.
+    fn derivatives(&self, s: f64) -> SVector<f64, { 4 * NW }> {
+        let mut d = SVector::<f64, { 4 * NW }>::zeros();
+        for k in 0..NW {
+            let (d0, c2, c3) = (self.d0[k], self.c2[k], self.c3[k]);
+            d[k] = self.w0[k] + (d0 + (c2 + c3 * s) * s) * s;
+            d[NW + k] = d0 + (2.0 * c2 + 3.0 * c3 * s) * s;
+            d[2 * NW + k] = 2.0 * c2 + 6.0 * c3 * s;
+            d[3 * NW + k] = 6.0 * c3;
+        }
+        d
+    }
+}
 
 /// The constant data of Eqs. 29-31.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -53,14 +108,14 @@ impl ObserverGains {
     }
 }
 
-/// Exact one-step map of the frozen observer over `h` for measurements `w0 + s w'`:
-/// `o1 = phi o0 + gamma0 w0 + gamma1 w'`.
+/// Exact one-step map of the frozen observer over `h` for cubic measurements whose value and
+/// first three derivatives at the start are `w_0 ... w_3`: `o1 = phi o0 + sum_j gamma_j w_j`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 struct Propagator {
     h: f64,
     phi: SMatrix<f64, NO, NO>,
-    gamma0: SMatrix<f64, NO, NW>,
-    gamma1: SMatrix<f64, NO, NW>,
+    /// gamma_0 ... gamma_3 side by side.
+    gamma: SMatrix<f64, NO, { 4 * NW }>,
 }
 
 /// Observer state. Plain data: cloning it saves it.
@@ -85,8 +140,8 @@ const MAX_EXP_NORM: f64 = 1.1e12;
 
 /// The solver's steps are `solver_step 2^k` for k from `-FINER` to `COARSER`; the
 /// observer keeps a propagator for each of them.
-pub const FINER: i32 = 6;
-pub const COARSER: i32 = 7;
+pub const FINER: i32 = 4;
+pub const COARSER: i32 = 6;
 const LADDER: usize = (FINER + COARSER + 1) as usize;
 
 /// A copy of the observer's states, to undo a failed step.
@@ -219,8 +274,7 @@ impl AdaptiveObserver {
         }
     }
 
-    /// Advances by `h` with the measurements moving linearly from `w0` to `w1`
-    /// (`w = [i_d, i_q, v_2d, v_2q]`). `solver_step` is the solver's regular step: the
+    /// Advances by `h` with the measurements `w = [i_d, i_q, v_2d, v_2q]` following `hold`. `solver_step` is the solver's regular step: the
     /// propagators of steps `solver_step 2^k` are kept, and the matrices count as settled
     /// when they would not move over one. An observer too stiff to integrate in
     /// [`MAX_SUBSTEPS`] sub-steps is an error carrying the stiffness; the observer is then
@@ -230,13 +284,12 @@ impl AdaptiveObserver {
         g: &ObserverGains,
         h: f64,
         solver_step: f64,
-        w0: &SVector<f64, NW>,
-        w1: &SVector<f64, NW>,
+        hold: &Hold,
     ) -> Result<(), f64> {
         if self.frozen {
-            self.advance_frozen(g, h, solver_step * (-FINER as f64).exp2(), w0, w1)?;
+            self.advance_frozen(g, h, solver_step * (-FINER as f64).exp2(), hold)?;
         } else {
-            self.advance_rk4(g, h, w0, w1)?;
+            self.advance_rk4(g, h, hold)?;
             self.frozen = self.matrices_settled(g, solver_step);
         }
         if g.tau_f == 0.0 {
@@ -288,13 +341,7 @@ impl AdaptiveObserver {
             + filt
     }
 
-    fn advance_rk4(
-        &mut self,
-        g: &ObserverGains,
-        h: f64,
-        w0: &SVector<f64, NW>,
-        w1: &SVector<f64, NW>,
-    ) -> Result<(), f64> {
+    fn advance_rk4(&mut self, g: &ObserverGains, h: f64, hold: &Hold) -> Result<(), f64> {
         let mut done = 0.0;
         let mut substeps = 0.0;
         while done < h {
@@ -307,10 +354,7 @@ impl AdaptiveObserver {
                 return Err(stiffness);
             }
             let s0 = done;
-            let f = |s: f64, p: &Packed| {
-                let w = w0 + (w1 - w0) * ((s0 + s) / h);
-                packed_rate(g, p, &w)
-            };
+            let f = |s: f64, p: &Packed| packed_rate(g, p, &hold.at(s0 + s));
             let p = crate::solver::rk4_step_t(&f, &self.pack(), dt);
             self.unpack(&p);
             done = if h - done - dt <= 1e-12 * h {
@@ -327,8 +371,7 @@ impl AdaptiveObserver {
         g: &ObserverGains,
         h: f64,
         base: f64,
-        w0: &SVector<f64, NW>,
-        w1: &SVector<f64, NW>,
+        hold: &Hold,
     ) -> Result<(), f64> {
         // The step is cut into pieces base 2^k (the binary digits of h / base, longest
         // first), plus a remainder if h is not a multiple of base. The measurements stay
@@ -342,14 +385,13 @@ impl AdaptiveObserver {
         } else {
             units.floor()
         };
-        let slope = (w1 - w0) / h;
         let mut o = SVector::<f64, NO>::zeros();
         o.fixed_rows_mut::<2>(0).copy_from(&self.z_hat);
         o.fixed_rows_mut::<2>(2).copy_from(&self.theta_hat);
         o.fixed_rows_mut::<2>(4).copy_from(&self.v_ru);
         let mut done = 0.0;
         let mut apply = |o: &mut SVector<f64, NO>, p: &Propagator| {
-            *o = p.phi * *o + p.gamma0 * (w0 + slope * done) + p.gamma1 * slope;
+            *o = p.phi * *o + p.gamma * hold.derivatives(done);
             done += p.h;
         };
         let mut left = whole as u64;
@@ -406,8 +448,11 @@ impl AdaptiveObserver {
         let mut aug = SMatrix::<f64, NAUG, NAUG>::zeros();
         aug.fixed_view_mut::<NO, NO>(0, 0).copy_from(&(f * h));
         aug.fixed_view_mut::<NO, NW>(0, NO).copy_from(&(gm * h));
-        aug.fixed_view_mut::<NW, NW>(NO, NO + NW)
-            .copy_from(&(SMatrix::<f64, NW, NW>::identity() * h));
+        // The measurements' chain w_0' = w_1, ..., w_3' = 0.
+        for j in 0..3 {
+            aug.fixed_view_mut::<NW, NW>(NO + j * NW, NO + (j + 1) * NW)
+                .copy_from(&(SMatrix::<f64, NW, NW>::identity() * h));
+        }
         // exp() squares 2^-s-scaled copies with s ~ log2 |aug|: a non-finite norm (a
         // corrupted FMU state) would never end. At the paper's gains |aug| is ~1.6e9 h.
         let norm = aug.norm();
@@ -418,8 +463,7 @@ impl AdaptiveObserver {
         Ok(Propagator {
             h,
             phi: e.fixed_view::<NO, NO>(0, 0).into(),
-            gamma0: e.fixed_view::<NO, NW>(0, NO).into(),
-            gamma1: e.fixed_view::<NO, NW>(0, NO + NW).into(),
+            gamma: e.fixed_view::<NO, { 4 * NW }>(0, NO).into(),
         })
     }
 
@@ -524,7 +568,7 @@ mod tests {
         let mut obs = AdaptiveObserver::new(z, Vector2::new(1.0, 0.0));
         let h = 5e-6;
         for _ in 0..200 {
-            obs.advance(&g, h, h, &w, &w).unwrap();
+            obs.advance(&g, h, h, &Hold::linear(&w, &w, h)).unwrap();
         }
         assert!(obs.is_frozen());
         assert!(
@@ -553,7 +597,8 @@ mod tests {
         let w = SVector::<f64, 4>::new(z.x, z.y, 1.0, 0.2);
         let mut obs = AdaptiveObserver::new(z, Vector2::new(1.0, 0.0));
         for _ in 0..100 {
-            obs.advance(g, 5e-6, 5e-6, &w, &w).unwrap();
+            obs.advance(g, 5e-6, 5e-6, &Hold::linear(&w, &w, 5e-6))
+                .unwrap();
         }
         assert!(obs.is_frozen());
         (obs, w, SVector::<f64, 4>::new(0.52, -0.29, 1.01, 0.18))
@@ -566,8 +611,10 @@ mod tests {
         let (mut obs, w, w1) = frozen_with_measurements(&g);
         let mut fine = obs.clone();
         fine.frozen = false;
-        obs.advance(&g, 5e-6, 5e-6, &w, &w1).unwrap();
-        fine.advance_rk4(&g, 5e-6, &w, &w1).unwrap();
+        obs.advance(&g, 5e-6, 5e-6, &Hold::linear(&w, &w1, 5e-6))
+            .unwrap();
+        fine.advance_rk4(&g, 5e-6, &Hold::linear(&w, &w1, 5e-6))
+            .unwrap();
         assert!(
             (obs.theta_hat - fine.theta_hat).norm() < 1e-6,
             "{:?} vs {:?}",
@@ -577,7 +624,7 @@ mod tests {
         assert!((obs.v_ru - fine.v_ru).norm() < 1e-9);
     }
 
-    /// A long step cut into the ladder's pieces (100 us = 1024 + 256 units of 5 us / 64)
+    /// A long step cut into the ladder's pieces (100 us = 256 + 64 units of 5 us / 16)
     /// agrees with fine RK4 sub-steps, and with the same step taken in two calls.
     #[test]
     fn long_steps_compose_from_the_ladder() {
@@ -586,11 +633,17 @@ mod tests {
         let mut fine = obs.clone();
         fine.frozen = false;
         let mut halves = obs.clone();
-        obs.advance(&g, 1e-4, 5e-6, &w, &w1).unwrap();
-        fine.advance_rk4(&g, 1e-4, &w, &w1).unwrap();
+        obs.advance(&g, 1e-4, 5e-6, &Hold::linear(&w, &w1, 1e-4))
+            .unwrap();
+        fine.advance_rk4(&g, 1e-4, &Hold::linear(&w, &w1, 1e-4))
+            .unwrap();
         let mid = (w + w1) / 2.0;
-        halves.advance(&g, 5e-5, 5e-6, &w, &mid).unwrap();
-        halves.advance(&g, 5e-5, 5e-6, &mid, &w1).unwrap();
+        halves
+            .advance(&g, 5e-5, 5e-6, &Hold::linear(&w, &mid, 5e-5))
+            .unwrap();
+        halves
+            .advance(&g, 5e-5, 5e-6, &Hold::linear(&mid, &w1, 5e-5))
+            .unwrap();
         for other in [&fine, &halves] {
             assert!(
                 (obs.theta_hat - other.theta_hat).norm() < 1e-8,
@@ -602,7 +655,8 @@ mod tests {
         }
         // An off-ladder remainder (1e-4 + 1 ns) takes its own propagator.
         let mut odd = halves.clone();
-        odd.advance(&g, 1e-4 + 1e-9, 5e-6, &w1, &w1).unwrap();
+        odd.advance(&g, 1e-4 + 1e-9, 5e-6, &Hold::linear(&w1, &w1, 1e-4 + 1e-9))
+            .unwrap();
         assert!(odd.partial.is_some_and(|p| (p.h - 1e-9).abs() < 1e-15));
     }
 }

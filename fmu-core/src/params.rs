@@ -311,12 +311,13 @@ impl Parameters {
             });
         }
         finite("solver_tolerance", self.solver_tolerance)?;
-        // Below 1e-9 the kinks of sig^alpha at e = 0 need steps shorter than the shortest.
-        if self.solver_tolerance != 0.0 && !(1e-9..=1e-3).contains(&self.solver_tolerance) {
+        // Below 1e-8 the kinks of sig^alpha at e = 0 and the observer's response to a jump
+        // of the inputs need steps shorter than the shortest (solver_step / 16).
+        if self.solver_tolerance != 0.0 && !(1e-8..=1e-3).contains(&self.solver_tolerance) {
             return Err(CoreError::InvalidParameter {
                 name: "solver_tolerance",
                 value: self.solver_tolerance,
-                reason: "must be 0 (fixed-grid RK4) or lie in [1e-9, 1e-3]",
+                reason: "must be 0 (fixed-grid RK4) or lie in [1e-8, 1e-3]",
             });
         }
         Ok(())
@@ -335,7 +336,7 @@ mod tests {
     #[test]
     fn bad_values_name_the_parameter() {
         type Edit = fn(&mut Parameters);
-        let cases: [(&str, Edit); 14] = [
+        let cases: [(&str, Edit); 15] = [
             ("plant.R_line", |p| p.plant.r_line = -0.1),
             ("plant.X_sh1", |p| p.plant.x_sh1 = 0.0),
             ("nominal.X_line", |p| p.nominal.x_line = -1.0),
@@ -350,6 +351,7 @@ mod tests {
             ("solver_step", |p| p.solver_step = 1e-3),
             ("solver_tolerance", |p| p.solver_tolerance = 0.01),
             ("solver_tolerance", |p| p.solver_tolerance = -1e-6),
+            ("solver_tolerance", |p| p.solver_tolerance = 1e-9),
         ];
         for (name, edit) in cases {
             let mut p = Parameters::default();

@@ -50,7 +50,7 @@ optionally with a communication delay.</p>
 controllers and the observer use <code>nominal.*</code>: the paper's robustness study.</p>
 <h2>Solver</h2>
 <p>An error-controlled Dormand-Prince 5(4) method (<code>solver_tolerance</code>, default 1e-7) with
-steps <code>solver_step</code> 2^k (default 5 us; k = -6 ... 7, so 78 ns to 640 us), ending at every
+steps <code>solver_step</code> 2^k (default 5 us; k = -4 ... 6, so 0.31 us to 320 us), ending at every
 communication point and at the bounds of the metrics window. The observer is advanced exactly (matrix
 exponentials of the ladder's step lengths) once its gain matrices settle, and the error control also
 weighs how far the references' extrapolated v_r^u is from the observer's. Results depend on the

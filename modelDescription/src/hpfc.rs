@@ -486,14 +486,14 @@ table! {[
         "solver_step",
         Fixed,
         "s",
-        "solver base step: the fixed-grid RK4 step, DFT-C's sampling period, and the unit of the error-controlled steps solver_step 2^k (k = -6 ... 7)",
+        "solver base step: the fixed-grid RK4 step, DFT-C's sampling period, and the unit of the error-controlled steps solver_step 2^k (k = -4 ... 6)",
         solver_step
     ),
     param!(
         "solver_tolerance",
         Fixed,
         "1",
-        "local error tolerance of the error-controlled Dormand-Prince 5(4) solver, relative to each state's scale; 0 selects classical RK4 on the fixed grid solver_step (DFT-C and a communication delay always use that grid)",
+        "local error tolerance of the error-controlled Dormand-Prince 5(4) solver, relative to each state's scale (1e-8 to 1e-3); 0 selects classical RK4 on the fixed grid solver_step (DFT-C and a communication delay always use that grid)",
         solver_tolerance
     ),
     // Inputs.
