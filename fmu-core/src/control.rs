@@ -49,6 +49,26 @@ pub fn switching(kind: ControllerKind, eps: f64, e: f64) -> f64 {
 /// costs two libm calls).
 pub fn tanh(x: f64) -> f64 {
     let a = x.abs();
+    if a < 0.05 {
+        // The controllers' errors are small in steady state (eps e ~ 1e-4 ... 1e-2): the
+        // Taylor series to x^15 is exact there to ~1e-21 relative, and needs no exp.
+        const C: [f64; 8] = [
+            1.0,
+            -1.0 / 3.0,
+            2.0 / 15.0,
+            -17.0 / 315.0,
+            62.0 / 2835.0,
+            -1382.0 / 155_925.0,
+            21_844.0 / 6_081_075.0,
+            -929_569.0 / 638_512_875.0,
+        ];
+        let x2 = x * x;
+        let mut p = C[7];
+        for c in C[..7].iter().rev() {
+            p = p * x2 + c;
+        }
+        return x * p;
+    }
     if a > 20.0 {
         return 1f64.copysign(x);
     }
@@ -158,6 +178,13 @@ mod tests {
             worst = worst.max((tanh(x) - x.tanh()).abs());
         }
         assert!(worst < 1e-15, "{worst:e}");
+        // Relative accuracy of the series, up to its bound of 0.05.
+        let mut worst: f64 = 0.0;
+        for k in -2000..=0 {
+            let x = (k as f64 * 1e-2).exp2() * 0.05 * (1.0 - 1e-12);
+            worst = worst.max(((tanh(x) - x.tanh()) / x.tanh()).abs());
+        }
+        assert!(worst < 4e-16, "{worst:e}");
         assert_eq!(tanh(0.0), 0.0);
         assert_eq!(tanh(-1e3), -1.0);
         assert!(tanh(f64::NAN).is_nan());
