@@ -90,8 +90,10 @@ const GROW_BELOW: f64 = 0.45 * 0.45 * 0.45 * 0.45 * 0.45;
 /// How strongly an error in v_r^u reaches the converter currents, beyond the linear gains of
 /// [`Hpfc::current_loop_time_constant`]: |di*/dv_r^u| ~ |i*| / |v_r| is up to 1.5 in
 /// scenario 1, and the slope of FT-C's sig^alpha at its small steady errors adds about as
-/// much as mu + rho g_m eps. With 3, communication steps of 1e-3 and 1e-5 s give the same
-/// decentralised P_r to 1e-7 (with 1: 2e-6) for 12 % more steps.
+/// much as mu + rho g_m eps. In scenario 1, 1 and 3 now give the same decentralised P_r
+/// (within 3.4e-7 of a fine grid, 2e-7 between communication steps of 1e-3 and 1e-5 s;
+/// 3 takes 2 % more steps); before the observer's measurements were a cubic over the step,
+/// 1 left 2.1e-6 between the communication steps and 3 left 7e-8.
 const COUPLING_GAIN: f64 = 3.0;
 
 /// Scale of the DC-voltage and PI integrator states in the error norm: their effect on a
