@@ -283,9 +283,10 @@ pub struct Hpfc {
     /// Steps the error control rejected since initialisation.
     rejected: u64,
     /// The right-hand side at the current state, left by the last step (first same as last)
-    /// while nothing has changed since. Recomputing it gives the same bits.
+    /// while nothing has changed since, with the metric-window flag it was computed for.
+    /// Recomputing it gives the same bits.
     #[serde(skip)]
-    rate_now: Option<State>,
+    rate_now: Option<(State, bool)>,
     /// The inputs resolved into dq (two sin/cos pairs), while they have not changed.
     #[serde(skip)]
     frame: Option<Frame>,
@@ -782,12 +783,21 @@ impl Hpfc {
         self.refresh_outputs()
     }
 
-    /// The receiving voltage the references believe in over a step from the current time.
-    fn belief(&self, f: &Frame) -> Belief {
+    /// The receiving voltage the references believe in over a step from the current time:
+    /// the filtered estimate extrapolated to first or, with `second_order`, second order.
+    fn belief(&self, f: &Frame, second_order: bool) -> Belief {
         let p = &self.params;
         if p.observer {
             if p.tau_f > 0.0 {
-                Belief::Linear(self.observer.v_ru, self.observer.v_ru_rate(&self.obs_gains))
+                let (o, g) = (&self.observer, &self.obs_gains);
+                match second_order {
+                    true => Belief::Quadratic(
+                        o.v_ru,
+                        o.v_ru_rate(g),
+                        o.v_ru_accel(g, &v2(&self.y, ix::LINE)),
+                    ),
+                    false => Belief::Linear(o.v_ru, o.v_ru_rate(g)),
+                }
             } else {
                 Belief::Held(self.observer.theta_hat)
             }
@@ -803,8 +813,9 @@ impl Hpfc {
     }
 
     /// Advances the observer over the plant step `y0 -> y1` of length `h` ending at `t1`,
-    /// with the measurements linear in between. On failure it may be left part-way: the
-    /// caller restores its checkpoint.
+    /// with the measurements the Hermite cubic of their values and `rates` at both ends, or
+    /// linear in between without rates. On failure it may be left part-way: the caller
+    /// restores its checkpoint.
     fn advance_observer(
         &mut self,
         f: &Frame,
@@ -861,9 +872,9 @@ impl Hpfc {
         };
         let tolerance = self.params.solver_tolerance;
         let t0 = self.time;
-        // Until the observer's matrices settle it is sub-stepped with its inputs linear over
-        // the step; the base step keeps that accurate.
-        // A restored state carries its rung; keep it on the ladder whatever it says.
+        // A restored state carries its rung; keep it on the ladder whatever it says. Until
+        // the observer's matrices settle, it is sub-stepped by RK4 while they move fast:
+        // steps of at most solver_step keep that accurate.
         let rung = self.rung.clamp(MIN_RUNG, MAX_RUNG);
         let rung = if self.observer.is_frozen() {
             rung
@@ -879,22 +890,13 @@ impl Hpfc {
             t0 + h_rung
         };
         let h = t1 - t0;
-        let belief = match self.belief(f) {
-            Belief::Linear(v0, rate) => Belief::Quadratic(
-                v0,
-                rate,
-                self.observer
-                    .v_ru_accel(&self.obs_gains, &v2(&self.y, ix::LINE)),
-            ),
-            b => b,
-        };
+        let belief = self.belief(f, true);
         let in_window = self.in_window(t0, t1);
         let at = |s: f64| if s == h { t1 } else { t0 + s };
         let rhs = |s: f64, y: &State| self.rate(f, y, &belief.at(s), at(s), in_window);
+        // It holds for this step if the step integrates the same terms.
         let k1 = match self.rate_now {
-            Some(k) if matches!(belief, Belief::Held(_)) && self.in_window(t0, t0) == in_window => {
-                k
-            }
+            Some((k, window)) if window == in_window => k,
             _ => rhs(0.0, &self.y),
         };
         let step = dp5_step_t(&rhs, &self.y, &k1, h);
@@ -946,8 +948,10 @@ impl Hpfc {
         self.y = step.y;
         self.time = t1;
         self.steps = self.steps.wrapping_add(1);
+        // With the belief held, the end rate is the next step's first stage; an
+        // extrapolated belief restarts from the observer's value, which differs.
         self.rate_now = match belief {
-            Belief::Held(_) if self.in_window(t1, t1) == in_window => Some(step.rate_end),
+            Belief::Held(_) => Some((step.rate_end, in_window)),
             _ => None,
         };
         // Grow only from a step that used the rung's full length.
@@ -1020,7 +1024,7 @@ impl Hpfc {
             self.sample_dft_sign(f);
         }
         let h = t1 - t0;
-        let belief = self.belief(f);
+        let belief = self.belief(f, false);
         let in_window = self.in_window(t0, t1);
         let rhs = |s: f64, y: &State| self.rate(f, y, &belief.at(s), t0 + s, in_window);
         let y1 = rk4_step_t(&rhs, &self.y, h);

@@ -374,8 +374,8 @@ impl AdaptiveObserver {
         hold: &Hold,
     ) -> Result<(), f64> {
         // The step is cut into pieces base 2^k (the binary digits of h / base, longest
-        // first), plus a remainder if h is not a multiple of base. The measurements stay
-        // on the same line across the cuts, so the composition is still exact, and only the
+        // first), plus a remainder if h is not a multiple of base. Each piece starts from the
+        // hold's value and derivatives at its start, so the composition is still exact, and only the
         // ladder's few propagators are ever computed. Grid steps k h - (k-1) h differ from a
         // multiple of base by rounding that grows with k: that is no remainder.
         let units = h / base;
