@@ -840,7 +840,7 @@ impl Hpfc {
         };
         let o = &mut self.observer;
         let advanced = o
-            .advance(&self.obs_gains, h, self.params.solver_step, &hold)
+            .advance(&self.obs_gains, h, t1, self.params.solver_step, &hold)
             .map_err(|stiffness| CoreError::ObserverTooStiff {
                 stiffness,
                 time: t1,
@@ -1576,6 +1576,27 @@ mod tests {
             assert_eq!(m.time(), 2e-3);
             assert!((MIN_RUNG..=MAX_RUNG).contains(&m.rung), "rung {}", m.rung);
         }
+    }
+
+    /// Late in a run on a fine fixed grid a step length `t1 - t0` differs from solver_step
+    /// by 1e-8 of itself (at t / h = 5e7). The observer must still take it for a grid step
+    /// and use its ladder; a propagator of its own every step made each step 31 times
+    /// dearer after t = 0.5 s.
+    #[test]
+    fn grid_steps_late_in_a_run_use_the_observer_ladder() {
+        let mut m = Hpfc::new(Parameters {
+            solver_tolerance: 0.0,
+            solver_step: 1e-8,
+            ..Parameters::default()
+        });
+        m.initialize(0.5).unwrap();
+        m.advance_to(0.5 + 1e-4).unwrap();
+        assert!(m.observer_settled());
+        m.advance_to(0.5 + 1.1e-4).unwrap();
+        assert!(!m.observer.holds_an_off_ladder_propagator());
+        // A true remainder still gets one: 1e-4 + 3e-13 s is 3e-13 off the grid.
+        m.advance_to(0.5 + 1.2e-4 + 3e-13).unwrap();
+        assert!(m.observer.holds_an_off_ladder_propagator());
     }
 
     #[test]

@@ -248,6 +248,12 @@ impl AdaptiveObserver {
         self.frozen
     }
 
+    /// Whether a step that is no multiple of the ladder's base left its own propagator.
+    #[cfg(test)]
+    pub(crate) fn holds_an_off_ladder_propagator(&self) -> bool {
+        self.partial.is_some()
+    }
+
     /// Forgets cached propagators (after the gains changed).
     pub fn invalidate(&mut self) {
         self.ladder = [None; LADDER];
@@ -276,18 +282,21 @@ impl AdaptiveObserver {
 
     /// Advances by `h` with the measurements `w = [i_d, i_q, v_2d, v_2q]` following `hold`. `solver_step` is the solver's regular step: the
     /// propagators of steps `solver_step 2^k` are kept, and the matrices count as settled
-    /// when they would not move over one. An observer too stiff to integrate in
-    /// [`MAX_SUBSTEPS`] sub-steps is an error carrying the stiffness; the observer is then
-    /// left part-way.
+    /// when they would not move over one. `t_end` is the absolute time the step ends at:
+    /// `h`, a difference of two such times, is only known to a few ulp of it. An observer
+    /// too stiff to integrate in [`MAX_SUBSTEPS`] sub-steps is an error carrying the
+    /// stiffness; the observer is then left part-way.
     pub fn advance(
         &mut self,
         g: &ObserverGains,
         h: f64,
+        t_end: f64,
         solver_step: f64,
         hold: &Hold,
     ) -> Result<(), f64> {
         if self.frozen {
-            self.advance_frozen(g, h, solver_step * (-FINER as f64).exp2(), hold)?;
+            let slack = 4.0 * f64::EPSILON * t_end.abs();
+            self.advance_frozen(g, h, solver_step * (-FINER as f64).exp2(), slack, hold)?;
         } else {
             self.advance_rk4(g, h, hold)?;
             self.frozen = self.matrices_settled(g, solver_step);
@@ -366,20 +375,26 @@ impl AdaptiveObserver {
         Ok(())
     }
 
+    /// `slack`: how far `h` may be from its true length by the rounding of the times it was
+    /// computed from.
     fn advance_frozen(
         &mut self,
         g: &ObserverGains,
         h: f64,
         base: f64,
+        slack: f64,
         hold: &Hold,
     ) -> Result<(), f64> {
         // The step is cut into pieces base 2^k (the binary digits of h / base, longest
         // first), plus a remainder if h is not a multiple of base. Each piece starts from the
         // hold's value and derivatives at its start, so the composition is still exact, and only the
         // ladder's few propagators are ever computed. Grid steps k h - (k-1) h differ from a
-        // multiple of base by rounding that grows with k: that is no remainder.
+        // multiple of base by rounding that grows with k: that is no remainder. Late in a run
+        // on a fine grid that rounding outgrows 1e-9 of the step (at t / h = 5e7 it is 1e-8
+        // of it); taken for a remainder, it would cost a fresh matrix exponential every step.
         let units = h / base;
-        let multiple = (units - units.round()).abs() <= 1e-9 * units.max(1.0);
+        let off = (units - units.round()).abs() * base;
+        let multiple = off <= (1e-9 * h.max(base)).max(slack);
         let whole = if multiple {
             units.round()
         } else {
@@ -411,7 +426,7 @@ impl AdaptiveObserver {
         }
         let rest = h - whole * base;
         if !multiple && rest > 0.0 {
-            let prop = match self.partial.filter(|p| p.h == rest) {
+            let prop = match self.partial.filter(|p| (p.h - rest).abs() <= slack) {
                 Some(p) => p,
                 None => {
                     let p = self.propagator(g, rest)?;
@@ -568,7 +583,8 @@ mod tests {
         let mut obs = AdaptiveObserver::new(z, Vector2::new(1.0, 0.0));
         let h = 5e-6;
         for _ in 0..200 {
-            obs.advance(&g, h, h, &Hold::linear(&w, &w, h)).unwrap();
+            obs.advance(&g, h, 0.0, h, &Hold::linear(&w, &w, h))
+                .unwrap();
         }
         assert!(obs.is_frozen());
         assert!(
@@ -597,7 +613,7 @@ mod tests {
         let w = SVector::<f64, 4>::new(z.x, z.y, 1.0, 0.2);
         let mut obs = AdaptiveObserver::new(z, Vector2::new(1.0, 0.0));
         for _ in 0..100 {
-            obs.advance(g, 5e-6, 5e-6, &Hold::linear(&w, &w, 5e-6))
+            obs.advance(g, 5e-6, 0.0, 5e-6, &Hold::linear(&w, &w, 5e-6))
                 .unwrap();
         }
         assert!(obs.is_frozen());
@@ -611,7 +627,7 @@ mod tests {
         let (mut obs, w, w1) = frozen_with_measurements(&g);
         let mut fine = obs.clone();
         fine.frozen = false;
-        obs.advance(&g, 5e-6, 5e-6, &Hold::linear(&w, &w1, 5e-6))
+        obs.advance(&g, 5e-6, 0.0, 5e-6, &Hold::linear(&w, &w1, 5e-6))
             .unwrap();
         fine.advance_rk4(&g, 5e-6, &Hold::linear(&w, &w1, 5e-6))
             .unwrap();
@@ -633,16 +649,16 @@ mod tests {
         let mut fine = obs.clone();
         fine.frozen = false;
         let mut halves = obs.clone();
-        obs.advance(&g, 1e-4, 5e-6, &Hold::linear(&w, &w1, 1e-4))
+        obs.advance(&g, 1e-4, 0.0, 5e-6, &Hold::linear(&w, &w1, 1e-4))
             .unwrap();
         fine.advance_rk4(&g, 1e-4, &Hold::linear(&w, &w1, 1e-4))
             .unwrap();
         let mid = (w + w1) / 2.0;
         halves
-            .advance(&g, 5e-5, 5e-6, &Hold::linear(&w, &mid, 5e-5))
+            .advance(&g, 5e-5, 0.0, 5e-6, &Hold::linear(&w, &mid, 5e-5))
             .unwrap();
         halves
-            .advance(&g, 5e-5, 5e-6, &Hold::linear(&mid, &w1, 5e-5))
+            .advance(&g, 5e-5, 0.0, 5e-6, &Hold::linear(&mid, &w1, 5e-5))
             .unwrap();
         for other in [&fine, &halves] {
             assert!(
@@ -655,8 +671,14 @@ mod tests {
         }
         // An off-ladder remainder (1e-4 + 1 ns) takes its own propagator.
         let mut odd = halves.clone();
-        odd.advance(&g, 1e-4 + 1e-9, 5e-6, &Hold::linear(&w1, &w1, 1e-4 + 1e-9))
-            .unwrap();
+        odd.advance(
+            &g,
+            1e-4 + 1e-9,
+            0.0,
+            5e-6,
+            &Hold::linear(&w1, &w1, 1e-4 + 1e-9),
+        )
+        .unwrap();
         assert!(odd.partial.is_some_and(|p| (p.h - 1e-9).abs() < 1e-15));
     }
 }
