@@ -163,18 +163,6 @@ fn call(f: &str, s: &Slave, saved: *mut c_void) -> Status {
     }
 }
 
-/// Serialises `saved` through instance `s`.
-fn serialize(s: &Slave, saved: *mut c_void) -> Option<Vec<u8>> {
-    let a = api();
-    let mut n = 0usize;
-    if unsafe { (a.serialized_fmu_state_size)(s.c, saved, &mut n) } != OK {
-        return None;
-    }
-    let mut buf = vec![0u8; n];
-    let r = unsafe { (a.serialize_fmu_state)(s.c, saved, buf.as_mut_ptr() as *mut c_char, n) };
-    (r == OK).then_some(buf)
-}
-
 const INSTANCE_FUNCTIONS: [&str; 30] = [
     "fmi2SetDebugLogging",
     "fmi2SetupExperiment",
@@ -558,4 +546,27 @@ fn sixty_four_instances_in_parallel_threads_agree_with_one() {
     for h in handles {
         assert_eq!(h.join().unwrap(), reference);
     }
+}
+
+/// A state belongs to the instance that made it and is freed with it, unless the master
+/// freed it before, through that instance or another: nothing is freed twice.
+#[test]
+fn states_are_freed_once_with_their_instance_or_before_through_any() {
+    let a = api();
+    let maker = Slave::new();
+    maker.initialize();
+    assert_eq!(maker.step(0.0, 1e-4), OK);
+    let mut states = [ptr::null_mut::<c_void>(); 3];
+    for st in &mut states {
+        assert_eq!(unsafe { (a.get_fmu_state)(maker.c, st) }, OK);
+    }
+    let user = Slave::new();
+    user.initialize();
+    assert_eq!(unsafe { (a.set_fmu_state)(user.c, states[0]) }, OK);
+    assert_eq!(unsafe { (a.free_fmu_state)(user.c, &mut states[0]) }, OK);
+    assert!(states[0].is_null());
+    assert_eq!(unsafe { (a.free_fmu_state)(maker.c, &mut states[1]) }, OK);
+    // states[2] is left to fmi2FreeInstance; the two freed above must not be freed again.
+    drop(maker);
+    assert_eq!(user.step(1e-4, 1e-4), OK, "{}", user.last_message());
 }

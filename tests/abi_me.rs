@@ -26,6 +26,16 @@ fn n_states() -> usize {
     api().xml.matches(" derivative=\"").count()
 }
 
+/// Index of a continuous state: the k-th derivative in the XML is that of state k.
+fn state_index(name: &str) -> usize {
+    api()
+        .xml
+        .split("<ScalarVariable ")
+        .filter(|sv| sv.contains(" derivative=\""))
+        .position(|sv| sv.contains(&format!("name=\"der({name})\"")))
+        .unwrap_or_else(|| panic!("no state {name}"))
+}
+
 fn in_state(state: &str) -> Slave {
     let a = api();
     let s = Slave::of_type(0);
@@ -209,7 +219,7 @@ fn continuous_state_interface_checks_its_arguments() {
     bad[3] = f64::NAN;
     assert_eq!(
         unsafe { (a.set_continuous_states)(s.c, bad.as_ptr(), n) },
-        ERROR
+        DISCARD
     );
     assert!(s.last_message().contains("i_sh1q"), "{}", s.last_message());
 
@@ -306,4 +316,170 @@ fn an_rk4_master_over_the_me_interface_follows_co_simulation() {
         (p_me - p_cs).abs() < 1e-4 && (q_me - q_cs).abs() < 1e-4,
         "ME {p_me} {q_me} vs CS {p_cs} {q_cs}"
     );
+}
+
+/// The observer matrices S_x and S_theta are inverted in the derivatives; a singular one
+/// (here S_x = 0, as an integrator's bad trial state could hold) must not pass as fmi2OK
+/// with NaN derivatives: it is refused like a NaN state, and nothing changes.
+#[test]
+fn a_singular_observer_matrix_is_refused_not_turned_into_nan_derivatives() {
+    let a = api();
+    let n = n_states();
+    let s = in_state(CONTINUOUS);
+    let mut x = vec![0.0; n];
+    assert_eq!(
+        unsafe { (a.get_continuous_states)(s.c, x.as_mut_ptr(), n) },
+        OK
+    );
+    let at = ["state.S_x11", "state.S_x21", "state.S_x12", "state.S_x22"].map(state_index);
+    let mut bad = x.clone();
+    for &k in &at {
+        bad[k] = 0.0;
+    }
+    assert_eq!(
+        unsafe { (a.set_continuous_states)(s.c, bad.as_ptr(), n) },
+        DISCARD,
+        "{}",
+        s.last_message()
+    );
+    assert!(s.last_message().contains("S_x"), "{}", s.last_message());
+    // Nothing changed: the states and their derivatives are those before the call.
+    let mut now = vec![0.0; n];
+    assert_eq!(
+        unsafe { (a.get_continuous_states)(s.c, now.as_mut_ptr(), n) },
+        OK
+    );
+    assert_eq!(now, x);
+    let mut d = vec![f64::NAN; n];
+    assert_eq!(
+        unsafe { (a.get_derivatives)(s.c, d.as_mut_ptr(), n) },
+        OK,
+        "{}",
+        s.last_message()
+    );
+    assert!(d.iter().all(|v| v.is_finite()), "{d:?}");
+    // The same for S_theta, and for a NaN: fmi2Discard, the instance still usable.
+    let mut bad = x.clone();
+    bad[state_index("state.S_th11")] = 0.0;
+    bad[state_index("state.S_th22")] = 0.0;
+    assert_eq!(
+        unsafe { (a.set_continuous_states)(s.c, bad.as_ptr(), n) },
+        DISCARD
+    );
+    assert!(s.last_message().contains("S_th"), "{}", s.last_message());
+    assert_eq!(unsafe { (a.get_derivatives)(s.c, d.as_mut_ptr(), n) }, OK);
+    assert!(d.iter().all(|v| v.is_finite()), "{d:?}");
+}
+
+fn state_of(s: &Slave) -> *mut c_void {
+    let mut st: *mut c_void = ptr::null_mut();
+    assert_eq!(unsafe { (api().get_fmu_state)(s.c, &mut st) }, OK);
+    st
+}
+
+/// A Co-Simulation instance in StepComplete and a Model Exchange one in Event Mode.
+fn one_of_each() -> (Slave, Slave) {
+    let cs = Slave::new();
+    cs.initialize();
+    assert_eq!(cs.step(0.0, 1e-3), OK);
+    (cs, in_state(EVENT))
+}
+
+/// Restoring a state of the other interface type is refused, directly and through its
+/// serialised form, and leaves the instance as it was: same FMI state, same values.
+#[test]
+fn a_state_restores_only_into_an_instance_of_its_interface_type() {
+    let a = api();
+    let (cs, me) = one_of_each();
+    let (cs_state, me_state) = (state_of(&cs), state_of(&me));
+    let (cs_blob, me_blob) = (
+        serialize(&cs, cs_state).expect("CS state serialises"),
+        serialize(&me, me_state).expect("ME state serialises"),
+    );
+    let p_me = me.real("P_r");
+
+    // CS state into the ME instance.
+    assert_eq!(unsafe { (a.set_fmu_state)(me.c, cs_state) }, ERROR);
+    assert!(
+        me.last_message().contains("Co-Simulation"),
+        "{}",
+        me.last_message()
+    );
+    let (status, out) = deserialize(&me, &cs_blob);
+    assert_eq!(status, ERROR, "{}", me.last_message());
+    assert!(out.is_null());
+    // Still in Event Mode with its own values: an ME call works, a CS call does not.
+    assert_eq!(me.real("P_r"), p_me);
+    assert_eq!(unsafe { (a.enter_continuous_time_mode)(me.c) }, OK);
+    assert_eq!(unsafe { (a.set_time)(me.c, 1e-6) }, OK);
+
+    // ME state into the CS instance.
+    let now = cs.real("P_r");
+    assert_eq!(unsafe { (a.set_fmu_state)(cs.c, me_state) }, ERROR);
+    assert!(
+        cs.last_message().contains("Model Exchange"),
+        "{}",
+        cs.last_message()
+    );
+    let (status, out) = deserialize(&cs, &me_blob);
+    assert_eq!(status, ERROR, "{}", cs.last_message());
+    assert!(out.is_null());
+    assert_eq!(cs.real("P_r"), now);
+    assert_eq!(
+        unsafe { (a.set_time)(cs.c, 0.5) },
+        ERROR,
+        "fmi2SetTime is ME only"
+    );
+    assert_eq!(
+        cs.step(1e-3, 1e-3),
+        ERROR,
+        "the refused fmi2SetTime left Error"
+    );
+
+    // Each type still restores its own.
+    let other_me = in_state(EVENT);
+    let (status, st) = deserialize(&other_me, &me_blob);
+    assert_eq!(status, OK, "{}", other_me.last_message());
+    assert_eq!(unsafe { (a.set_fmu_state)(other_me.c, st) }, OK);
+    assert_eq!(unsafe { (a.set_fmu_state)(cs.c, cs_state) }, OK);
+    assert_eq!(cs.step(1e-3, 1e-3), OK, "{}", cs.last_message());
+}
+
+/// Finite but absurd states: a plant state beyond the divergence guard, or an observer
+/// state whose derivatives overflow. fmi2GetDerivatives and fmi2GetReal of a der()
+/// variable both refuse with fmi2Error naming the variable, never fmi2OK with an infinity.
+#[test]
+fn absurd_states_are_an_error_naming_the_variable_not_an_infinity() {
+    let a = api();
+    let n = n_states();
+    // Lambda^T Lambda in der(S_theta) overflows for Lambda = 1e300.
+    let cases = [
+        ("state.i_sh1d", "i_sh1d"),
+        ("state.Lambda11", "der(S_th11)"),
+    ];
+    for (state, named) in cases {
+        for via_get_real in [false, true] {
+            let s = in_state(CONTINUOUS);
+            let mut x = vec![0.0; n];
+            assert_eq!(
+                unsafe { (a.get_continuous_states)(s.c, x.as_mut_ptr(), n) },
+                OK
+            );
+            x[state_index(state)] = 1e300;
+            assert_eq!(unsafe { (a.set_continuous_states)(s.c, x.as_ptr(), n) }, OK);
+            let mut d = vec![0.0; n];
+            let status = if via_get_real {
+                let r = vr(&format!("der({state})"));
+                unsafe { (a.get_real)(s.c, &r, 1, d.as_mut_ptr()) }
+            } else {
+                unsafe { (a.get_derivatives)(s.c, d.as_mut_ptr(), n) }
+            };
+            assert_eq!(status, ERROR, "{state}: {}", s.last_message());
+            assert!(
+                s.last_message().contains(named),
+                "{state}: {}",
+                s.last_message()
+            );
+        }
+    }
 }

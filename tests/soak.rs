@@ -1,5 +1,6 @@
 //! Soak test of the packaged FMU through its C ABI: one instance stepped a million times
-//! with random in-range inputs and random step sizes, then 10,000 instantiate/free cycles.
+//! with random in-range inputs and random step sizes, then 10,000 instantiate/free cycles,
+//! and 10,000 more that leave three FMU states each for fmi2FreeInstance to free.
 //! Every output must stay finite and the resident set (VmRSS of /proc/self/status) flat.
 //!
 //! Minutes long, so it only runs when asked:
@@ -160,6 +161,39 @@ fn cycles(n: usize) {
     );
 }
 
+/// Instances freed with FMU states the master never freed: fmi2FreeInstance frees them
+/// (FMI 2.0: everything the FMU allocated for the instance). They used to stay, about
+/// 44 KiB a cycle.
+fn unfreed_states(n: usize) {
+    let a = api();
+    let cycle = || {
+        let s = Slave::new();
+        s.initialize();
+        assert_eq!(s.step(0.0, 1e-4), OK);
+        for _ in 0..3 {
+            let mut state: *mut c_void = ptr::null_mut();
+            assert_eq!(unsafe { (a.get_fmu_state)(s.c, &mut state) }, OK);
+        }
+    };
+    let warm_up = 100.min(n);
+    for _ in 0..warm_up {
+        cycle();
+    }
+    let before = rss_kb();
+    for _ in warm_up..n {
+        cycle();
+    }
+    let after = rss_kb();
+    eprintln!(
+        "soak: {n} instantiate/3 x fmi2GetFMUstate/free cycles, VmRSS {before} kB -> {after} kB ({:.2} kB a cycle)",
+        (after as f64 - before as f64) / (n - warm_up).max(1) as f64
+    );
+    assert!(
+        after <= before + 4096,
+        "RSS grew from {before} kB to {after} kB over {n} cycles that left their states to fmi2FreeInstance"
+    );
+}
+
 /// One test, so that nothing else runs in the process while RSS is measured.
 #[test]
 fn a_million_steps_and_ten_thousand_instances_keep_memory_flat_and_outputs_finite() {
@@ -175,4 +209,5 @@ fn a_million_steps_and_ten_thousand_instances_keep_memory_flat_and_outputs_finit
     eprintln!("soak: VmRSS at start {} kB", rss_kb());
     stepping(count("HPFC_SOAK_STEPS", steps), &mut rng);
     cycles(count("HPFC_SOAK_CYCLES", cycles_n));
+    unfreed_states(count("HPFC_SOAK_CYCLES", cycles_n));
 }

@@ -8,7 +8,7 @@
 use crate::ffi::*;
 use crate::instance::{INSTANCE_TAG, Instance, MasterLog, StatusAnswer};
 use crate::model_exchange::fmi2EventInfo;
-use crate::snapshot::{SNAPSHOT_TAG, Snapshot};
+use crate::snapshot::{Registry, SNAPSHOT_TAG, Snapshot};
 use crate::state::Call;
 use model_description::FmuModel;
 use std::ffi::{CStr, CString};
@@ -162,13 +162,16 @@ fn snapshot<'a>(
     Ok(unsafe { &mut *p })
 }
 
-/// Stores `snap` into `*slot`: into the state already there if any, else a new one.
-fn store(inst: &mut Inst, call: Call, slot: *mut fmi2FMUstate, snap: Snap) -> fmi2Status {
+/// Stores `snap` into `*slot`: into the state already there if any (it keeps its owner),
+/// else a new one owned by `inst`.
+fn store(inst: &mut Inst, call: Call, slot: *mut fmi2FMUstate, mut snap: Snap) -> fmi2Status {
     let slot = tri!(non_null(inst, call, slot, "FMUstate*"));
     if slot.is_null() {
-        *slot = Box::into_raw(Box::new(snap)) as fmi2FMUstate;
+        *slot = inst.states.adopt(snap) as fmi2FMUstate;
     } else {
-        *tri!(snapshot(inst, call, *slot)) = snap;
+        let old = tri!(snapshot(inst, call, *slot));
+        snap.owner = old.owner.take();
+        *old = snap;
     }
     fmi2Status::fmi2OK
 }
@@ -447,8 +450,7 @@ pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, state: fmi2FMUstate) 
     guarded(c, |inst| {
         tri!(inst.check(Call::SetFMUstate));
         let snap = tri!(snapshot(inst, Call::SetFMUstate, state));
-        inst.restore(snap);
-        fmi2Status::fmi2OK
+        inst.restore(snap)
     })
 }
 
@@ -466,9 +468,8 @@ pub unsafe extern "C" fn fmi2FreeFMUstate(
             return fmi2Status::fmi2OK;
         }
         let snap = tri!(snapshot(inst, Call::FreeFMUstate, *slot));
-        snap.tag = 0;
-        // SAFETY: checked to be a live snapshot allocated by `store` or deserialisation.
-        drop(unsafe { Box::from_raw(snap as *mut Snap) });
+        // SAFETY: checked to be a live snapshot allocated by `store`.
+        unsafe { Registry::release(snap as *mut Snap) };
         *slot = ptr::null_mut();
         fmi2Status::fmi2OK
     })

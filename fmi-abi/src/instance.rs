@@ -3,7 +3,7 @@
 //! exported functions in [`crate::exports`] only turn pointers into these types.
 
 use crate::ffi::*;
-use crate::snapshot::{self, SNAPSHOT_TAG, Snapshot};
+use crate::snapshot::{self, Registry, SNAPSHOT_TAG, Snapshot, interface_name};
 use crate::state::{Call, FmiState};
 use model_description::xml::LOG_CATEGORIES;
 use model_description::{Access, BaseType, FmuModel, Variability, Variable};
@@ -74,6 +74,17 @@ pub struct Instance<M: FmuModel> {
     stop_time: Option<f64>,
     guid: String,
     pub model: M,
+    /// The FMU states this instance handed out and the master has not freed.
+    pub states: Registry,
+}
+
+impl<M: FmuModel> Drop for Instance<M> {
+    /// FMI 2.0: fmi2FreeInstance frees everything the FMU allocated for the instance,
+    /// the FMU states the master did not free among them.
+    fn drop(&mut self) {
+        // SAFETY: only `Registry::adopt` of `Snapshot<M>` fills this registry.
+        unsafe { self.states.release_all::<M>() };
+    }
 }
 
 type Outcome = Result<(), fmi2Status>;
@@ -102,6 +113,7 @@ impl<M: FmuModel> Instance<M> {
             stop_time: None,
             guid,
             model: M::with_start_values(),
+            states: Registry::default(),
         }
     }
 
@@ -550,15 +562,37 @@ impl<M: FmuModel> Instance<M> {
         Snapshot {
             tag: SNAPSHOT_TAG,
             state: self.state,
+            model_exchange: self.model_exchange,
             start_time: self.start_time,
             model: self.model.clone(),
+            owner: None,
         }
     }
 
-    pub fn restore(&mut self, snap: &Snapshot<M>) {
+    /// Refuses a state of the other interface type. Nothing changes, not even this
+    /// instance's FMI state: the call was wrong, the instance is not.
+    pub fn check_interface(&self, call: Call, snap: &Snapshot<M>) -> Outcome {
+        if snap.model_exchange == self.model_exchange {
+            return Ok(());
+        }
+        let msg = format!(
+            "{}: the FMU state was taken from a {} instance; this instance is {} and keeps its own state",
+            call.name(),
+            snap.interface(),
+            interface_name(self.model_exchange)
+        );
+        self.log(fmi2Status::fmi2Error, &msg);
+        Err(fmi2Status::fmi2Error)
+    }
+
+    pub fn restore(&mut self, snap: &Snapshot<M>) -> fmi2Status {
+        if let Err(status) = self.check_interface(Call::SetFMUstate, snap) {
+            return status;
+        }
         self.state = snap.state;
         self.start_time = snap.start_time;
         self.model = snap.model.clone();
+        fmi2Status::fmi2OK
     }
 
     pub fn serialize(&mut self, call: Call, snap: &Snapshot<M>) -> Result<Vec<u8>, fmi2Status> {
@@ -567,12 +601,14 @@ impl<M: FmuModel> Instance<M> {
     }
 
     pub fn deserialize(&mut self, bytes: &[u8]) -> Result<Snapshot<M>, fmi2Status> {
-        snapshot::from_bytes(bytes, &self.guid).map_err(|e| {
+        let snap = snapshot::from_bytes(bytes, &self.guid).map_err(|e| {
             self.fail(
                 fmi2Status::fmi2Error,
                 &format!("fmi2DeSerializeFMUstate: {e}"),
             )
-        })
+        })?;
+        self.check_interface(Call::DeSerializeFMUstate, &snap)?;
+        Ok(snap)
     }
 
     /// Answers the optional functions this FMU does not provide.

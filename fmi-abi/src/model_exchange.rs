@@ -101,8 +101,11 @@ impl<M: FmuModel> Instance<M> {
         status_of((|| {
             self.check(Call::SetContinuousStates)?;
             self.check_count(Call::SetContinuousStates, x.len(), "nx")?;
+            // A state the model cannot take (FMI 2.0: fmi2Discard asks an integrator for a
+            // smaller step); the model keeps its states.
             if let Err(e) = self.model.set_continuous_states(x) {
-                return Err(self.model_error(Call::SetContinuousStates, e));
+                let msg = format!("fmi2SetContinuousStates: {e}; the previous states are kept");
+                return Err(self.fail(fmi2Status::fmi2Discard, &msg));
             }
             Ok(())
         })())

@@ -1,17 +1,23 @@
 //! Saved FMU states (fmi2GetFMUstate) and their serialised form.
 //!
-//! Byte format, version 2 (little endian; 2 added the error-controlled solver's state):
-//! `"hpfcSTAT"` | u16 format version | u16 GUID length | GUID | u64 payload length |
-//! payload (CBOR, self-describing: FMI state, start time, the model) | u64 FNV-1a of all
-//! preceding bytes. A blob of another model, another version of the variable table, a
-//! truncated or corrupted one is refused with a message saying which check failed.
+//! Byte format, version 3 (little endian; 2 added the error-controlled solver's state, 3
+//! the interface type): `"hpfcSTAT"` | u16 format version | u16 GUID length | GUID | u64
+//! payload length | payload (CBOR, self-describing: FMI state, interface type, start time,
+//! the model) | u64 FNV-1a of all preceding bytes. A blob of another model, another
+//! version of the variable table, a truncated or corrupted one is refused with a message
+//! saying which check failed.
+//!
+//! A live state belongs to the instance that made it ([`Registry`]): fmi2FreeInstance
+//! frees the states the master did not free.
 
 use crate::state::FmiState;
 use model_description::FmuModel;
 use serde::{Deserialize, Serialize};
+use std::collections::HashSet;
+use std::sync::{Arc, Mutex, MutexGuard};
 
 const MAGIC: &[u8; 8] = b"hpfcSTAT";
-const FORMAT_VERSION: u16 = 2;
+const FORMAT_VERSION: u16 = 3;
 /// Marks a live [`Snapshot`] so that a foreign or freed pointer is likely to be caught.
 pub const SNAPSHOT_TAG: u64 = 0x6870_6663_5354_4154;
 
@@ -21,8 +27,92 @@ pub struct Snapshot<M> {
     #[serde(skip, default = "live_tag")]
     pub tag: u64,
     pub state: FmiState,
+    /// Taken from a Model Exchange instance (true) or a Co-Simulation one: the FMI states
+    /// of the two differ, so a state restores only into an instance of its own type.
+    pub model_exchange: bool,
     pub start_time: f64,
     pub model: M,
+    /// The registry of the instance that handed it out; none until then.
+    #[serde(skip)]
+    pub owner: Option<Registry>,
+}
+
+impl<M> Snapshot<M> {
+    /// The interface type the state was taken from, for messages.
+    pub fn interface(&self) -> &'static str {
+        interface_name(self.model_exchange)
+    }
+}
+
+/// "Model Exchange" or "Co-Simulation".
+pub fn interface_name(model_exchange: bool) -> &'static str {
+    if model_exchange {
+        "Model Exchange"
+    } else {
+        "Co-Simulation"
+    }
+}
+
+/// The states an instance has handed out that the master has not freed yet, by address.
+/// Shared with each of those states, so that a state freed through another instance still
+/// leaves its owner's list.
+#[derive(Debug, Clone, Default)]
+pub struct Registry(Arc<Mutex<HashSet<usize>>>);
+
+impl Registry {
+    fn live(&self) -> MutexGuard<'_, HashSet<usize>> {
+        // The set holds plain addresses: a panic elsewhere cannot leave it inconsistent.
+        self.0
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner())
+    }
+
+    /// Moves `snap` to the heap as a state owned by this registry.
+    pub fn adopt<M>(&self, mut snap: Snapshot<M>) -> *mut Snapshot<M> {
+        snap.owner = Some(self.clone());
+        let p = Box::into_raw(Box::new(snap));
+        self.live().insert(p as usize);
+        p
+    }
+
+    /// Frees one state, wherever it was made.
+    ///
+    /// # Safety
+    /// `p` came from [`Registry::adopt`] and has not been freed.
+    pub unsafe fn release<M>(p: *mut Snapshot<M>) {
+        // SAFETY: guaranteed by the caller.
+        let snap = unsafe { &mut *p };
+        if let Some(owner) = &snap.owner {
+            owner.live().remove(&(p as usize));
+        }
+        snap.tag = 0;
+        drop(unsafe { Box::from_raw(p) });
+    }
+
+    /// Frees every state still registered (the instance is going away).
+    ///
+    /// # Safety
+    /// Every registered address is a live `Snapshot<M>` from [`Registry::adopt`].
+    pub unsafe fn release_all<M>(&self) {
+        let addresses = std::mem::take(&mut *self.live());
+        for a in addresses {
+            let p = a as *mut Snapshot<M>;
+            // SAFETY: guaranteed by the caller; taken out of the set, so freed once.
+            unsafe {
+                (*p).tag = 0;
+                drop(Box::from_raw(p));
+            }
+        }
+    }
+
+    /// How many states are registered.
+    pub fn len(&self) -> usize {
+        self.live().len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
 }
 
 fn live_tag() -> u64 {
@@ -123,8 +213,10 @@ mod tests {
         let snap = Snapshot {
             tag: SNAPSHOT_TAG,
             state: FmiState::StepComplete,
+            model_exchange: false,
             start_time: 0.0,
             model: m,
+            owner: None,
         };
         (to_bytes(&snap, &guid).unwrap(), guid)
     }
@@ -140,6 +232,36 @@ mod tests {
         a.advance_to(2e-3).unwrap();
         b.advance_to(2e-3).unwrap();
         assert_eq!(a, b);
+    }
+
+    #[test]
+    fn a_registry_frees_what_it_holds_and_forgets_what_is_freed_elsewhere() {
+        let (bytes, guid) = blob();
+        let snap = || from_bytes::<Hpfc>(&bytes, &guid).unwrap();
+        let (mine, other) = (Registry::default(), Registry::default());
+        let kept = mine.adopt(snap());
+        let freed = mine.adopt(snap());
+        let theirs = other.adopt(snap());
+        assert_eq!((mine.len(), other.len()), (2, 1));
+        // Freed through whichever instance: it leaves its owner's list.
+        unsafe { Registry::release(freed) };
+        assert_eq!(mine.len(), 1);
+        assert_eq!(unsafe { (*kept).tag }, SNAPSHOT_TAG);
+        unsafe { mine.release_all::<Hpfc>() };
+        assert!(mine.is_empty());
+        assert_eq!(other.len(), 1);
+        unsafe { Registry::release(theirs) };
+        assert!(other.is_empty());
+    }
+
+    #[test]
+    fn the_interface_type_survives_serialisation() {
+        let (bytes, guid) = blob();
+        let mut snap: Snapshot<Hpfc> = from_bytes(&bytes, &guid).unwrap();
+        assert!(!snap.model_exchange);
+        snap.model_exchange = true;
+        let again: Snapshot<Hpfc> = from_bytes(&to_bytes(&snap, &guid).unwrap(), &guid).unwrap();
+        assert!(again.model_exchange);
     }
 
     #[test]

@@ -34,6 +34,12 @@ pub enum CoreError {
     NotInModelExchange { reason: &'static str },
     /// A vector of continuous states of the wrong length or with a non-finite entry.
     BadContinuousStates { reason: String },
+    /// The state derivatives at the current (finite) states are not finite.
+    NonFiniteDerivative {
+        state: &'static str,
+        value: f64,
+        time: f64,
+    },
     /// The requested end time lies before the current time.
     TimeReversal { now: f64, requested: f64 },
     /// A time so large that doubles no longer resolve the solver grid there.
@@ -117,6 +123,10 @@ impl fmt::Display for CoreError {
             CoreError::BadContinuousStates { reason } => {
                 write!(f, "continuous states rejected: {reason}")
             }
+            CoreError::NonFiniteDerivative { state, value, time } => write!(
+                f,
+                "der({state}) = {value} at t = {time:.9} s: the states given are outside what the model can evaluate"
+            ),
             CoreError::TimeReversal { now, requested } => write!(
                 f,
                 "cannot integrate backwards from t = {now} s to t = {requested} s"

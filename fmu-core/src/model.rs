@@ -1094,7 +1094,17 @@ impl Hpfc {
     pub fn refresh_derivatives(&mut self) -> Result<(), CoreError> {
         self.refresh_outputs()?;
         if !self.derivatives_fresh {
-            self.derivatives = self.compute_derivatives();
+            // States set by an external integrator may be anywhere: the guard of a step first.
+            self.check(&self.y, self.time)?;
+            let d = self.compute_derivatives();
+            if let Some(k) = d.iter().position(|v| !v.is_finite()) {
+                return Err(CoreError::NonFiniteDerivative {
+                    state: continuous_state_names()[k],
+                    value: d[k],
+                    time: self.time,
+                });
+            }
+            self.derivatives = d;
             self.derivatives_fresh = true;
         }
         Ok(())
@@ -1202,9 +1212,11 @@ impl Hpfc {
                 reason: format!("{} = {}", names[k], x[k]),
             });
         }
+        let observer = Packed::from_column_slice(&x[N..]);
+        AdaptiveObserver::check_packed(&observer)
+            .map_err(|reason| CoreError::BadContinuousStates { reason })?;
         self.y.copy_from_slice(&x[..N]);
-        self.observer
-            .set_packed(&Packed::from_column_slice(&x[N..]));
+        self.observer.set_packed(&observer);
         self.changed();
         Ok(())
     }

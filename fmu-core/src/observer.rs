@@ -227,6 +227,27 @@ impl AdaptiveObserver {
         self.invalidate();
     }
 
+    /// Refuses a packed state whose S_x or S_theta the gains cannot invert: Eqs. 29-31
+    /// divide by them, and only positive m keeps them positive definite on their own.
+    pub fn check_packed(p: &Packed) -> Result<(), String> {
+        for (name, at) in [("S_x", 0), ("S_th", 8)] {
+            let m = Matrix2::from_column_slice(&p.as_slice()[at..at + 4]);
+            let invertible = m
+                .try_inverse()
+                .is_some_and(|inv| inv.iter().all(|v| v.is_finite()));
+            if !invertible {
+                return Err(format!(
+                    "{name} = [[{:e}, {:e}], [{:e}, {:e}]] is singular, and the observer gains invert it",
+                    m[(0, 0)],
+                    m[(0, 1)],
+                    m[(1, 0)],
+                    m[(1, 1)]
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// Time derivative of [`AdaptiveObserver::packed`] for measurements
     /// `w = [i_d, i_q, v_2d, v_2q]`.
     pub fn rate(&self, g: &ObserverGains, w: &SVector<f64, NW>) -> Packed {

@@ -324,3 +324,24 @@ pub fn run_scenario1(s: &Slave, from: f64, to: f64, h: f64) -> Vec<(f64, f64, f6
     }
     trace
 }
+
+/// Serialises `saved` through instance `s`.
+pub fn serialize(s: &Slave, saved: *mut c_void) -> Option<Vec<u8>> {
+    let a = api();
+    let mut n = 0usize;
+    if unsafe { (a.serialized_fmu_state_size)(s.c, saved, &mut n) } != OK {
+        return None;
+    }
+    let mut buf = vec![0u8; n];
+    let r = unsafe { (a.serialize_fmu_state)(s.c, saved, buf.as_mut_ptr() as *mut c_char, n) };
+    (r == OK).then_some(buf)
+}
+
+/// Deserialises `bytes` into a new FMU state through instance `s`.
+pub fn deserialize(s: &Slave, bytes: &[u8]) -> (Status, *mut c_void) {
+    let mut out: *mut c_void = std::ptr::null_mut();
+    let status = unsafe {
+        (api().deserialize_fmu_state)(s.c, bytes.as_ptr() as *const c_char, bytes.len(), &mut out)
+    };
+    (status, out)
+}
