@@ -173,17 +173,18 @@ fn integral_gains_raised_mid_run_stop_with_an_error() {
             &[],
             &[("controller", 4)],
             &[],
-            &[("Ki1", 1e12), ("Ki2", 1e12), ("Kp1", 1e4)],
+            &[("Ki1", 1e6), ("Ki2", 1e6), ("Kp1", 1e4)],
             1e-4,
             0.05,
         )
     });
-    assert_contained(fault, "Ki = 1e12 mid-run", UNSTABLE);
+    assert_contained(fault, "Ki = 1e6 mid-run", UNSTABLE);
 }
 
 #[test]
 fn a_tiny_series_capacitor_without_active_damping_stops_with_an_error() {
-    for c in [1e-9, 1e-14, 1e-300] {
+    // The smallest capacitor the domain admits (smaller ones are refused when set).
+    for c in [1e-9] {
         let fault = within(Duration::from_secs(60), "tiny C", move || {
             run_to_fault(
                 // Without active damping the fixed 5 us grid cannot follow the resonance of
@@ -208,12 +209,12 @@ fn a_tiny_series_capacitor_without_active_damping_stops_with_an_error() {
 
 #[test]
 fn huge_controller_observer_and_dc_link_values_stop_with_an_error() {
-    let cases: [&[(&str, f64)]; 5] = [
-        &[("mu", 1e9), ("rho", 1e9)],
-        &[("eps", 1e12), ("g_m", 1e6)],
-        &[("Kp_dc", 1e9), ("Ki_dc", 1e12)],
-        &[("Vr_hat_start", 1e300)],
-        &[("plant.X_dc", 1e6), ("nominal.X_dc", 1e6)],
+    // The largest values the domains admit.
+    let cases: [&[(&str, f64)]; 4] = [
+        &[("mu", 1e4), ("rho", 1e4)],
+        &[("eps", 1e4), ("g_m", 10.0)],
+        &[("Kp_dc", 1e4), ("Ki_dc", 1e6)],
+        &[("plant.X_dc", 100.0), ("nominal.X_dc", 100.0)],
     ];
     for params in cases {
         let fault = within(Duration::from_secs(60), "huge gains", move || {
@@ -225,13 +226,10 @@ fn huge_controller_observer_and_dc_link_values_stop_with_an_error() {
 
 #[test]
 fn an_observer_too_stiff_to_integrate_stops_with_an_error_not_a_hang() {
-    // Each value is valid on its own (tau_f >= 0, rho_x >= 0, m_obs > 0); the observer's
-    // sub-steps would shrink to nothing (found by the setters fuzz target: tau_f = 6e-320).
-    let cases: [&[(&str, f64)]; 3] = [
-        &[("tau_f", 5.7e-320)],
-        &[("rho_x", 1e300)],
-        &[("rho_th", 1e15), ("m_obs", 1e15)],
-    ];
+    // tau_f lies in its domain [0, 1]; the observer's sub-steps would shrink to nothing
+    // (found by the setters fuzz target: tau_f = 6e-320). The huge rho_x, rho_th and m_obs
+    // of the same hunt are now refused when set.
+    let cases: [&[(&str, f64)]; 1] = [&[("tau_f", 5.7e-320)]];
     for params in cases {
         let fault = within(Duration::from_secs(60), "stiff observer", move || {
             run_to_fault(params, &[], &[], &[], 1e-4, 0.05)
@@ -278,4 +276,79 @@ fn a_communication_step_too_long_to_compute_is_refused_not_a_hang() {
         s.initialize();
         assert_eq!(s.step(0.0, 1e-4), OK);
     }
+}
+
+/// Values beyond a parameter's declared domain (its min and max in modelDescription.xml)
+/// are refused when set, with fmi2Discard naming the range, and nothing changes. Each of
+/// these was accepted once and failed only at the first step or not at all (the 1e300s of
+/// an independent probe, the extremes of the fault tests above).
+#[test]
+fn values_beyond_their_domains_are_refused_when_set() {
+    let cases: [(&str, f64); 16] = [
+        ("plant.X_line", 1e300),
+        ("plant.R_line", 1e300),
+        ("plant.C_series", 1e300),
+        ("plant.C_series", 1e-14),
+        ("nominal.C_series", 1e-300),
+        ("f_nominal", 1e300),
+        ("v_dc_ref", 1e300),
+        ("mu", 1e9),
+        ("eps", 1e12),
+        ("Ki_dc", 1e12),
+        ("Vr_hat_start", 1e300),
+        ("plant.X_dc", 1e6),
+        ("rho_x", 1e300),
+        ("rho_th", 1e15),
+        ("m_obs", 1e15),
+        ("alpha", 1e-9),
+    ];
+    for (name, value) in cases {
+        let s = Slave::new();
+        assert_eq!(s.setup(0.0), OK);
+        assert_eq!(s.enter(), OK);
+        let before = s.real(name);
+        assert_eq!(s.set_reals(&[(name, value)]), DISCARD, "{name} = {value:e}");
+        let message = s.last_message();
+        assert!(
+            message.contains(name) && message.contains("lie in ["),
+            "{name}: {message}"
+        );
+        assert_eq!(s.real(name), before, "{name}: the refused value was taken");
+        // The instance is unharmed: it initialises and steps with the value it kept.
+        assert_eq!(s.exit(), OK, "{name}: {}", s.last_message());
+        assert_eq!(s.step(0.0, 1e-4), OK, "{name}: {}", s.last_message());
+    }
+}
+
+/// Data within their domains can still ask for an operating point no step could start
+/// from: with Ki_dc = 1e-300 the DC-voltage integrator must hold about 1e297 to supply the
+/// steady VSC1 current.
+/// fmi2ExitInitializationMode refuses it with a message, and reading the states before
+/// refuses too: no NaN or absurd value is handed out with fmi2OK.
+#[test]
+fn an_unusable_operating_point_is_refused_at_initialisation() {
+    let configured = || {
+        let s = Slave::new();
+        assert_eq!(s.set_reals(&[("Ki_dc", 1e-300)]), OK);
+        assert_eq!(s.setup(0.0), OK);
+        assert_eq!(s.enter(), OK);
+        s
+    };
+    let s = configured();
+    let r = vr("v_dc");
+    let mut v = 0.0;
+    assert_eq!(unsafe { (api().get_real)(s.c, &r, 1, &mut v) }, ERROR);
+    assert!(
+        s.last_message().contains("operating point"),
+        "{}",
+        s.last_message()
+    );
+    let s = configured();
+    assert_eq!(s.exit(), ERROR);
+    assert!(
+        s.last_message().contains("operating point"),
+        "{}",
+        s.last_message()
+    );
+    assert!(s.last_message().contains("x_dc"), "{}", s.last_message());
 }

@@ -12,11 +12,14 @@ pub enum CoreError {
         value: f64,
         reason: &'static str,
     },
-    /// An input value that cannot be used (non-finite, or a zero voltage where one divides by it).
-    InvalidInput {
+    /// A parameter or input value outside its declared range (its min and max in
+    /// modelDescription.xml), or not finite.
+    OutOfRange {
+        input: bool,
         name: &'static str,
         value: f64,
-        reason: &'static str,
+        min: f64,
+        max: f64,
     },
     /// The parameter cannot be changed in the current phase (fixed after initialisation).
     NotTunable { name: &'static str },
@@ -85,12 +88,18 @@ impl fmt::Display for CoreError {
             } => {
                 write!(f, "parameter {name} = {value:e} rejected: {reason}")
             }
-            CoreError::InvalidInput {
+            CoreError::OutOfRange {
+                input,
                 name,
                 value,
-                reason,
+                min,
+                max,
             } => {
-                write!(f, "input {name} = {value:e} rejected: {reason}")
+                let what = if *input { "input" } else { "parameter" };
+                write!(
+                    f,
+                    "{what} {name} = {value:e} rejected: must be finite and lie in [{min:e}, {max:e}]"
+                )
             }
             CoreError::NotTunable { name } => write!(
                 f,

@@ -127,45 +127,26 @@ impl Default for Inputs {
 }
 
 impl Inputs {
-    /// Rejects values that the model cannot use.
+    /// Rejects values outside their domains ([`crate::params::domain`]).
     pub fn validate(&self) -> Result<(), CoreError> {
-        let bad = |name, value, reason| {
-            Err(CoreError::InvalidInput {
-                name,
-                value,
-                reason,
-            })
-        };
-        for (name, v) in [
-            ("Vs_mag", self.vs_mag),
-            ("Vs_angle", self.vs_angle),
-            ("Vr_mag", self.vr_mag),
-            ("Vr_angle", self.vr_angle),
-            ("P_ref", self.p_ref),
-            ("Q_ref", self.q_ref),
-            ("Qsh1_ref", self.qsh1_ref),
+        use crate::params::domain::{ANGLE, POWER, VOLTAGE};
+        for (name, v, range) in [
+            ("Vs_mag", self.vs_mag, VOLTAGE),
+            ("Vs_angle", self.vs_angle, ANGLE),
+            ("Vr_mag", self.vr_mag, VOLTAGE),
+            ("Vr_angle", self.vr_angle, ANGLE),
+            ("P_ref", self.p_ref, POWER),
+            ("Q_ref", self.q_ref, POWER),
+            ("Qsh1_ref", self.qsh1_ref, POWER),
         ] {
-            if !v.is_finite() {
-                return bad(name, v, "must be finite");
-            }
-        }
-        for (name, v) in [("Vs_mag", self.vs_mag), ("Vr_mag", self.vr_mag)] {
-            if !(0.01..=10.0).contains(&v) {
-                return bad(name, v, "voltage magnitude must lie in [0.01, 10] pu");
-            }
-        }
-        for (name, v) in [("Vs_angle", self.vs_angle), ("Vr_angle", self.vr_angle)] {
-            if v.abs() > 100.0 {
-                return bad(name, v, "angle must lie in [-100, 100] rad");
-            }
-        }
-        for (name, v) in [
-            ("P_ref", self.p_ref),
-            ("Q_ref", self.q_ref),
-            ("Qsh1_ref", self.qsh1_ref),
-        ] {
-            if v.abs() > 100.0 {
-                return bad(name, v, "power reference must lie in [-100, 100] pu");
+            if !range.contains(v) {
+                return Err(CoreError::OutOfRange {
+                    input: true,
+                    name,
+                    value: v,
+                    min: range.min,
+                    max: range.max,
+                });
             }
         }
         Ok(())
@@ -696,6 +677,20 @@ impl Hpfc {
                 );
                 put(&mut y, at, &((unintegrated - u_ss) / conv.ki));
             }
+        }
+        // Extreme (if valid) data can still give an operating point no step could start
+        // from: refuse it here, where the master can still change the parameters.
+        let unusable = |k: usize| {
+            let v = y[k];
+            !v.is_finite() || (k < ix::MET && v.abs() > DIVERGENCE_LIMIT)
+        };
+        if let Some(k) = (0..N).find(|&k| unusable(k)) {
+            return Err(CoreError::NoSteadyState {
+                reason: format!(
+                    "the operating point has {} = {:e}, not a finite value below {DIVERGENCE_LIMIT:e}",
+                    STATE_NAMES[k], y[k]
+                ),
+            });
         }
         self.y = y;
         self.rung = 0;
@@ -1630,14 +1625,14 @@ mod tests {
         let mut m = Hpfc::default();
         assert!(matches!(
             m.set_params(|p| p.plant.r_line = -1.0),
-            Err(CoreError::InvalidParameter {
+            Err(CoreError::OutOfRange {
                 name: "plant.R_line",
                 ..
             })
         ));
         assert!(matches!(
             m.set_params(|p| p.alpha = 1.5),
-            Err(CoreError::InvalidParameter { name: "alpha", .. })
+            Err(CoreError::OutOfRange { name: "alpha", .. })
         ));
         assert_eq!(
             m.params().alpha,
@@ -1646,11 +1641,11 @@ mod tests {
         );
         assert!(matches!(
             m.set_inputs(|i| i.p_ref = f64::NAN),
-            Err(CoreError::InvalidInput { name: "P_ref", .. })
+            Err(CoreError::OutOfRange { name: "P_ref", .. })
         ));
         assert!(matches!(
             m.set_inputs(|i| i.vr_mag = 0.0),
-            Err(CoreError::InvalidInput { name: "Vr_mag", .. })
+            Err(CoreError::OutOfRange { name: "Vr_mag", .. })
         ));
         m.initialize(0.0).unwrap();
         assert!(matches!(

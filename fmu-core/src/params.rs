@@ -3,6 +3,107 @@
 use crate::error::CoreError;
 use serde::{Deserialize, Serialize};
 
+/// A domain: the finite values in `[min, max]`, the bounds included. The FMU declares them
+/// as the variable's min and max in modelDescription.xml and refuses anything else.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Range {
+    pub min: f64,
+    pub max: f64,
+}
+
+impl Range {
+    pub const fn new(min: f64, max: f64) -> Range {
+        Range { min, max }
+    }
+
+    pub fn contains(&self, value: f64) -> bool {
+        value.is_finite() && (self.min..=self.max).contains(&value)
+    }
+
+    /// `value` as parameter `name`, or the error that names its range.
+    pub fn check(&self, name: &'static str, value: f64) -> Result<(), CoreError> {
+        match self.contains(value) {
+            true => Ok(()),
+            false => Err(CoreError::OutOfRange {
+                input: false,
+                name,
+                value,
+                min: self.min,
+                max: self.max,
+            }),
+        }
+    }
+}
+
+/// What each parameter and input may be: physically meaningful values, with room for the
+/// studies of the paper (gain sweeps, a tenfold mismatch, a grid's voltage excursions).
+/// Beyond them the operating point or the solver's assumptions stop holding.
+pub mod domain {
+    use super::Range;
+
+    /// Coupling resistances R_sh1, R_sh2 (pu).
+    pub const R_SHUNT: Range = Range::new(0.0, 1.0);
+    /// Coupling reactances X_sh1, X_sh2 (pu): nonzero, the converters' currents need one.
+    pub const X_SHUNT: Range = Range::new(1e-3, 2.0);
+    /// Line resistance (pu).
+    pub const R_LINE: Range = Range::new(0.0, 2.0);
+    /// Line reactance (pu).
+    pub const X_LINE: Range = Range::new(1e-3, 5.0);
+    /// The DC link's 1/(w C_dc) (pu).
+    pub const X_DC: Range = Range::new(1e-2, 100.0);
+    /// Series capacitor C (pu s); 1e-9 puts the line's resonance near 170 kHz.
+    pub const C_SERIES: Range = Range::new(1e-9, 1e-2);
+    /// Nominal frequency (Hz): railway 16.7 Hz to aircraft 400 Hz, with margin.
+    pub const F_NOMINAL: Range = Range::new(1.0, 1000.0);
+    /// Communication delay of the centralised mode (s).
+    pub const COMM_DELAY: Range = Range::new(0.0, 10.0);
+    /// mu, rho, beta, eps and the proportional gains (pu): 1e4 makes a converter loop of
+    /// about 50 ns, far beyond any switching converter.
+    pub const GAIN: Range = Range::new(0.0, 1e4);
+    /// Integral gains (pu/s).
+    pub const INTEGRAL_GAIN: Range = Range::new(0.0, 1e6);
+    /// The finite-time exponent alpha: strictly between 0 (a sign) and 1 (linear).
+    pub const ALPHA: Range = Range::new(0.01, 0.99);
+    /// The disturbance bound g_m (pu).
+    pub const G_M: Range = Range::new(0.0, 10.0);
+    /// Converter voltage limit (pu); 0 means none.
+    pub const U_MAX: Range = Range::new(0.0, 10.0);
+    /// DC-link voltage reference (pu).
+    pub const V_DC_REF: Range = Range::new(0.1, 10.0);
+    /// Active-damping gain k_ad.
+    pub const K_AD: Range = Range::new(0.0, 100.0);
+    /// Filter time constant of v_r^u (s); 0 disables the filter.
+    pub const TAU_F: Range = Range::new(0.0, 1.0);
+    /// Observer forgetting factors rho_x, rho_th (1/s).
+    pub const RHO_OBS: Range = Range::new(0.0, 1e9);
+    /// Observer gain m.
+    pub const M_OBS: Range = Range::new(1e-3, 1e6);
+    /// Voltage magnitudes: the inputs |v_s|, |v_r| and the observer's start (pu).
+    pub const VOLTAGE: Range = Range::new(0.01, 10.0);
+    /// Voltage angles (rad): any angle, but not so large that cos and sin lose digits.
+    pub const ANGLE: Range = Range::new(-100.0, 100.0);
+    /// Power references (pu on 100 MVA).
+    pub const POWER: Range = Range::new(-100.0, 100.0);
+    /// The metric window's bounds (s).
+    pub const TIME: Range = Range::new(0.0, 1e6);
+    /// The solver's base step (s): the 3.3 kHz resonance needs at most 1e-4.
+    pub const SOLVER_STEP: Range = Range::new(1e-8, 1e-4);
+    /// The solver tolerance: 0 (fixed-grid RK4) or in [1e-8, 1e-3].
+    pub const SOLVER_TOLERANCE: Range = Range::new(0.0, 1e-3);
+}
+
+/// Domains of the [`BranchParams`] fields, in the order of [`PLANT_NAMES`].
+pub const BRANCH_DOMAINS: [Range; 8] = [
+    domain::R_SHUNT,
+    domain::X_SHUNT,
+    domain::R_SHUNT,
+    domain::X_SHUNT,
+    domain::R_LINE,
+    domain::X_LINE,
+    domain::X_DC,
+    domain::C_SERIES,
+];
+
 /// The electrical data of Table 1, in per unit. The plant and the controllers each have a set.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct BranchParams {
@@ -54,13 +155,8 @@ impl BranchParams {
             self.x_dc,
             self.c_series,
         ];
-        for (k, (&name, &value)) in set.iter().zip(values.iter()).enumerate() {
-            let is_resistance = matches!(k, 0 | 2 | 4);
-            if is_resistance {
-                non_negative(name, value)?;
-            } else {
-                positive(name, value)?;
-            }
+        for ((&name, &value), range) in set.iter().zip(values.iter()).zip(BRANCH_DOMAINS) {
+            range.check(name, value)?;
         }
         Ok(())
     }
@@ -212,89 +308,47 @@ impl Default for Parameters {
     }
 }
 
-fn finite(name: &'static str, value: f64) -> Result<(), CoreError> {
-    if value.is_finite() {
-        Ok(())
-    } else {
-        Err(CoreError::InvalidParameter {
-            name,
-            value,
-            reason: "must be finite",
-        })
-    }
-}
-
-fn non_negative(name: &'static str, value: f64) -> Result<(), CoreError> {
-    finite(name, value)?;
-    if value < 0.0 {
-        return Err(CoreError::InvalidParameter {
-            name,
-            value,
-            reason: "must be >= 0",
-        });
-    }
-    Ok(())
-}
-
-fn positive(name: &'static str, value: f64) -> Result<(), CoreError> {
-    finite(name, value)?;
-    if value <= 0.0 {
-        return Err(CoreError::InvalidParameter {
-            name,
-            value,
-            reason: "must be > 0",
-        });
-    }
-    Ok(())
-}
-
 impl Parameters {
+    /// The scalar Real parameters with their FMU names and domains.
+    fn scalars(&self) -> [(&'static str, f64, Range); 24] {
+        use domain::*;
+        [
+            ("f_nominal", self.f_nominal, F_NOMINAL),
+            ("comm_delay", self.comm_delay, COMM_DELAY),
+            ("mu", self.mu, GAIN),
+            ("rho", self.rho, GAIN),
+            ("beta", self.beta, GAIN),
+            ("alpha", self.alpha, ALPHA),
+            ("eps", self.eps, GAIN),
+            ("g_m", self.g_m, G_M),
+            ("Kp1", self.kp1, GAIN),
+            ("Ki1", self.ki1, INTEGRAL_GAIN),
+            ("Kp2", self.kp2, GAIN),
+            ("Ki2", self.ki2, INTEGRAL_GAIN),
+            ("u_max", self.u_max, U_MAX),
+            ("Kp_dc", self.kp_dc, GAIN),
+            ("Ki_dc", self.ki_dc, INTEGRAL_GAIN),
+            ("v_dc_ref", self.v_dc_ref, V_DC_REF),
+            ("k_ad", self.k_ad, K_AD),
+            ("tau_f", self.tau_f, TAU_F),
+            ("rho_x", self.rho_x, RHO_OBS),
+            ("rho_th", self.rho_th, RHO_OBS),
+            ("m_obs", self.m_obs, M_OBS),
+            ("Vr_hat_start", self.vr_hat_start, VOLTAGE),
+            ("metric_t_start", self.metric_t_start, TIME),
+            ("metric_t_end", self.metric_t_end, TIME),
+        ]
+    }
+
     /// Checks every value against its domain; the error names the first bad parameter.
     pub fn validate(&self) -> Result<(), CoreError> {
         self.plant.validate(&PLANT_NAMES)?;
         self.nominal.validate(&NOMINAL_NAMES)?;
-        positive("f_nominal", self.f_nominal)?;
-        non_negative("comm_delay", self.comm_delay)?;
-        if self.comm_delay > 10.0 {
-            return Err(CoreError::InvalidParameter {
-                name: "comm_delay",
-                value: self.comm_delay,
-                reason: "must be <= 10 s",
-            });
+        for (name, value, range) in self.scalars() {
+            range.check(name, value)?;
         }
-        for (name, v) in [
-            ("mu", self.mu),
-            ("rho", self.rho),
-            ("beta", self.beta),
-            ("eps", self.eps),
-            ("g_m", self.g_m),
-            ("Kp1", self.kp1),
-            ("Ki1", self.ki1),
-            ("Kp2", self.kp2),
-            ("Ki2", self.ki2),
-            ("u_max", self.u_max),
-            ("Kp_dc", self.kp_dc),
-            ("Ki_dc", self.ki_dc),
-            ("k_ad", self.k_ad),
-            ("tau_f", self.tau_f),
-            ("rho_x", self.rho_x),
-            ("rho_th", self.rho_th),
-        ] {
-            non_negative(name, v)?;
-        }
-        finite("alpha", self.alpha)?;
-        if !(self.alpha > 0.0 && self.alpha < 1.0) {
-            return Err(CoreError::InvalidParameter {
-                name: "alpha",
-                value: self.alpha,
-                reason: "must lie in (0, 1)",
-            });
-        }
-        positive("m_obs", self.m_obs)?;
-        positive("v_dc_ref", self.v_dc_ref)?;
-        positive("Vr_hat_start", self.vr_hat_start)?;
-        non_negative("metric_t_start", self.metric_t_start)?;
-        finite("metric_t_end", self.metric_t_end)?;
+        domain::SOLVER_STEP.check("solver_step", self.solver_step)?;
+        domain::SOLVER_TOLERANCE.check("solver_tolerance", self.solver_tolerance)?;
         if self.metric_t_end <= self.metric_t_start {
             return Err(CoreError::InvalidParameter {
                 name: "metric_t_end",
@@ -302,18 +356,9 @@ impl Parameters {
                 reason: "must be greater than metric_t_start",
             });
         }
-        positive("solver_step", self.solver_step)?;
-        if !(1e-8..=1e-4).contains(&self.solver_step) {
-            return Err(CoreError::InvalidParameter {
-                name: "solver_step",
-                value: self.solver_step,
-                reason: "must lie in [1e-8, 1e-4] s (the 3.3 kHz resonance needs at most 1e-4)",
-            });
-        }
-        finite("solver_tolerance", self.solver_tolerance)?;
         // Below 1e-8 the kinks of sig^alpha at e = 0 and the observer's response to a jump
         // of the inputs need steps shorter than the shortest (solver_step / 16).
-        if self.solver_tolerance != 0.0 && !(1e-8..=1e-3).contains(&self.solver_tolerance) {
+        if self.solver_tolerance != 0.0 && self.solver_tolerance < 1e-8 {
             return Err(CoreError::InvalidParameter {
                 name: "solver_tolerance",
                 value: self.solver_tolerance,
@@ -322,6 +367,38 @@ impl Parameters {
         }
         Ok(())
     }
+}
+
+/// The domain of a Real parameter or input by its FMU name.
+pub fn domain_of(name: &str) -> Option<Range> {
+    let defaults = Parameters::default();
+    let branch = |names: &[&str; 8]| {
+        names
+            .iter()
+            .position(|n| *n == name)
+            .map(|k| BRANCH_DOMAINS[k])
+    };
+    let inputs = [
+        ("Vs_mag", domain::VOLTAGE),
+        ("Vs_angle", domain::ANGLE),
+        ("Vr_mag", domain::VOLTAGE),
+        ("Vr_angle", domain::ANGLE),
+        ("P_ref", domain::POWER),
+        ("Q_ref", domain::POWER),
+        ("Qsh1_ref", domain::POWER),
+        ("solver_step", domain::SOLVER_STEP),
+        ("solver_tolerance", domain::SOLVER_TOLERANCE),
+    ];
+    branch(&PLANT_NAMES)
+        .or_else(|| branch(&NOMINAL_NAMES))
+        .or_else(|| {
+            defaults
+                .scalars()
+                .into_iter()
+                .chain(inputs.map(|(n, r)| (n, 0.0, r)))
+                .find(|(n, _, _)| *n == name)
+                .map(|(_, _, r)| r)
+        })
 }
 
 #[cfg(test)]
@@ -357,7 +434,8 @@ mod tests {
             let mut p = Parameters::default();
             edit(&mut p);
             match p.validate() {
-                Err(CoreError::InvalidParameter { name: got, .. }) => assert_eq!(got, name),
+                Err(CoreError::InvalidParameter { name: got, .. })
+                | Err(CoreError::OutOfRange { name: got, .. }) => assert_eq!(got, name),
                 other => panic!("{name}: expected InvalidParameter, got {other:?}"),
             }
         }

@@ -20,6 +20,10 @@ impl FmuModel for Hpfc {
         VARIABLES
     }
 
+    fn domain(name: &str) -> Option<(f64, f64)> {
+        fmu_core::params::domain_of(name).map(|r| (r.min, r.max))
+    }
+
     fn initialize(&mut self, t_start: f64) -> Result<(), CoreError> {
         Hpfc::initialize(self, t_start)
     }

@@ -217,6 +217,66 @@ mod tests {
         );
     }
 
+    /// Every settable Real has a domain; the XML declares it as min and max; the model
+    /// takes both bounds and refuses the values just beyond them with a message giving the
+    /// range.
+    #[test]
+    fn every_settable_real_declares_the_domain_it_enforces() {
+        let xml = xml::model_description_xml::<Hpfc>();
+        // Set together with the other bound of the window, the window's own rule decides.
+        let coupled = ["metric_t_start", "metric_t_end"];
+        for v in Hpfc::variables() {
+            let Access::Real {
+                get,
+                set: Some(set),
+                ..
+            } = &v.access
+            else {
+                continue;
+            };
+            let (min, max) = v
+                .domain()
+                .unwrap_or_else(|| panic!("{} has no domain", v.name));
+            assert!(min < max, "{}", v.name);
+            let start = get(&Hpfc::default());
+            assert!((min..=max).contains(&start), "{}: start {start}", v.name);
+            let row = xml
+                .split("<ScalarVariable ")
+                .find(|sv| sv.starts_with(&format!(r#"name="{}""#, v.name)))
+                .unwrap();
+            let declared = format!(
+                r#"min="{}" max="{}""#,
+                xml::real_text(min),
+                xml::real_text(max)
+            );
+            assert!(row.contains(&declared), "{}: {row}", v.name);
+            for bound in [min, max] {
+                let mut m = Hpfc::default();
+                if !coupled.contains(&v.name) {
+                    set(&mut m, bound).unwrap_or_else(|e| panic!("{} = {bound}: {e}", v.name));
+                }
+            }
+            let beyond = [
+                min - (min.abs() * 1e-9).max(1e-300),
+                max + (max.abs() * 1e-9).max(1e-300),
+                f64::NAN,
+            ];
+            for x in beyond {
+                let mut m = Hpfc::default();
+                let e = set(&mut m, x).expect_err(&format!("{} = {x:e} accepted", v.name));
+                let text = e.to_string();
+                assert!(text.contains(v.name), "{text}");
+                assert!(text.contains(&format!("[{min:e}, {max:e}]")), "{text}");
+                assert_eq!(
+                    get(&m),
+                    start,
+                    "{}: a refused value must not be taken",
+                    v.name
+                );
+            }
+        }
+    }
+
     #[test]
     fn guid_is_stable_and_tracks_the_table() {
         assert_eq!(guid::<Hpfc>(), guid::<Hpfc>());

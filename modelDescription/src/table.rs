@@ -146,6 +146,14 @@ impl<M: FmuModel> Variable<M> {
     pub fn is_computed(&self) -> bool {
         matches!(self.causality, Causality::Output | Causality::Local)
     }
+
+    /// The declared domain of a settable Real variable.
+    pub fn domain(&self) -> Option<(f64, f64)> {
+        match self.access {
+            Access::Real { set: Some(_), .. } => M::domain(self.name),
+            _ => None,
+        }
+    }
 }
 
 /// What the FMI plumbing needs of a model, and nothing more. The plumbing holds no physics;
@@ -162,6 +170,9 @@ pub trait FmuModel: Clone + Send + Serialize + DeserializeOwned + Sized + 'stati
     fn with_start_values() -> Self;
     /// The variable table; value reference = index.
     fn variables() -> &'static [Variable<Self>];
+    /// The domain `[min, max]` a settable Real variable is checked against on set, declared
+    /// as its min and max in the XML; `None` if it has none.
+    fn domain(name: &str) -> Option<(f64, f64)>;
     /// Computes the initial state at `t_start` from parameters and inputs.
     fn initialize(&mut self, t_start: f64) -> Result<(), Self::Error>;
     /// Integrates to `t_end` with the inputs held.

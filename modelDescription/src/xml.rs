@@ -175,6 +175,10 @@ struct RealAttributes {
     unit: &'static str,
     #[serde(rename = "@displayUnit", skip_serializing_if = "Option::is_none")]
     display_unit: Option<&'static str>,
+    #[serde(rename = "@min", skip_serializing_if = "Option::is_none")]
+    min: Option<String>,
+    #[serde(rename = "@max", skip_serializing_if = "Option::is_none")]
+    max: Option<String>,
     #[serde(rename = "@start", skip_serializing_if = "Option::is_none")]
     start: Option<String>,
     #[serde(rename = "@derivative", skip_serializing_if = "Option::is_none")]
@@ -317,9 +321,12 @@ pub fn model_description_xml<M: FmuModel>() -> String {
                     "unit {unit} of {} is not defined",
                     v.name
                 );
+                let domain = v.domain();
                 TypeElement::Real(RealAttributes {
                     unit,
                     display_unit: *display_unit,
+                    min: domain.map(|d| real_text(d.0)),
+                    max: domain.map(|d| real_text(d.1)),
                     start: v.start_text(&start),
                     derivative: v.derivative_of.map(&index_of),
                 })
