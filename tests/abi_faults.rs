@@ -184,27 +184,26 @@ fn integral_gains_raised_mid_run_stop_with_an_error() {
 #[test]
 fn a_tiny_series_capacitor_without_active_damping_stops_with_an_error() {
     // The smallest capacitor the domain admits (smaller ones are refused when set).
-    for c in [1e-9] {
-        let fault = within(Duration::from_secs(60), "tiny C", move || {
-            run_to_fault(
-                // Without active damping the fixed 5 us grid cannot follow the resonance of
-                // so small a capacitor (the loop itself is stable at 1e-9, as a fine grid and
-                // the error-controlled solver show).
-                &[
-                    ("plant.C_series", c),
-                    ("nominal.C_series", c),
-                    ("k_ad", 0.0),
-                    ("solver_tolerance", 0.0),
-                ],
-                &[],
-                &[],
-                &[],
-                1e-4,
-                0.05,
-            )
-        });
-        assert_contained(fault, &format!("C_series = {c:e}"), DIVERGED);
-    }
+    let c = 1e-9;
+    let fault = within(Duration::from_secs(60), "tiny C", move || {
+        run_to_fault(
+            // Without active damping the fixed 5 us grid cannot follow the resonance of so
+            // small a capacitor (the loop itself is stable at 1e-9, as a fine grid and the
+            // error-controlled solver show).
+            &[
+                ("plant.C_series", c),
+                ("nominal.C_series", c),
+                ("k_ad", 0.0),
+                ("solver_tolerance", 0.0),
+            ],
+            &[],
+            &[],
+            &[],
+            1e-4,
+            0.05,
+        )
+    });
+    assert_contained(fault, &format!("C_series = {c:e}"), DIVERGED);
 }
 
 #[test]
