@@ -68,6 +68,8 @@ pub mod domain {
     pub const G_M: Range = Range::new(0.0, 10.0);
     /// Converter voltage limit (pu); 0 means none.
     pub const U_MAX: Range = Range::new(0.0, 10.0);
+    /// Converter current limit (pu); 0 means none.
+    pub const I_MAX: Range = Range::new(0.0, 10.0);
     /// DC-link voltage reference (pu).
     pub const V_DC_REF: Range = Range::new(0.1, 10.0);
     /// Active-damping gain k_ad.
@@ -247,6 +249,10 @@ pub struct Parameters {
     pub ki2: f64,
     /// Converter voltage limit on |u| of each converter (pu); 0 means no limit.
     pub u_max: f64,
+    /// Converter current limit on the magnitude of each converter's current reference (pu
+    /// of the FMU's current base); 0 means no limit. VSC1 keeps its d part (along v_s: the
+    /// DC link) first, VSC2 is scaled as a vector.
+    pub i_max: f64,
     // Section 4.
     pub kp_dc: f64,
     pub ki_dc: f64,
@@ -291,6 +297,7 @@ impl Default for Parameters {
             kp2: 0.3,
             ki2: 6.56,
             u_max: 0.0,
+            i_max: 0.0,
             kp_dc: 0.5,
             ki_dc: 10.0,
             v_dc_ref: 1.0,
@@ -310,7 +317,7 @@ impl Default for Parameters {
 
 impl Parameters {
     /// The scalar Real parameters with their FMU names and domains.
-    fn scalars(&self) -> [(&'static str, f64, Range); 24] {
+    fn scalars(&self) -> [(&'static str, f64, Range); 25] {
         use domain::*;
         [
             ("f_nominal", self.f_nominal, F_NOMINAL),
@@ -326,6 +333,7 @@ impl Parameters {
             ("Kp2", self.kp2, GAIN),
             ("Ki2", self.ki2, INTEGRAL_GAIN),
             ("u_max", self.u_max, U_MAX),
+            ("i_max", self.i_max, I_MAX),
             ("Kp_dc", self.kp_dc, GAIN),
             ("Ki_dc", self.ki_dc, INTEGRAL_GAIN),
             ("v_dc_ref", self.v_dc_ref, V_DC_REF),

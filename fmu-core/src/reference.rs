@@ -15,6 +15,33 @@ pub struct References {
     pub shunt1: Vector2<f64>,
     /// i*_sh2: paper Eq. 7 with the capacitor-current estimate and active damping.
     pub shunt2: Vector2<f64>,
+    /// The DC-voltage PI's part of i*_sh1 was cut by the current limit in the direction
+    /// its integrator moves it: the integrator holds (anti-windup).
+    pub dc_limited: bool,
+}
+
+/// `i` with magnitude at most `i_max` (0: no limit): its component along the unit vector
+/// `along` kept first, the perpendicular part gets what is left.
+pub fn limit_with_priority(i: Vector2<f64>, along: &Vector2<f64>, i_max: f64) -> Vector2<f64> {
+    if i_max <= 0.0 || i.norm() <= i_max {
+        return i;
+    }
+    let a = i.dot(along).clamp(-i_max, i_max);
+    let perp = i - i.dot(along) * along;
+    let room = (i_max * i_max - a * a).max(0.0).sqrt();
+    let p = perp.norm();
+    let perp = if p > room { perp * (room / p) } else { perp };
+    a * along + perp
+}
+
+/// `i` scaled to magnitude at most `i_max` (0: no limit).
+pub fn limit_magnitude(i: Vector2<f64>, i_max: f64) -> Vector2<f64> {
+    let n = i.norm();
+    if i_max <= 0.0 || n <= i_max {
+        i
+    } else {
+        i * (i_max / n)
+    }
 }
 
 /// What the reference calculator reads at one instant.
@@ -54,7 +81,7 @@ pub fn references(
     // an unstable loop; use its steady-state estimate plus active damping instead.
     let i_c = x.capacitor_current();
     let ic_hat = capacitor_current_estimate(nominal, &x.capacitor_voltage);
-    let shunt2 = line - ic_hat + p.k_ad * (i_c - ic_hat);
+    let shunt2 = limit_magnitude(line - ic_hat + p.k_ad * (i_c - ic_hat), p.i_max);
 
     // VSC1 returns to bus s the power VSC2 delivers into node 2, corrected by the DC PI
     // along the direction of v_s (v_sq = 0 in the paper's frame).
@@ -63,10 +90,16 @@ pub fn references(
     let along_vs = v_s / v_s.norm();
     let shunt1 = current_for_power(-p_ff, set.qsh1_ref, v_s)
         - dc_voltage_correction(p, v_dc, x_dc) * along_vs;
+    let limited = limit_with_priority(shunt1, &along_vs, p.i_max);
+    // The integrator moves i*_sh1 along v_s by -Ki_dc (v_dc* - v_dc) per second: it winds
+    // up when the limit cut the d part and that motion points further out.
+    let cut = (shunt1 - limited).dot(&along_vs);
+    let dc_limited = cut != 0.0 && cut * (p.v_dc_ref - v_dc) < 0.0;
 
     References {
         line,
-        shunt1,
+        shunt1: limited,
         shunt2,
+        dc_limited,
     }
 }

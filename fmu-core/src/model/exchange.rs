@@ -1,0 +1,106 @@
+//! The Model Exchange view of the average model: its continuous states (the plant solver's
+//! then the observer's), their derivatives, nominals and time events.
+
+use super::*;
+
+impl Hpfc {
+    /// Derivatives of the continuous states as of the last [`Hpfc::refresh_derivatives`].
+    pub fn derivatives(&self) -> &SVector<f64, N_CONTINUOUS> {
+        &self.derivatives
+    }
+
+    /// Why this configuration has no Model Exchange form, if it has none.
+    pub fn model_exchange_support(&self) -> Result<(), CoreError> {
+        if self.params.controller == ControllerKind::DiscontinuousFiniteTime {
+            return Err(CoreError::NotInModelExchange {
+                reason: "DFT-C's plain sign makes the continuous-time loop a sliding mode with unbounded switching (controller = 3)",
+            });
+        }
+        if !self.params.observer && self.params.comm_delay > 0.0 {
+            return Err(CoreError::NotInModelExchange {
+                reason: "the communication delay (comm_delay > 0) is a delay line, not an ODE",
+            });
+        }
+        Ok(())
+    }
+
+    /// The continuous states: the plant solver's, then the observer's.
+    pub fn continuous_states(&self) -> SVector<f64, N_CONTINUOUS> {
+        let mut x = SVector::<f64, N_CONTINUOUS>::zeros();
+        x.fixed_rows_mut::<N>(0).copy_from(&self.y);
+        x.fixed_rows_mut::<N_OBSERVER>(N)
+            .copy_from(&self.observer.packed());
+        x
+    }
+
+    /// Takes continuous states from an external integrator.
+    pub fn set_continuous_states(&mut self, x: &[f64]) -> Result<(), CoreError> {
+        if x.len() != N_CONTINUOUS {
+            return Err(CoreError::BadContinuousStates {
+                reason: format!("{} values given, {N_CONTINUOUS} expected", x.len()),
+            });
+        }
+        let names = continuous_state_names();
+        if let Some(k) = x.iter().position(|v| !v.is_finite()) {
+            return Err(CoreError::BadContinuousStates {
+                reason: format!("{} = {}", names[k], x[k]),
+            });
+        }
+        let observer = Packed::from_column_slice(&x[N..]);
+        AdaptiveObserver::check_packed(&observer)
+            .map_err(|reason| CoreError::BadContinuousStates { reason })?;
+        self.y.copy_from_slice(&x[..N]);
+        self.observer.set_packed(&observer);
+        self.changed();
+        Ok(())
+    }
+
+    /// Checks states given by an external integrator for the faults a step would report.
+    pub fn check_continuous_states(&self) -> Result<(), CoreError> {
+        self.check(&self.y, self.time)
+    }
+
+    /// Sets the time of the Model Exchange form.
+    pub fn set_time(&mut self, t: f64) {
+        self.time = t;
+        self.changed();
+    }
+
+    /// The next time at which the right-hand side jumps (the metric window's bounds).
+    pub fn next_time_event(&self) -> Option<f64> {
+        [self.params.metric_t_start, self.params.metric_t_end]
+            .into_iter()
+            .find(|&t| t > self.time)
+    }
+
+    /// Nominal magnitudes of the continuous states.
+    pub fn continuous_state_nominals() -> SVector<f64, N_CONTINUOUS> {
+        let mut n = SVector::<f64, N_CONTINUOUS>::from_element(1.0);
+        n.fixed_rows_mut::<10>(ix::MET).fill(1e-3);
+        n.fixed_rows_mut::<N_OBSERVER>(N)
+            .copy_from(&AdaptiveObserver::nominals());
+        n
+    }
+
+    pub(super) fn compute_derivatives(&self) -> SVector<f64, N_CONTINUOUS> {
+        let f = self.frame();
+        let v_ru = self.v_ru_now(&f);
+        let t = self.time;
+        let in_window = t >= self.params.metric_t_start && t < self.params.metric_t_end;
+        let mut d = SVector::<f64, N_CONTINUOUS>::zeros();
+        d.fixed_rows_mut::<N>(0)
+            .copy_from(&self.rate(&f, &self.y, &v_ru, t, in_window));
+        let v_2 = f.v_s - v2(&self.y, ix::VC);
+        let w = SVector::<f64, 4>::new(self.y[ix::LINE], self.y[ix::LINE + 1], v_2.x, v_2.y);
+        d.fixed_rows_mut::<N_OBSERVER>(N)
+            .copy_from(&self.observer.rate(&self.obs_gains, &w));
+        d
+    }
+
+    /// Time derivative of the plant solver's states at the current state (for tests and linearisation).
+    pub fn state_rate(&self) -> SVector<f64, N> {
+        let f = self.frame();
+        let v_ru = self.v_ru_now(&f);
+        self.rate(&f, &self.y, &v_ru, self.time, false)
+    }
+}

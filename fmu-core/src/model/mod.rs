@@ -1,0 +1,856 @@
+//! One HPFC instance: parameters, inputs, the closed loop of plant, references, current
+//! controllers and observer, and its stepping.
+
+use crate::control::{self, Converter};
+use crate::delay::DelayLine;
+use crate::dq::{current_for_power, from_polar, j, port_power};
+use crate::error::CoreError;
+use crate::observer::{AdaptiveObserver, Hold, N_OBSERVER, ObserverGains, PACKED_NAMES, Packed};
+use crate::params::{ControllerKind, Parameters};
+use crate::plant::{self, Circuit, PlantState};
+use crate::reference::{self, References, Setpoints};
+use crate::solver::{Grid, dp5_step_t, rk4_step_t};
+use nalgebra::{SVector, Vector2};
+use serde::{Deserialize, Serialize};
+
+mod average;
+mod exchange;
+
+/// Number of states integrated by the plant solver: plant (9), DC PI (1), PI-C integrators
+/// (4) and the performance-measure integrals (10).
+pub const N: usize = 24;
+type State = SVector<f64, N>;
+
+/// Positions in the plant solver's state vector.
+mod ix {
+    pub const LINE: usize = 0;
+    pub const SH1: usize = 2;
+    pub const SH2: usize = 4;
+    pub const VC: usize = 6;
+    pub const W: usize = 8;
+    pub const XDC: usize = 9;
+    pub const XPI1: usize = 10;
+    pub const XPI2: usize = 12;
+    /// Integrals of e_P^2, |e_P|, (t - t_a)|e_P|, the same for Q, then u^2 of u1_d, u1_q, u2_d, u2_q.
+    pub const MET: usize = 14;
+}
+
+/// Names of the plant solver's states, for error messages.
+const STATE_NAMES: [&str; N] = [
+    "i_d",
+    "i_q",
+    "i_sh1d",
+    "i_sh1q",
+    "i_sh2d",
+    "i_sh2q",
+    "v_cd",
+    "v_cq",
+    "dc_energy",
+    "x_dc",
+    "x_pi_sh1d",
+    "x_pi_sh1q",
+    "x_pi_sh2d",
+    "x_pi_sh2q",
+    "int_eP2",
+    "int_abs_eP",
+    "int_t_abs_eP",
+    "int_eQ2",
+    "int_abs_eQ",
+    "int_t_abs_eQ",
+    "int_u1d2",
+    "int_u1q2",
+    "int_u2d2",
+    "int_u2q2",
+];
+
+/// Number of continuous states of the Model Exchange form: the plant solver's states, then
+/// the observer's packed states.
+pub const N_CONTINUOUS: usize = N + N_OBSERVER;
+
+/// Names of the continuous states, in order.
+pub fn continuous_state_names() -> [&'static str; N_CONTINUOUS] {
+    let mut names = [""; N_CONTINUOUS];
+    names[..N].copy_from_slice(&STATE_NAMES);
+    names[N..].copy_from_slice(&PACKED_NAMES);
+    names
+}
+
+/// A plant current or voltage beyond this (pu) means the closed loop has gone unstable.
+const DIVERGENCE_LIMIT: f64 = 1e3;
+
+/// Internal steps one [`Hpfc::advance_to`] may take (500 s at the default 5 us, minutes of
+/// computing): a longer request is refused rather than left running for hours.
+const MAX_STEPS_PER_CALL: f64 = 1e8;
+
+/// The master's inputs: bus voltage phasors and the set-points.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Inputs {
+    pub vs_mag: f64,
+    pub vs_angle: f64,
+    pub vr_mag: f64,
+    pub vr_angle: f64,
+    pub p_ref: f64,
+    pub q_ref: f64,
+    pub qsh1_ref: f64,
+}
+
+impl Default for Inputs {
+    fn default() -> Self {
+        Inputs {
+            vs_mag: 1.0,
+            vs_angle: 0.0,
+            vr_mag: 1.0,
+            vr_angle: 5f64.to_radians(),
+            p_ref: 0.8,
+            q_ref: -0.5,
+            qsh1_ref: 0.0,
+        }
+    }
+}
+
+impl Inputs {
+    /// Rejects values outside their domains ([`crate::params::domain`]).
+    pub fn validate(&self) -> Result<(), CoreError> {
+        use crate::params::domain::{ANGLE, POWER, VOLTAGE};
+        for (name, v, range) in [
+            ("Vs_mag", self.vs_mag, VOLTAGE),
+            ("Vs_angle", self.vs_angle, ANGLE),
+            ("Vr_mag", self.vr_mag, VOLTAGE),
+            ("Vr_angle", self.vr_angle, ANGLE),
+            ("P_ref", self.p_ref, POWER),
+            ("Q_ref", self.q_ref, POWER),
+            ("Qsh1_ref", self.qsh1_ref, POWER),
+        ] {
+            if !range.contains(v) {
+                return Err(CoreError::OutOfRange {
+                    input: true,
+                    name,
+                    value: v,
+                    min: range.min,
+                    max: range.max,
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Everything a user can read, computed from the state at the current time.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Outputs {
+    pub p_r: f64,
+    pub q_r: f64,
+    pub p_s: f64,
+    pub q_s: f64,
+    pub i: [f64; 2],
+    pub i_sh1: [f64; 2],
+    pub i_sh2: [f64; 2],
+    pub v_c: [f64; 2],
+    pub v_dc: f64,
+    pub u1: [f64; 2],
+    pub u2: [f64; 2],
+    pub v_2: [f64; 2],
+    pub i_ref: [f64; 2],
+    pub i_sh1_ref: [f64; 2],
+    pub i_sh2_ref: [f64; 2],
+    /// Observer estimate theta_hat.
+    pub vr_hat: [f64; 2],
+    /// The v_r^u the reference calculator uses.
+    pub vr_used: [f64; 2],
+    /// theta_hat - v_r.
+    pub vr_error: [f64; 2],
+    /// Lyapunov function V = sum L_hat |e| over the four current channels.
+    pub lyapunov: f64,
+    pub mise_p: f64,
+    pub miae_p: f64,
+    pub mitae_p: f64,
+    pub mise_q: f64,
+    pub miae_q: f64,
+    pub mitae_q: f64,
+    /// Control effort (1/t_d) int u^2 dt of u1_d, u1_q, u2_d, u2_q.
+    pub effort: [f64; 4],
+}
+
+/// Where the instance is in its life.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Phase {
+    /// Parameters and inputs may be set; no state exists yet.
+    Configuring,
+    /// Initialised; stepping.
+    Running,
+    /// A step failed; only a reset helps.
+    Failed,
+}
+
+/// What stays constant over one step: the inputs, resolved into dq.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Frame {
+    v_s: Vector2<f64>,
+    v_r: Vector2<f64>,
+    set: Setpoints,
+}
+
+/// The algebraic signals of the closed loop at one instant.
+struct Signals {
+    refs: References,
+    u1: Vector2<f64>,
+    u2: Vector2<f64>,
+    u1_unlimited: Vector2<f64>,
+    u2_unlimited: Vector2<f64>,
+    limited1: bool,
+    limited2: bool,
+    v_dc: f64,
+}
+
+/// One HPFC: plain data, so `clone()` saves its complete state.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Hpfc {
+    params: Parameters,
+    inputs: Inputs,
+    phase: Phase,
+    time: f64,
+    y: State,
+    observer: AdaptiveObserver,
+    delay: DelayLine,
+    plant_c: Circuit,
+    nominal_c: Circuit,
+    obs_gains: ObserverGains,
+    steps: u64,
+    /// DFT-C's sign of the four channel errors (sh1 d/q, sh2 d/q), sampled on the solver
+    /// grid and held in between, as a digital controller at 1/h would apply it. A sign that
+    /// flipped inside RK4's stages would make the chattering - and so every measure - hinge
+    /// on rounding and on where the master puts its communication points.
+    dft_sign: [f64; 4],
+    /// The error-controlled solver's current step is `solver_step 2^rung`.
+    rung: i32,
+    /// Steps the error control rejected since initialisation.
+    rejected: u64,
+    /// The right-hand side at the current state, left by the last step (first same as last)
+    /// while nothing has changed since, with the metric-window flag it was computed for.
+    /// Recomputing it gives the same bits.
+    #[serde(skip)]
+    rate_now: Option<(State, bool)>,
+    /// The inputs resolved into dq (two sin/cos pairs), while they have not changed.
+    #[serde(skip)]
+    frame: Option<Frame>,
+    outputs: Outputs,
+    /// Derivatives of the continuous states, refreshed with the outputs.
+    #[serde(skip, default = "zero_derivatives")]
+    derivatives: SVector<f64, N_CONTINUOUS>,
+    #[serde(skip)]
+    outputs_fresh: bool,
+    #[serde(skip)]
+    derivatives_fresh: bool,
+}
+
+fn zero_derivatives() -> SVector<f64, N_CONTINUOUS> {
+    SVector::zeros()
+}
+
+impl Default for Hpfc {
+    fn default() -> Self {
+        Hpfc::new(Parameters::default())
+    }
+}
+
+fn v2(y: &State, at: usize) -> Vector2<f64> {
+    Vector2::new(y[at], y[at + 1])
+}
+
+fn put(y: &mut State, at: usize, v: &Vector2<f64>) {
+    y[at] = v.x;
+    y[at + 1] = v.y;
+}
+
+fn arr(v: &Vector2<f64>) -> [f64; 2] {
+    [v.x, v.y]
+}
+
+impl Hpfc {
+    /// A new instance in the configuring phase with default inputs.
+    pub fn new(params: Parameters) -> Hpfc {
+        let plant_c = Circuit::new(&params.plant, params.f_nominal);
+        let nominal_c = Circuit::new(&params.nominal, params.f_nominal);
+        let obs_gains = ObserverGains::new(
+            &nominal_c,
+            params.m_obs,
+            params.rho_x,
+            params.rho_th,
+            params.tau_f,
+        );
+        Hpfc {
+            inputs: Inputs::default(),
+            phase: Phase::Configuring,
+            time: 0.0,
+            y: State::zeros(),
+            observer: AdaptiveObserver::new(
+                Vector2::zeros(),
+                Vector2::new(params.vr_hat_start, 0.0),
+            ),
+            delay: DelayLine::new(0.0, params.solver_step, Vector2::zeros()),
+            plant_c,
+            nominal_c,
+            obs_gains,
+            steps: 0,
+            dft_sign: [0.0; 4],
+            rung: 0,
+            rejected: 0,
+            rate_now: None,
+            frame: None,
+            outputs: Outputs::default(),
+            derivatives: zero_derivatives(),
+            outputs_fresh: false,
+            derivatives_fresh: false,
+            params,
+        }
+    }
+
+    pub fn params(&self) -> &Parameters {
+        &self.params
+    }
+
+    pub fn inputs(&self) -> &Inputs {
+        &self.inputs
+    }
+
+    pub fn phase(&self) -> Phase {
+        self.phase
+    }
+
+    /// Simulation time (s).
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Internal steps taken since initialisation (rejected ones not counted).
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// Internal steps the error control rejected since initialisation.
+    pub fn rejected_steps(&self) -> u64 {
+        self.rejected
+    }
+
+    /// Whether the error-controlled solver runs (else classical RK4 on the fixed grid).
+    pub fn error_controlled(&self) -> bool {
+        let p = &self.params;
+        p.solver_tolerance > 0.0
+            && p.controller != ControllerKind::DiscontinuousFiniteTime
+            && (p.observer || p.comm_delay == 0.0)
+    }
+
+    /// Whether the observer's gain matrices have reached their fixed point.
+    pub fn observer_settled(&self) -> bool {
+        self.observer.is_frozen()
+    }
+
+    /// Changes parameters. The whole set is validated before it is taken; after
+    /// initialisation only the tunable ones (gains, references, limit) may change.
+    pub fn set_params(&mut self, edit: impl FnOnce(&mut Parameters)) -> Result<(), CoreError> {
+        let mut p = self.params.clone();
+        edit(&mut p);
+        p.validate()?;
+        if self.phase != Phase::Configuring
+            && let Some(name) = first_fixed_change(&self.params, &p)
+        {
+            return Err(CoreError::NotTunable { name });
+        }
+        self.params = p;
+        self.derive_constants();
+        self.changed();
+        Ok(())
+    }
+
+    /// Changes inputs; they are validated before they are taken.
+    pub fn set_inputs(&mut self, edit: impl FnOnce(&mut Inputs)) -> Result<(), CoreError> {
+        let mut i = self.inputs;
+        edit(&mut i);
+        i.validate()?;
+        if i != self.inputs {
+            self.inputs = i;
+            self.changed();
+            self.frame = Some(self.resolve_inputs());
+        }
+        Ok(())
+    }
+
+    /// Back to the configuring phase with default parameters and inputs.
+    pub fn reset(&mut self) {
+        *self = Hpfc::default();
+    }
+
+    fn derive_constants(&mut self) {
+        let p = &self.params;
+        self.plant_c = Circuit::new(&p.plant, p.f_nominal);
+        self.nominal_c = Circuit::new(&p.nominal, p.f_nominal);
+        self.obs_gains = ObserverGains::new(&self.nominal_c, p.m_obs, p.rho_x, p.rho_th, p.tau_f);
+    }
+
+    /// The inputs in dq: kept from the last change of the inputs (a restored state
+    /// recomputes them until the next).
+    fn frame(&self) -> Frame {
+        self.frame.unwrap_or_else(|| self.resolve_inputs())
+    }
+
+    fn resolve_inputs(&self) -> Frame {
+        let i = &self.inputs;
+        Frame {
+            v_s: from_polar(i.vs_mag, i.vs_angle),
+            v_r: from_polar(i.vr_mag, i.vr_angle),
+            set: Setpoints {
+                p_ref: i.p_ref,
+                q_ref: i.q_ref,
+                qsh1_ref: i.qsh1_ref,
+            },
+        }
+    }
+
+    fn converters(&self) -> (Converter, Converter) {
+        let (n, p) = (&self.nominal_c, &self.params);
+        (
+            Converter {
+                r_hat: n.r_sh1,
+                l_hat: n.l_sh1,
+                w: n.w,
+                kp: p.kp1,
+                ki: p.ki1,
+            },
+            Converter {
+                r_hat: n.r_sh2,
+                l_hat: n.l_sh2,
+                w: n.w,
+                kp: p.kp2,
+                ki: p.ki2,
+            },
+        )
+    }
+
+    fn plant_state(y: &State) -> PlantState {
+        PlantState {
+            line_current: v2(y, ix::LINE),
+            shunt1_current: v2(y, ix::SH1),
+            shunt2_current: v2(y, ix::SH2),
+            capacitor_voltage: v2(y, ix::VC),
+            dc_energy: y[ix::W],
+        }
+    }
+
+    /// References and converter voltages for state `y` and believed receiving voltage `v_ru`.
+    fn closed_loop(&self, f: &Frame, y: &State, v_ru: &Vector2<f64>) -> Signals {
+        let x = Self::plant_state(y);
+        // Guard only the square root: a collapsed link is reported after the step.
+        let v_dc = self.plant_c.dc_voltage(x.dc_energy.max(0.0));
+        let refs = reference::references(
+            &self.nominal_c,
+            &self.params,
+            &x,
+            &f.v_s,
+            v_ru,
+            &f.set,
+            v_dc,
+            y[ix::XDC],
+        );
+        let (c1, c2) = self.converters();
+        let kind = self.params.controller;
+        let v_2 = x.node2_voltage(&f.v_s);
+        let u1_unlimited = control::converter_voltage(
+            kind,
+            &self.params,
+            &c1,
+            &x.shunt1_current,
+            &refs.shunt1,
+            &f.v_s,
+            &v2(y, ix::XPI1),
+            &Vector2::new(self.dft_sign[0], self.dft_sign[1]),
+        );
+        let u2_unlimited = control::converter_voltage(
+            kind,
+            &self.params,
+            &c2,
+            &x.shunt2_current,
+            &refs.shunt2,
+            &v_2,
+            &v2(y, ix::XPI2),
+            &Vector2::new(self.dft_sign[2], self.dft_sign[3]),
+        );
+        let (u1, limited1) = control::limit_voltage(u1_unlimited, self.params.u_max);
+        let (u2, limited2) = control::limit_voltage(u2_unlimited, self.params.u_max);
+        Signals {
+            refs,
+            u1,
+            u2,
+            u1_unlimited,
+            u2_unlimited,
+            limited1,
+            limited2,
+            v_dc,
+        }
+    }
+
+    /// The right-hand side of the plant solver's states at absolute time `t`.
+    fn rate(&self, f: &Frame, y: &State, v_ru: &Vector2<f64>, t: f64, in_window: bool) -> State {
+        let x = Self::plant_state(y);
+        let s = self.closed_loop(f, y, v_ru);
+        let dx = plant::derivative(&self.plant_c, &x, &f.v_s, &f.v_r, &s.u1, &s.u2);
+        let mut d = State::zeros();
+        put(&mut d, ix::LINE, &dx.line_current);
+        put(&mut d, ix::SH1, &dx.shunt1_current);
+        put(&mut d, ix::SH2, &dx.shunt2_current);
+        put(&mut d, ix::VC, &dx.capacitor_voltage);
+        d[ix::W] = dx.dc_energy;
+        d[ix::XDC] = if s.refs.dc_limited {
+            0.0
+        } else {
+            self.params.v_dc_ref - s.v_dc
+        };
+        if self.params.controller == ControllerKind::ProportionalIntegral {
+            let e1 = x.shunt1_current - s.refs.shunt1;
+            let e2 = x.shunt2_current - s.refs.shunt2;
+            put(
+                &mut d,
+                ix::XPI1,
+                &control::pi_integrator_rate(&e1, &s.u1_unlimited, s.limited1),
+            );
+            put(
+                &mut d,
+                ix::XPI2,
+                &control::pi_integrator_rate(&e2, &s.u2_unlimited, s.limited2),
+            );
+        }
+        if in_window {
+            let (p_r, q_r) = port_power(&f.v_r, &x.line_current);
+            let age = t - self.params.metric_t_start;
+            let (e_p, e_q) = (p_r - f.set.p_ref, q_r - f.set.q_ref);
+            let m = ix::MET;
+            d[m] = e_p * e_p;
+            d[m + 1] = e_p.abs();
+            d[m + 2] = age * e_p.abs();
+            d[m + 3] = e_q * e_q;
+            d[m + 4] = e_q.abs();
+            d[m + 5] = age * e_q.abs();
+            d[m + 6] = s.u1.x * s.u1.x;
+            d[m + 7] = s.u1.y * s.u1.y;
+            d[m + 8] = s.u2.x * s.u2.x;
+            d[m + 9] = s.u2.y * s.u2.y;
+        }
+        d
+    }
+
+    /// The receiving voltage the controller uses at the current time.
+    fn v_ru_now(&self, f: &Frame) -> Vector2<f64> {
+        if self.params.observer {
+            self.observer.v_ru
+        } else {
+            self.delay.delayed(self.time, &f.v_r)
+        }
+    }
+
+    /// Sets up the operating point of MODEL.md section 8 for the current inputs at `t_start`:
+    /// the plant in the steady state of the t = 0 references with the true v_r.
+    pub fn initialize(&mut self, t_start: f64) -> Result<(), CoreError> {
+        if !t_start.is_finite() {
+            return Err(CoreError::InvalidParameter {
+                name: "startTime",
+                value: t_start,
+                reason: "must be finite",
+            });
+        }
+        self.params.validate()?;
+        self.inputs.validate()?;
+        let grid = Grid {
+            h: self.params.solver_step,
+        };
+        if t_start.abs() > grid.horizon() {
+            return Err(CoreError::TimeBeyondGrid {
+                time: t_start,
+                solver_step: grid.h,
+                horizon: grid.horizon(),
+            });
+        }
+        self.derive_constants();
+        let f = self.frame();
+        let (pc, p) = (self.plant_c, &self.params);
+
+        let i = current_for_power(f.set.p_ref, f.set.q_ref, &f.v_r);
+        let v_2 = f.v_r + pc.r_line * i + pc.w * pc.l_line * j(&i);
+        let v_c = f.v_s - v_2;
+        let i_c = pc.w * pc.c_series * j(&v_c);
+        let i_sh2 = i - i_c;
+        let u2 = v_2 + pc.r_sh2 * i_sh2 + pc.w * pc.l_sh2 * j(&i_sh2);
+        let p_sh2 = plant::converter_power(&u2, &i_sh2);
+
+        // VSC1: reactive part fixed by Q_sh1*, active part `a` along v_s from the DC balance
+        // 1.5 (|v_s| a + R_sh1 |i_sh1|^2) = -P_sh2, the root near zero.
+        let vs_abs = f.v_s.norm();
+        let along = f.v_s / vs_abs;
+        let across = Vector2::new(along.y, -along.x);
+        let b = (2.0 / 3.0) * f.set.qsh1_ref / vs_abs;
+        let c = pc.r_sh1 * b * b + p_sh2 / 1.5;
+        let disc = vs_abs * vs_abs - 4.0 * pc.r_sh1 * c;
+        if disc < 0.0 {
+            return Err(CoreError::NoSteadyState {
+                reason: format!(
+                    "VSC1 cannot return P_sh2 = {p_sh2:.4} pu through R_sh1 = {} pu at |v_s| = {vs_abs:.4} pu",
+                    pc.r_sh1
+                ),
+            });
+        }
+        let a = -2.0 * c / (vs_abs + disc.sqrt());
+        let i_sh1 = a * along + b * across;
+        let u1 = f.v_s + pc.r_sh1 * i_sh1 + pc.w * pc.l_sh1 * j(&i_sh1);
+
+        let mut y = State::zeros();
+        put(&mut y, ix::LINE, &i);
+        put(&mut y, ix::SH1, &i_sh1);
+        put(&mut y, ix::SH2, &i_sh2);
+        put(&mut y, ix::VC, &v_c);
+        y[ix::W] = pc.dc_energy(p.v_dc_ref);
+
+        self.time = t_start;
+        self.steps = 0;
+        let theta0 = Vector2::new(p.vr_hat_start, 0.0);
+        self.observer = AdaptiveObserver::new(i, theta0);
+        self.delay = DelayLine::new(
+            if p.observer { 0.0 } else { p.comm_delay },
+            p.solver_step,
+            f.v_r,
+        );
+
+        // x_dc so that i*_sh1 along v_s equals the steady `a`.
+        let v_ru = self.v_ru_now(&f);
+        let refs = self.closed_loop(&f, &y, &v_ru).refs;
+        if self.params.ki_dc > 0.0 {
+            y[ix::XDC] = (refs.shunt1.dot(&along) - a) / self.params.ki_dc;
+        }
+        // PI integrators so that PI-C's u equals the steady u (no start-up kick).
+        let (c1, c2) = self.converters();
+        let refs = self.closed_loop(&f, &y, &v_ru).refs;
+        for (conv, at, i_k, i_ref, v_t, u_ss) in [
+            (c1, ix::XPI1, i_sh1, refs.shunt1, f.v_s, u1),
+            (c2, ix::XPI2, i_sh2, refs.shunt2, v_2, u2),
+        ] {
+            if conv.ki > 0.0 {
+                let unintegrated = control::converter_voltage(
+                    ControllerKind::ProportionalIntegral,
+                    &self.params,
+                    &conv,
+                    &i_k,
+                    &i_ref,
+                    &v_t,
+                    &Vector2::zeros(),
+                    &Vector2::zeros(),
+                );
+                put(&mut y, at, &((unintegrated - u_ss) / conv.ki));
+            }
+        }
+        // Extreme (if valid) data can still give an operating point no step could start
+        // from: refuse it here, where the master can still change the parameters.
+        let unusable = |k: usize| {
+            let v = y[k];
+            !v.is_finite() || (k < ix::MET && v.abs() > DIVERGENCE_LIMIT)
+        };
+        if let Some(k) = (0..N).find(|&k| unusable(k)) {
+            return Err(CoreError::NoSteadyState {
+                reason: format!(
+                    "the operating point has {} = {:e}, not a finite value below {DIVERGENCE_LIMIT:e}",
+                    STATE_NAMES[k], y[k]
+                ),
+            });
+        }
+        self.y = y;
+        self.rung = 0;
+        self.rejected = 0;
+        self.sample_dft_sign(&f);
+        self.phase = Phase::Running;
+        self.changed();
+        self.refresh_outputs()
+    }
+
+    /// Integrates to `t_end` with the inputs held. On error the state stays at the last
+    /// good step and the instance is marked failed.
+    pub fn advance_to(&mut self, t_end: f64) -> Result<(), CoreError> {
+        self.advance_within(t_end, MAX_STEPS_PER_CALL)
+    }
+
+    fn check(&self, y: &State, t: f64) -> Result<(), CoreError> {
+        for (k, v) in y.iter().enumerate() {
+            let physical = k < ix::MET;
+            if !v.is_finite() || (physical && v.abs() > DIVERGENCE_LIMIT) {
+                return Err(CoreError::Diverged {
+                    variable: STATE_NAMES[k],
+                    value: *v,
+                    time: t,
+                });
+            }
+        }
+        if y[ix::W] <= 0.0 {
+            return Err(CoreError::DcLinkCollapsed {
+                energy: y[ix::W],
+                time: t,
+            });
+        }
+        Ok(())
+    }
+
+    /// Recomputes the outputs if inputs, parameters or the state changed. Before
+    /// initialisation they, and the states, are those of the operating point the current
+    /// values would give.
+    pub fn refresh_outputs(&mut self) -> Result<(), CoreError> {
+        if self.outputs_fresh {
+            return Ok(());
+        }
+        if self.phase == Phase::Configuring {
+            let mut probe = self.clone();
+            probe.initialize(0.0)?;
+            self.outputs = probe.outputs;
+            // Not used until initialisation overwrites them, but readable meanwhile.
+            self.y = probe.y;
+            self.observer = probe.observer;
+            self.dft_sign = probe.dft_sign;
+            self.delay = probe.delay;
+            self.outputs_fresh = true;
+            return Ok(());
+        }
+        self.inputs.validate()?;
+        self.outputs = self.compute_outputs();
+        self.outputs_fresh = true;
+        Ok(())
+    }
+
+    /// Recomputes the state derivatives (and the outputs) if anything changed. Kept apart
+    /// from the outputs: co-simulation masters rarely read them.
+    pub fn refresh_derivatives(&mut self) -> Result<(), CoreError> {
+        self.refresh_outputs()?;
+        if !self.derivatives_fresh {
+            // States set by an external integrator may be anywhere: the guard of a step first.
+            self.check(&self.y, self.time)?;
+            let d = self.compute_derivatives();
+            if let Some(k) = d.iter().position(|v| !v.is_finite()) {
+                return Err(CoreError::NonFiniteDerivative {
+                    state: continuous_state_names()[k],
+                    value: d[k],
+                    time: self.time,
+                });
+            }
+            self.derivatives = d;
+            self.derivatives_fresh = true;
+        }
+        Ok(())
+    }
+
+    /// Marks outputs and derivatives as out of date.
+    fn invalidate(&mut self) {
+        self.outputs_fresh = false;
+        self.derivatives_fresh = false;
+    }
+
+    /// Marks everything derived from the state, inputs or parameters as out of date.
+    fn changed(&mut self) {
+        self.invalidate();
+        self.rate_now = None;
+    }
+
+    /// The outputs as of the last [`Hpfc::refresh_outputs`].
+    pub fn outputs(&self) -> &Outputs {
+        &self.outputs
+    }
+
+    fn compute_outputs(&self) -> Outputs {
+        let f = self.frame();
+        let y = &self.y;
+        let x = Self::plant_state(y);
+        let v_ru = self.v_ru_now(&f);
+        let s = self.closed_loop(&f, y, &v_ru);
+        let (p_r, q_r) = port_power(&f.v_r, &x.line_current);
+        let (p_s, q_s) = port_power(&f.v_s, &(x.capacitor_current() - x.shunt1_current));
+        let (c1, c2) = self.converters();
+        let l1 = (x.shunt1_current - s.refs.shunt1).abs().sum() * c1.l_hat;
+        let l2 = (x.shunt2_current - s.refs.shunt2).abs().sum() * c2.l_hat;
+        let t_d = self.params.metric_t_end - self.params.metric_t_start;
+        let m = |k: usize| y[ix::MET + k] / t_d;
+        Outputs {
+            p_r,
+            q_r,
+            p_s,
+            q_s,
+            i: arr(&x.line_current),
+            i_sh1: arr(&x.shunt1_current),
+            i_sh2: arr(&x.shunt2_current),
+            v_c: arr(&x.capacitor_voltage),
+            v_dc: s.v_dc,
+            u1: arr(&s.u1),
+            u2: arr(&s.u2),
+            v_2: arr(&x.node2_voltage(&f.v_s)),
+            i_ref: arr(&s.refs.line),
+            i_sh1_ref: arr(&s.refs.shunt1),
+            i_sh2_ref: arr(&s.refs.shunt2),
+            vr_hat: arr(&self.observer.theta_hat),
+            vr_used: arr(&v_ru),
+            vr_error: arr(&(self.observer.theta_hat - f.v_r)),
+            lyapunov: l1 + l2,
+            mise_p: m(0),
+            miae_p: m(1),
+            mitae_p: m(2),
+            mise_q: m(3),
+            miae_q: m(4),
+            mitae_q: m(5),
+            effort: [m(6), m(7), m(8), m(9)],
+        }
+    }
+}
+
+/// The first parameter that differs between `a` and `b` and may not change after
+/// initialisation, by its FMU name.
+fn first_fixed_change(a: &Parameters, b: &Parameters) -> Option<&'static str> {
+    use crate::params::{NOMINAL_NAMES, PLANT_NAMES};
+    let fields = |x: &crate::params::BranchParams| {
+        [
+            x.r_sh1, x.x_sh1, x.r_sh2, x.x_sh2, x.r_line, x.x_line, x.x_dc, x.c_series,
+        ]
+    };
+    for (k, (u, v)) in fields(&a.plant)
+        .iter()
+        .zip(fields(&b.plant).iter())
+        .enumerate()
+    {
+        if u != v {
+            return Some(PLANT_NAMES[k]);
+        }
+    }
+    for (k, (u, v)) in fields(&a.nominal)
+        .iter()
+        .zip(fields(&b.nominal).iter())
+        .enumerate()
+    {
+        if u != v {
+            return Some(NOMINAL_NAMES[k]);
+        }
+    }
+    let scalars = [
+        ("f_nominal", a.f_nominal, b.f_nominal),
+        ("comm_delay", a.comm_delay, b.comm_delay),
+        ("tau_f", a.tau_f, b.tau_f),
+        ("rho_x", a.rho_x, b.rho_x),
+        ("rho_th", a.rho_th, b.rho_th),
+        ("m_obs", a.m_obs, b.m_obs),
+        ("Vr_hat_start", a.vr_hat_start, b.vr_hat_start),
+        ("metric_t_start", a.metric_t_start, b.metric_t_start),
+        ("metric_t_end", a.metric_t_end, b.metric_t_end),
+        ("solver_step", a.solver_step, b.solver_step),
+        ("solver_tolerance", a.solver_tolerance, b.solver_tolerance),
+    ];
+    if let Some((name, _, _)) = scalars.iter().find(|(_, u, v)| u != v) {
+        return Some(name);
+    }
+    if a.controller != b.controller {
+        return Some("controller");
+    }
+    if a.observer != b.observer {
+        return Some("observer");
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests;

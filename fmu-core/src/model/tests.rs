@@ -1,0 +1,453 @@
+use super::*;
+use crate::params::BranchParams;
+use crate::scenario::{SCENARIO1_EVENTS, run_scenario1, scenario1_inputs};
+use rand::{Rng, SeedableRng};
+
+fn with(kind: ControllerKind, observer: bool) -> Hpfc {
+    Hpfc::new(Parameters {
+        controller: kind,
+        observer,
+        ..Parameters::default()
+    })
+}
+
+#[test]
+fn operating_point_is_a_fixed_point_without_mismatch() {
+    for kind in ControllerKind::ALL {
+        let mut m = Hpfc::new(Parameters {
+            controller: kind,
+            observer: false,
+            plant: BranchParams::NOMINAL,
+            ..Parameters::default()
+        });
+        m.initialize(0.0).unwrap();
+        let d = m.state_rate();
+        for (k, v) in d.iter().enumerate() {
+            assert!(
+                v.abs() < 1e-9,
+                "{}: d{}/dt = {v:e}",
+                kind.label(),
+                STATE_NAMES[k]
+            );
+        }
+    }
+}
+
+/// Runs scenario 1 and returns (t, P_r, P*) samples and the final outputs.
+fn scenario(kind: ControllerKind, observer: bool) -> (Vec<(f64, f64, f64)>, Outputs) {
+    let mut m = with(kind, observer);
+    let mut trace = Vec::new();
+    run_scenario1(&mut m, 1e-4, |m| {
+        trace.push((m.time(), m.outputs().p_r, m.inputs().p_ref))
+    })
+    .unwrap();
+    (trace, *m.outputs())
+}
+
+#[test]
+fn scenario1_centralised_reproduces_the_paper_ordering() {
+    let o: Vec<Outputs> = ControllerKind::ALL
+        .iter()
+        .map(|&k| scenario(k, false).1)
+        .collect();
+    let (ft, ecn, dft, pi) = (&o[0], &o[1], &o[2], &o[3]);
+    type Pick = fn(&Outputs) -> f64;
+    let picks: [(&str, Pick); 2] = [("MISE_P", |o| o.mise_p), ("MISE_Q", |o| o.mise_q)];
+    for (what, f) in picks {
+        let (a, b, c, d) = (f(ft), f(ecn), f(dft), f(pi));
+        assert!(
+            a < b && a < c,
+            "{what}: FT-C {a:e} must beat ECN-C {b:e} and DFT-C {c:e}"
+        );
+        assert!(
+            b < d && c < d,
+            "{what}: PI-C {d:e} must be worst (ECN-C {b:e}, DFT-C {c:e})"
+        );
+    }
+    assert!(
+        pi.mise_p >= 5.0 * ft.mise_p,
+        "PI-C {:e} vs FT-C {:e}",
+        pi.mise_p,
+        ft.mise_p
+    );
+}
+
+#[test]
+fn ft_c_tracks_p_within_one_percent_20_ms_after_each_step() {
+    let (trace, _) = scenario(ControllerKind::FiniteTime, false);
+    let mut starts = vec![0.0];
+    starts.extend(SCENARIO1_EVENTS);
+    for (k, &t0) in starts.iter().enumerate() {
+        let t1 = starts.get(k + 1).copied().unwrap_or(0.7);
+        let from = if t0 == 0.0 { 0.0 } else { t0 + 0.02 };
+        let samples: Vec<_> = trace
+            .iter()
+            .filter(|(t, _, _)| *t >= from && *t < t1)
+            .collect();
+        assert!(!samples.is_empty());
+        for &&(t, p, p_ref) in &samples {
+            assert!(
+                (p - p_ref).abs() < 0.01 * p_ref.abs(),
+                "t = {t}: P_r = {p}, P* = {p_ref}"
+            );
+        }
+    }
+}
+
+#[test]
+fn decentralised_mode_tracks_without_measuring_v_r() {
+    let (trace, o) = scenario(ControllerKind::FiniteTime, true);
+    for &(t, p, p_ref) in trace.iter().filter(|(t, _, _)| {
+        SCENARIO1_EVENTS
+            .iter()
+            .any(|e| *t >= e + 0.02 && *t < e + 0.1)
+    }) {
+        assert!(
+            (p - p_ref).abs() < 0.02 * p_ref.abs(),
+            "t = {t}: P_r = {p}, P* = {p_ref}"
+        );
+    }
+    assert!(
+        o.vr_error[0].abs() < 0.05 && o.vr_error[1].abs() < 0.05,
+        "{:?}",
+        o.vr_error
+    );
+}
+
+#[test]
+fn observer_converges_to_v_r_within_5_ms_without_mismatch() {
+    let mut m = Hpfc::new(Parameters {
+        plant: BranchParams::NOMINAL,
+        ..Parameters::default()
+    });
+    m.initialize(0.0).unwrap();
+    let before = m.outputs().vr_error;
+    assert!(
+        before[1].abs() > 0.08,
+        "theta_hat(0) = (1, 0) is off by sin 5 deg: {before:?}"
+    );
+    m.advance_to(5e-3).unwrap();
+    let e = m.outputs().vr_error;
+    assert!(
+        e[0].abs() < 1e-3 && e[1].abs() < 1e-3,
+        "estimation error after 5 ms: {e:?}"
+    );
+    assert!(m.observer_settled());
+}
+
+fn final_p_r(kind: ControllerKind, splits: &[f64]) -> Outputs {
+    let mut m = with(kind, true);
+    m.initialize(0.0).unwrap();
+    for &t in splits {
+        m.advance_to(t).unwrap();
+    }
+    assert_eq!(m.time(), 0.7);
+    *m.outputs()
+}
+
+#[test]
+fn result_does_not_depend_on_how_the_interval_is_split() {
+    let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+    let mut random = Vec::new();
+    let mut t: f64 = 0.0;
+    while t < 0.7 {
+        t = (t + rng.random_range(1e-6..3e-3)).min(0.7);
+        random.push(t);
+    }
+    let fine: Vec<f64> = (1..=7000).map(|k| k as f64 * 1e-4).collect();
+    for kind in ControllerKind::ALL {
+        let one = final_p_r(kind, &[0.7]);
+        let many = final_p_r(kind, &fine);
+        let rand = final_p_r(kind, &random);
+        if kind == ControllerKind::DiscontinuousFiniteTime {
+            for o in [&many, &rand] {
+                assert!(
+                    (o.mise_p - one.mise_p).abs() <= 0.01 * one.mise_p,
+                    "{}: MISE {} vs {}",
+                    kind.label(),
+                    o.mise_p,
+                    one.mise_p
+                );
+            }
+        } else {
+            for o in [&many, &rand] {
+                let rel = (o.p_r - one.p_r).abs() / one.p_r.abs();
+                assert!(
+                    rel < 1e-6,
+                    "{}: P_r {} vs {} (rel {rel:e})",
+                    kind.label(),
+                    o.p_r,
+                    one.p_r
+                );
+            }
+        }
+    }
+}
+
+/// The error-controlled solver at its default tolerance against RK4 on a grid 5x finer
+/// than the default, through the first step of scenario 1 and its transient.
+#[test]
+fn error_controlled_solver_matches_a_fine_fixed_grid() {
+    for observer in [false, true] {
+        let trace = |edit: fn(&mut Parameters)| {
+            let mut p = Parameters {
+                observer,
+                ..Parameters::default()
+            };
+            edit(&mut p);
+            let mut m = Hpfc::new(p);
+            m.set_inputs(|i| *i = scenario1_inputs(0.0)).unwrap();
+            m.initialize(0.0).unwrap();
+            let mut out = Vec::new();
+            for k in 1..=1150 {
+                let t = k as f64 * 1e-4;
+                m.set_inputs(|i| *i = scenario1_inputs(t - 1e-4 + 1e-12))
+                    .unwrap();
+                m.advance_to(t).unwrap();
+                out.push(m.outputs().p_r);
+            }
+            (out, m.steps())
+        };
+        let (controlled, steps) = trace(|_| ());
+        let (fine, fine_steps) = trace(|p| {
+            p.solver_tolerance = 0.0;
+            p.solver_step = 1e-6;
+        });
+        let worst = controlled
+            .iter()
+            .zip(&fine)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(worst < 2e-5, "observer {observer}: max |dP_r| {worst:e}");
+        assert!(
+            steps * 20 < fine_steps,
+            "observer {observer}: {steps} steps against {fine_steps}"
+        );
+    }
+}
+
+/// A call that cannot finish within its budget of step attempts stops with an error
+/// naming how far it got, instead of running for hours.
+#[test]
+fn a_call_stops_when_its_step_budget_is_spent() {
+    let mut m = with(ControllerKind::FiniteTime, true);
+    m.initialize(0.0).unwrap();
+    let err = m.advance_within(0.2, 500.0).unwrap_err();
+    match err {
+        CoreError::StepBudgetExceeded {
+            reached, attempts, ..
+        } => {
+            assert_eq!(attempts, 500.0);
+            assert!(reached > 0.0 && reached < 0.2, "reached {reached}");
+        }
+        other => panic!("expected StepBudgetExceeded, got {other:?}"),
+    }
+    assert_eq!(m.phase(), Phase::Failed);
+    assert!(m.outputs().p_r.is_finite());
+}
+
+/// A restored state may carry any rung and counts (a corrupted blob with a valid
+/// checksum): the solver stays on its ladder and keeps making progress.
+#[test]
+fn corrupted_solver_counters_do_not_stall_the_solver() {
+    for (rung, count) in [(i32::MIN, u64::MAX), (i32::MAX, u64::MAX - 3), (-7, 0)] {
+        let mut m = with(ControllerKind::FiniteTime, true);
+        m.initialize(0.0).unwrap();
+        m.advance_to(1e-3).unwrap();
+        m.rung = rung;
+        m.steps = count;
+        m.rejected = count;
+        m.advance_to(2e-3).unwrap();
+        assert_eq!(m.time(), 2e-3);
+        assert!((MIN_RUNG..=MAX_RUNG).contains(&m.rung), "rung {}", m.rung);
+    }
+}
+
+/// Late in a run on a fine fixed grid a step length `t1 - t0` differs from solver_step
+/// by 1e-8 of itself (at t / h = 5e7). The observer must still take it for a grid step
+/// and use its ladder; a propagator of its own every step made each step 31 times
+/// dearer after t = 0.5 s.
+#[test]
+fn grid_steps_late_in_a_run_use_the_observer_ladder() {
+    let mut m = Hpfc::new(Parameters {
+        solver_tolerance: 0.0,
+        solver_step: 1e-8,
+        ..Parameters::default()
+    });
+    m.initialize(0.5).unwrap();
+    m.advance_to(0.5 + 1e-4).unwrap();
+    assert!(m.observer_settled());
+    m.advance_to(0.5 + 1.1e-4).unwrap();
+    assert!(!m.observer.holds_an_off_ladder_propagator());
+    // A true remainder still gets one: 1e-4 + 3e-13 s is 3e-13 off the grid.
+    m.advance_to(0.5 + 1.2e-4 + 3e-13).unwrap();
+    assert!(m.observer.holds_an_off_ladder_propagator());
+}
+
+#[test]
+fn a_clone_continues_bit_identically() {
+    let mut a = with(ControllerKind::FiniteTime, true);
+    a.initialize(0.0).unwrap();
+    a.advance_to(0.05).unwrap();
+    let mut b = a.clone();
+    for m in [&mut a, &mut b] {
+        m.set_inputs(|i| *i = scenario1_inputs(0.15)).unwrap();
+        m.advance_to(0.2).unwrap();
+    }
+    assert_eq!(a, b);
+    assert_eq!(a.outputs().p_r.to_bits(), b.outputs().p_r.to_bits());
+}
+
+#[test]
+fn bad_values_are_typed_errors() {
+    let mut m = Hpfc::default();
+    assert!(matches!(
+        m.set_params(|p| p.plant.r_line = -1.0),
+        Err(CoreError::OutOfRange {
+            name: "plant.R_line",
+            ..
+        })
+    ));
+    assert!(matches!(
+        m.set_params(|p| p.alpha = 1.5),
+        Err(CoreError::OutOfRange { name: "alpha", .. })
+    ));
+    assert_eq!(
+        m.params().alpha,
+        7.0 / 9.0,
+        "a rejected value must not be taken"
+    );
+    assert!(matches!(
+        m.set_inputs(|i| i.p_ref = f64::NAN),
+        Err(CoreError::OutOfRange { name: "P_ref", .. })
+    ));
+    assert!(matches!(
+        m.set_inputs(|i| i.vr_mag = 0.0),
+        Err(CoreError::OutOfRange { name: "Vr_mag", .. })
+    ));
+    m.initialize(0.0).unwrap();
+    assert!(matches!(
+        m.set_params(|p| p.plant.x_line = 0.3),
+        Err(CoreError::NotTunable {
+            name: "plant.X_line"
+        })
+    ));
+    m.set_params(|p| p.mu = 2.0).unwrap();
+    assert!(matches!(
+        m.advance_to(-1.0),
+        Err(CoreError::TimeReversal { .. })
+    ));
+}
+
+/// The Model Exchange form (derivatives of all continuous states, integrated here by a
+/// fine external RK4) follows the co-simulation stepping.
+#[test]
+fn model_exchange_form_agrees_with_co_simulation() {
+    for (kind, observer) in [
+        (ControllerKind::FiniteTime, false),
+        (ControllerKind::ProportionalIntegral, true),
+    ] {
+        let mut cs = with(kind, observer);
+        cs.initialize(0.0).unwrap();
+        let mut me = cs.clone();
+        me.model_exchange_support().unwrap();
+        cs.set_inputs(|i| *i = scenario1_inputs(0.15)).unwrap();
+        me.set_inputs(|i| *i = scenario1_inputs(0.15)).unwrap();
+        cs.advance_to(0.01).unwrap();
+        let h = 2e-7;
+        let rhs = |m: &mut Hpfc, x: &SVector<f64, N_CONTINUOUS>, t: f64| {
+            m.set_time(t);
+            m.set_continuous_states(x.as_slice()).unwrap();
+            m.refresh_derivatives().unwrap();
+            *m.derivatives()
+        };
+        let mut x = me.continuous_states();
+        for k in 0..50_000 {
+            let t = k as f64 * h;
+            let k1 = rhs(&mut me, &x, t);
+            let k2 = rhs(&mut me, &(x + k1 * (h / 2.0)), t + h / 2.0);
+            let k3 = rhs(&mut me, &(x + k2 * (h / 2.0)), t + h / 2.0);
+            let k4 = rhs(&mut me, &(x + k3 * h), t + h);
+            x += (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0);
+        }
+        me.set_time(0.01);
+        me.set_continuous_states(x.as_slice()).unwrap();
+        me.refresh_outputs().unwrap();
+        let (a, b) = (cs.outputs(), me.outputs());
+        assert!(
+            (a.p_r - b.p_r).abs() < 1e-5 && (a.q_r - b.q_r).abs() < 1e-5,
+            "{}: CS {} {} vs ME {} {}",
+            kind.label(),
+            a.p_r,
+            a.q_r,
+            b.p_r,
+            b.q_r
+        );
+        assert!(
+            (a.vr_hat[1] - b.vr_hat[1]).abs() < 1e-4,
+            "{:?} vs {:?}",
+            a.vr_hat,
+            b.vr_hat
+        );
+    }
+    let dft = with(ControllerKind::DiscontinuousFiniteTime, false);
+    assert!(matches!(
+        dft.model_exchange_support(),
+        Err(CoreError::NotInModelExchange { .. })
+    ));
+    let delayed = Hpfc::new(Parameters {
+        observer: false,
+        comm_delay: 0.01,
+        ..Parameters::default()
+    });
+    assert!(delayed.model_exchange_support().is_err());
+}
+
+#[test]
+fn an_unstable_loop_stops_with_an_error_not_a_nan() {
+    let stiff = Parameters {
+        controller: ControllerKind::ProportionalIntegral,
+        kp1: 1e3,
+        kp2: 1e3,
+        ..Parameters::default()
+    };
+    // The loop itself is stable (L / Kp = 0.5 us): the error control finds steps for it,
+    // and agrees with RK4 on a grid 100x finer than the default.
+    let run = |edit: fn(&mut Parameters)| {
+        let mut p = stiff.clone();
+        edit(&mut p);
+        let mut m = Hpfc::new(p);
+        m.initialize(0.0).unwrap();
+        m.advance_to(2e-3).unwrap();
+        (m.outputs().p_r, m.steps())
+    };
+    let (controlled, steps) = run(|_| ());
+    let (fine, _) = run(|p| {
+        p.solver_tolerance = 0.0;
+        p.solver_step = 5e-8;
+    });
+    assert!(
+        (controlled - fine).abs() < 1e-5,
+        "P_r {controlled} vs {fine}"
+    );
+    assert!(steps > 400, "{steps} steps for a 0.5 us loop");
+    // RK4 on the fixed 5 us grid is not.
+    let mut m = Hpfc::new(Parameters {
+        solver_tolerance: 0.0,
+        ..stiff
+    });
+    m.initialize(0.0).unwrap();
+    let err = m
+        .advance_to(0.7)
+        .expect_err("Kp = 1000 must not be stable at h = 5 us");
+    assert!(
+        matches!(
+            err,
+            CoreError::Diverged { .. } | CoreError::DcLinkCollapsed { .. }
+        ),
+        "{err}"
+    );
+    assert_eq!(m.phase(), Phase::Failed);
+    let o = m.outputs();
+    assert!(o.p_r.is_finite() && o.v_dc.is_finite());
+}
