@@ -5,8 +5,8 @@
 use super::*;
 
 /// The error-controlled solver's steps are `solver_step 2^rung`, rung in MIN_RUNG..=MAX_RUNG.
-const MIN_RUNG: i32 = -crate::observer::FINER;
-const MAX_RUNG: i32 = crate::observer::COARSER;
+pub(super) const MIN_RUNG: i32 = -crate::observer::FINER;
+pub(super) const MAX_RUNG: i32 = crate::observer::COARSER;
 
 /// A full-length step with an error below this (relative to the tolerance) doubles the next
 /// one: at fifth order the doubled step's error is then expected below 0.6.

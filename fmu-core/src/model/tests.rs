@@ -1,3 +1,4 @@
+use super::average::{MAX_RUNG, MIN_RUNG};
 use super::*;
 use crate::params::BranchParams;
 use crate::scenario::{SCENARIO1_EVENTS, run_scenario1, scenario1_inputs};
