@@ -50,13 +50,15 @@ pub mod delay;
 pub mod dq;
 pub mod error;
 pub mod model;
+pub mod npc;
 pub mod observer;
 pub mod params;
 pub mod plant;
+pub mod pwm;
 pub mod reference;
 pub mod scenario;
 pub mod solver;
 
 pub use error::CoreError;
 pub use model::{Hpfc, Inputs, Outputs, Phase};
-pub use params::{BranchParams, ControllerKind, Parameters};
+pub use params::{BranchParams, ControllerKind, ConverterModel, Parameters};

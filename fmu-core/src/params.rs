@@ -70,6 +70,10 @@ pub mod domain {
     pub const U_MAX: Range = Range::new(0.0, 10.0);
     /// Converter current limit (pu); 0 means none.
     pub const I_MAX: Range = Range::new(0.0, 10.0);
+    /// PWM carrier frequency (Hz): 10 to 400 times 50 Hz.
+    pub const F_CARRIER: Range = Range::new(500.0, 20_000.0);
+    /// Neutral-point balancing gain.
+    pub const K_NP: Range = Range::new(0.0, 100.0);
     /// DC-link voltage reference (pu).
     pub const V_DC_REF: Range = Range::new(0.1, 10.0);
     /// Active-damping gain k_ad.
@@ -224,6 +228,24 @@ impl ControllerKind {
     }
 }
 
+/// How the two converters are modelled (MODEL.md section 10).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ConverterModel {
+    /// The average dq model of sections 3-5.
+    Average = 1,
+    /// Both VSCs as three-level NPC converters with carrier PWM and a sampled controller.
+    ThreeLevel = 2,
+}
+
+impl ConverterModel {
+    /// The FMU's Integer code.
+    pub fn from_code(code: i32) -> Option<ConverterModel> {
+        [ConverterModel::Average, ConverterModel::ThreeLevel]
+            .into_iter()
+            .find(|k| *k as i32 == code)
+    }
+}
+
 /// Every parameter of the model. Defaults are MODEL.md's.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Parameters {
@@ -234,6 +256,14 @@ pub struct Parameters {
     pub controller: ControllerKind,
     /// true: decentralised (adaptive observer estimates v_r); false: centralised (v_r measured).
     pub observer: bool,
+    /// The average model or the three-level switching model.
+    pub converter_model: ConverterModel,
+    /// Carrier frequency of the three-level converters' PWM (Hz); the controller samples at
+    /// its peaks and valleys, twice per carrier period.
+    pub f_carrier: f64,
+    /// Gain of the neutral-point balancing term of the three-level modulator (pu of
+    /// zero-sequence voltage per pu of neutral-point voltage); 0 switches it off.
+    pub k_np: f64,
     /// Communication delay tau_c of the centralised mode (s).
     pub comm_delay: f64,
     // Section 5, Table 2.
@@ -285,6 +315,9 @@ impl Default for Parameters {
             f_nominal: 50.0,
             controller: ControllerKind::FiniteTime,
             observer: true,
+            converter_model: ConverterModel::Average,
+            f_carrier: 2000.0,
+            k_np: 1.0,
             comm_delay: 0.0,
             mu: 1.0,
             rho: 1.0,
@@ -317,7 +350,7 @@ impl Default for Parameters {
 
 impl Parameters {
     /// The scalar Real parameters with their FMU names and domains.
-    fn scalars(&self) -> [(&'static str, f64, Range); 25] {
+    fn scalars(&self) -> [(&'static str, f64, Range); 27] {
         use domain::*;
         [
             ("f_nominal", self.f_nominal, F_NOMINAL),
@@ -334,6 +367,8 @@ impl Parameters {
             ("Ki2", self.ki2, INTEGRAL_GAIN),
             ("u_max", self.u_max, U_MAX),
             ("i_max", self.i_max, I_MAX),
+            ("f_carrier", self.f_carrier, F_CARRIER),
+            ("k_np", self.k_np, K_NP),
             ("Kp_dc", self.kp_dc, GAIN),
             ("Ki_dc", self.ki_dc, INTEGRAL_GAIN),
             ("v_dc_ref", self.v_dc_ref, V_DC_REF),

@@ -849,6 +849,12 @@ fn first_fixed_change(a: &Parameters, b: &Parameters) -> Option<&'static str> {
     if a.observer != b.observer {
         return Some("observer");
     }
+    if a.converter_model != b.converter_model {
+        return Some("converter_model");
+    }
+    if a.f_carrier != b.f_carrier {
+        return Some("f_carrier");
+    }
     None
 }
 

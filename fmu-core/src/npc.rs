@@ -1,0 +1,218 @@
+//! The HPFC circuit with both VSCs as three-level neutral-point-clamped converters
+//! (MODEL.md section 10.1-10.2), in instantaneous quantities.
+//!
+//! Three-wire, so no zero-sequence current flows and only the differential part of the leg
+//! voltages drives currents: the AC side is integrated in the stationary alpha-beta frame
+//! (amplitude-invariant Clarke transform), where the inductors and the series capacitor
+//! have no cross-coupling terms. The DC link is split: the upper capacitor (P-O, v_C1)
+//! carries the currents of the legs at +1, the lower one (O-N, v_C2) those at -1, the
+//! neutral point those at 0. Each half has half the average model's C_dc, so that at
+//! v_C1 = v_C2 = v_dc it stores the same energy; `v_dc = (v_C1 + v_C2) / 2`.
+//!
+//! With the switching states fixed the circuit is linear; the stepping integrates it from
+//! one switching instant to the next.
+
+use crate::plant::Circuit;
+use nalgebra::{SVector, Vector2};
+
+/// Number of states: line current, VSC1 and VSC2 currents and capacitor voltage (alpha-beta,
+/// 8), the two DC capacitor voltages, and the integrals of the instantaneous port powers
+/// P_r, Q_r, P_s, Q_s (for their means over a carrier period).
+pub const N3: usize = 14;
+pub type Npc = SVector<f64, N3>;
+
+/// Positions in [`Npc`].
+pub mod nx {
+    pub const LINE: usize = 0;
+    pub const SH1: usize = 2;
+    pub const SH2: usize = 4;
+    pub const VC: usize = 6;
+    pub const C1: usize = 8;
+    pub const C2: usize = 9;
+    /// Integrals of P_r, Q_r, P_s, Q_s.
+    pub const POWER: usize = 10;
+}
+
+/// Switching states of the six legs, VSC1 a, b, c then VSC2 a, b, c: +1 connects the phase
+/// to the positive rail P, 0 to the neutral point O, -1 to the negative rail N.
+pub type Legs = [i8; 6];
+
+const SQRT3_2: f64 = 0.866_025_403_784_438_6;
+
+/// Amplitude-invariant Clarke transform of three phase quantities (the zero sequence drops).
+pub fn clarke(p: &[f64; 3]) -> Vector2<f64> {
+    Vector2::new(
+        (2.0 * p[0] - p[1] - p[2]) / 3.0,
+        (p[1] - p[2]) / (2.0 * SQRT3_2),
+    )
+}
+
+/// Phase quantities a, b, c of an alpha-beta vector (no zero sequence).
+pub fn phases(v: &Vector2<f64>) -> [f64; 3] {
+    [v.x, -0.5 * v.x + SQRT3_2 * v.y, -0.5 * v.x - SQRT3_2 * v.y]
+}
+
+/// `v` turned by `angle`: dq to alpha-beta at frame angle `w t`, or back with `-w t`.
+pub fn rotate(v: &Vector2<f64>, angle: f64) -> Vector2<f64> {
+    let (s, c) = angle.sin_cos();
+    Vector2::new(c * v.x - s * v.y, s * v.x + c * v.y)
+}
+
+/// Voltage of a leg relative to the neutral point O.
+pub fn leg_voltage(state: i8, v_c1: f64, v_c2: f64) -> f64 {
+    match state {
+        1 => v_c1,
+        -1 => -v_c2,
+        _ => 0.0,
+    }
+}
+
+/// The leg voltages of one converter (three legs).
+pub fn leg_voltages(legs: &[i8], v_c1: f64, v_c2: f64) -> [f64; 3] {
+    [
+        leg_voltage(legs[0], v_c1, v_c2),
+        leg_voltage(legs[1], v_c1, v_c2),
+        leg_voltage(legs[2], v_c1, v_c2),
+    ]
+}
+
+fn v2(y: &Npc, at: usize) -> Vector2<f64> {
+    Vector2::new(y[at], y[at + 1])
+}
+
+/// Port powers `P = 1.5 v.i`, `Q = 1.5 (v_beta i_alpha - v_alpha i_beta)`: the same numbers
+/// as in dq (both transforms are amplitude-invariant rotations of each other).
+fn port(v: &Vector2<f64>, i: &Vector2<f64>) -> (f64, f64) {
+    (1.5 * v.dot(i), 1.5 * (v.y * i.x - v.x * i.y))
+}
+
+/// Currents drawn from the rails by the legs of one converter with phase currents `i`
+/// (out of the legs into the grid): (from P by the legs at +1, from N by those at -1).
+fn rail_currents(legs: &[i8], i: &[f64; 3]) -> (f64, f64) {
+    let (mut p, mut n) = (0.0, 0.0);
+    for (s, ix) in legs.iter().zip(i) {
+        match s {
+            1 => p += ix,
+            -1 => n += ix,
+            _ => {}
+        }
+    }
+    (p, n)
+}
+
+/// Time derivative of the circuit for bus voltages `v_s`, `v_r` (alpha-beta, instantaneous)
+/// and the legs' switching states.
+pub fn derivative(
+    c: &Circuit,
+    y: &Npc,
+    v_s: &Vector2<f64>,
+    v_r: &Vector2<f64>,
+    legs: &Legs,
+) -> Npc {
+    let (i, i_sh1, i_sh2, v_c) = (
+        v2(y, nx::LINE),
+        v2(y, nx::SH1),
+        v2(y, nx::SH2),
+        v2(y, nx::VC),
+    );
+    let (v_c1, v_c2) = (y[nx::C1], y[nx::C2]);
+    let u1 = clarke(&leg_voltages(&legs[..3], v_c1, v_c2));
+    let u2 = clarke(&leg_voltages(&legs[3..], v_c1, v_c2));
+    let v_2 = v_s - v_c;
+    let i_c = i - i_sh2;
+    let di = (v_2 - v_r - c.r_line * i) / c.l_line;
+    let di1 = (u1 - v_s - c.r_sh1 * i_sh1) / c.l_sh1;
+    let di2 = (u2 - v_2 - c.r_sh2 * i_sh2) / c.l_sh2;
+    let dvc = i_c / c.c_series;
+    let (p1, n1) = rail_currents(&legs[..3], &phases(&i_sh1));
+    let (p2, n2) = rail_currents(&legs[3..], &phases(&i_sh2));
+    let c_half = half_capacitance(c);
+    let (p_r, q_r) = port(v_r, &i);
+    let (p_s, q_s) = port(v_s, &(i_c - i_sh1));
+    let mut d = Npc::zeros();
+    d.fixed_rows_mut::<2>(nx::LINE).copy_from(&di);
+    d.fixed_rows_mut::<2>(nx::SH1).copy_from(&di1);
+    d.fixed_rows_mut::<2>(nx::SH2).copy_from(&di2);
+    d.fixed_rows_mut::<2>(nx::VC).copy_from(&dvc);
+    d[nx::C1] = -(p1 + p2) / c_half;
+    d[nx::C2] = (n1 + n2) / c_half;
+    d[nx::POWER] = p_r;
+    d[nx::POWER + 1] = q_r;
+    d[nx::POWER + 2] = p_s;
+    d[nx::POWER + 3] = q_s;
+    d
+}
+
+/// Each DC half's capacitance: half the average model's C_dc, so that both together store
+/// `C_dc v_dc^2 / 2` at `v_C1 = v_C2 = v_dc`.
+pub fn half_capacitance(c: &Circuit) -> f64 {
+    0.5 * c.c_dc
+}
+
+/// Energy stored in the split DC link.
+pub fn dc_energy(c: &Circuit, v_c1: f64, v_c2: f64) -> f64 {
+    0.5 * half_capacitance(c) * (v_c1 * v_c1 + v_c2 * v_c2)
+}
+
+/// Power the six legs deliver to the AC side: `sum of leg voltage times phase current`.
+pub fn leg_power(y: &Npc, legs: &Legs) -> f64 {
+    let (v_c1, v_c2) = (y[nx::C1], y[nx::C2]);
+    let mut p = 0.0;
+    for (k, at) in [(0, nx::SH1), (3, nx::SH2)] {
+        let u = leg_voltages(&legs[k..k + 3], v_c1, v_c2);
+        let i = phases(&v2(y, at));
+        p += u[0] * i[0] + u[1] * i[1] + u[2] * i[2];
+    }
+    p
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::BranchParams;
+
+    #[test]
+    fn clarke_inverts_phases_and_keeps_power() {
+        let v = Vector2::new(0.8, -0.3);
+        let i = Vector2::new(0.2, 0.5);
+        let (pv, pi) = (phases(&v), phases(&i));
+        assert!((clarke(&pv) - v).norm() < 1e-15);
+        // A zero sequence does not reach alpha-beta.
+        assert!((clarke(&[pv[0] + 0.4, pv[1] + 0.4, pv[2] + 0.4]) - v).norm() < 1e-15);
+        let p3: f64 = pv.iter().zip(&pi).map(|(a, b)| a * b).sum();
+        assert!((p3 - 1.5 * v.dot(&i)).abs() < 1e-15);
+        // dq -> alpha-beta -> dq.
+        assert!((rotate(&rotate(&v, 0.7), -0.7) - v).norm() < 1e-15);
+    }
+
+    /// With every switching state combination the stored DC energy changes exactly by the
+    /// power the legs deliver (MODEL.md 10.2), and the neutral point carries the rest.
+    #[test]
+    fn the_dc_link_gives_exactly_the_power_the_legs_deliver() {
+        let c = Circuit::new(&BranchParams::PERTURBED, 50.0);
+        let mut y = Npc::zeros();
+        for (k, v) in [0.3, -0.1, 0.6, 0.2, -0.5, 0.4, 0.01, -0.02, 1.03, 0.97]
+            .iter()
+            .enumerate()
+        {
+            y[k] = *v;
+        }
+        let (v_s, v_r) = (Vector2::new(1.0, 0.1), Vector2::new(0.98, -0.05));
+        for code in 0..729 {
+            let mut legs = [0i8; 6];
+            let mut n = code;
+            for l in &mut legs {
+                *l = (n % 3) as i8 - 1;
+                n /= 3;
+            }
+            let d = derivative(&c, &y, &v_s, &v_r, &legs);
+            let ch = half_capacitance(&c);
+            let de = ch * (y[nx::C1] * d[nx::C1] + y[nx::C2] * d[nx::C2]);
+            let p = leg_power(&y, &legs);
+            assert!(
+                (de + p).abs() < 1e-12 * p.abs().max(1.0),
+                "{legs:?}: {de} vs {p}"
+            );
+        }
+    }
+}
