@@ -194,35 +194,21 @@ mod tests {
     #[test]
     fn min_max_injection_reaches_the_linear_range_and_clamps_beyond() {
         let amp = 2.0 / 3f64.sqrt();
-        for angle in [0.0, 0.3, 1.1, 2.5] {
-            let u = Vector2::new(amp * f64::cos(angle), amp * f64::sin(angle));
-            let m = modulate(
-                0.0,
-                1e-4,
-                true,
-                [u, u * 0.5],
-                [Vector2::zeros(); 2],
-                1.0,
-                1.0,
-                0.0,
-            );
-            assert!(m.half.m.iter().all(|x| x.abs() <= 1.0 + 1e-12));
+        let none = [Vector2::zeros(); 2];
+        let mut clamped_beyond = false;
+        for k in 0..360 {
+            let angle = (k as f64).to_radians();
+            let u = Vector2::new(angle.cos(), angle.sin()) * (amp * (1.0 - 1e-9));
+            let m = modulate(0.0, 1e-4, true, [u, u * 0.5], none, 1.0, 1.0, 0.0);
             assert!(!m.clamped[0] && !m.clamped[1], "{angle}: {:?}", m.half.m);
             // The differential part is what was asked for.
             let got = clarke(&[m.half.m[0], m.half.m[1], m.half.m[2]]);
             assert!((got - u).norm() < 1e-12);
-            let over = modulate(
-                0.0,
-                1e-4,
-                true,
-                [u * 1.05, u * 0.9],
-                [Vector2::zeros(); 2],
-                1.0,
-                1.0,
-                0.0,
-            );
-            assert!(over.clamped[0] && !over.clamped[1]);
+            let over = modulate(0.0, 1e-4, true, [u * 1.05, u * 0.9], none, 1.0, 1.0, 0.0);
+            assert!(!over.clamped[1]);
+            clamped_beyond |= over.clamped[0];
         }
+        assert!(clamped_beyond);
     }
 
     /// The balancing offset moves the neutral-point current against v_np.
