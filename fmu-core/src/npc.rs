@@ -16,9 +16,10 @@ use crate::plant::Circuit;
 use nalgebra::{SVector, Vector2};
 
 /// Number of states: line current, VSC1 and VSC2 currents and capacitor voltage (alpha-beta,
-/// 8), the two DC capacitor voltages, and the integrals of the instantaneous port powers
-/// P_r, Q_r, P_s, Q_s (for their means over a carrier period).
-pub const N3: usize = 14;
+/// 8), the two DC capacitor voltages, the integrals of the instantaneous port powers P_r,
+/// Q_r, P_s, Q_s (for their means over a carrier period) and of the power the six legs
+/// deliver (for the energy balance).
+pub const N3: usize = 15;
 pub type Npc = SVector<f64, N3>;
 
 /// Positions in [`Npc`].
@@ -31,6 +32,8 @@ pub mod nx {
     pub const C2: usize = 9;
     /// Integrals of P_r, Q_r, P_s, Q_s.
     pub const POWER: usize = 10;
+    /// Integral of the legs' power.
+    pub const LEGS: usize = 14;
 }
 
 /// Switching states of the six legs, VSC1 a, b, c then VSC2 a, b, c: +1 connects the phase
@@ -140,6 +143,7 @@ pub fn derivative(
     d[nx::POWER + 1] = q_r;
     d[nx::POWER + 2] = p_s;
     d[nx::POWER + 3] = q_s;
+    d[nx::LEGS] = 1.5 * (u1.dot(&i_sh1) + u2.dot(&i_sh2));
     d
 }
 

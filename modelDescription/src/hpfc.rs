@@ -3,7 +3,7 @@
 
 use crate::table::{Access, Causality, Feedthrough, FmuModel, Variability, Variable};
 use fmu_core::model::N_CONTINUOUS;
-use fmu_core::{ControllerKind, CoreError, Hpfc};
+use fmu_core::{ControllerKind, ConverterModel, CoreError, Hpfc};
 
 impl FmuModel for Hpfc {
     type Error = CoreError;
@@ -412,6 +412,49 @@ table! {[
         "converter voltage limit on |u| of each VSC; 0 = no limit",
         u_max
     ),
+    param!(
+        "i_max",
+        Tunable,
+        "pu",
+        "converter current limit on |i*| of each VSC (VSC1 keeps its d part first, VSC2 is scaled); 0 = no limit",
+        i_max
+    ),
+    // The three-level converters (MODEL.md section 10).
+    Variable {
+        name: "converter_model",
+        causality: Causality::Parameter,
+        variability: Variability::Fixed,
+        description: "converter model: 1 average (dq, continuous control), 2 three-level NPC converters with carrier PWM and a sampled controller (Co-Simulation only)",
+        access: Access::Integer {
+            get: |m| m.params().converter_model as i32,
+            set: Some(|m, v| match ConverterModel::from_code(v) {
+                Some(kind) => m.set_params(|p| p.converter_model = kind),
+                None => Err(CoreError::InvalidParameter {
+                    name: "converter_model",
+                    value: v as f64,
+                    reason: "must be 1 (average) or 2 (three-level NPC with PWM)",
+                }),
+            }),
+            min: 1,
+            max: 2,
+        },
+        feedthrough: NONE,
+        derivative_of: None,
+    },
+    param!(
+        "f_carrier",
+        Fixed,
+        "Hz",
+        "PWM carrier frequency of the three-level converters; the controller samples at its peaks and valleys",
+        f_carrier
+    ),
+    param!(
+        "k_np",
+        Tunable,
+        "1",
+        "neutral-point balancing gain of the three-level modulator (zero-sequence pu per pu of v_np); 0 = off",
+        k_np
+    ),
     // Reference calculator (section 4).
     param!(
         "Kp_dc",
@@ -806,6 +849,29 @@ table! {[
         "control effort (1/t_d) int u2_q^2 dt over the window",
         |o| o.effort[3]
     ),
+    // Three-phase quantities (MODEL.md 10.4); in the average model, those of the dq vectors.
+    output!("u1_a", "pu", ALL, "VSC1 leg voltage, phase a, relative to the DC neutral point (three-level: +v_C1, 0 or -v_C2)", |o| o.u1_abc[0]),
+    output!("u1_b", "pu", ALL, "VSC1 leg voltage, phase b, relative to the DC neutral point", |o| o.u1_abc[1]),
+    output!("u1_c", "pu", ALL, "VSC1 leg voltage, phase c, relative to the DC neutral point", |o| o.u1_abc[2]),
+    output!("u2_a", "pu", ALL, "VSC2 leg voltage, phase a, relative to the DC neutral point (three-level: +v_C1, 0 or -v_C2)", |o| o.u2_abc[0]),
+    output!("u2_b", "pu", ALL, "VSC2 leg voltage, phase b, relative to the DC neutral point", |o| o.u2_abc[1]),
+    output!("u2_c", "pu", ALL, "VSC2 leg voltage, phase c, relative to the DC neutral point", |o| o.u2_abc[2]),
+    output!("i_a", "pu", NONE, "line current, phase a (node 2 to bus r)", |o| o.i_abc[0]),
+    output!("i_b", "pu", NONE, "line current, phase b", |o| o.i_abc[1]),
+    output!("i_c", "pu", NONE, "line current, phase c", |o| o.i_abc[2]),
+    output!("i_sh1_a", "pu", NONE, "VSC1 phase current a (into bus s)", |o| o.i_sh1_abc[0]),
+    output!("i_sh1_b", "pu", NONE, "VSC1 phase current b", |o| o.i_sh1_abc[1]),
+    output!("i_sh1_c", "pu", NONE, "VSC1 phase current c", |o| o.i_sh1_abc[2]),
+    output!("i_sh2_a", "pu", NONE, "VSC2 phase current a (into node 2)", |o| o.i_sh2_abc[0]),
+    output!("i_sh2_b", "pu", NONE, "VSC2 phase current b", |o| o.i_sh2_abc[1]),
+    output!("i_sh2_c", "pu", NONE, "VSC2 phase current c", |o| o.i_sh2_abc[2]),
+    output!("v_C1", "pu", NONE, "upper DC capacitor voltage (P to O); average model: v_dc", |o| o.v_c1),
+    output!("v_C2", "pu", NONE, "lower DC capacitor voltage (O to N); average model: v_dc", |o| o.v_c2),
+    output!("v_np", "pu", NONE, "neutral-point voltage (v_C1 - v_C2) / 2", |o| o.v_np),
+    output!("P_r_inst", "pu", VR, "instantaneous active power into bus r (P_r is its carrier-period mean in the three-level model)", |o| o.p_r_inst),
+    output!("Q_r_inst", "pu", VR, "instantaneous reactive power into bus r", |o| o.q_r_inst),
+    output!("P_s_inst", "pu", VS, "instantaneous active power drawn from bus s", |o| o.p_s_inst),
+    output!("Q_s_inst", "pu", VS, "instantaneous reactive power drawn from bus s", |o| o.q_s_inst),
 ] states [
     ("state.i_d", 0, "pu", "pu/s", "line current, d"),
     ("state.i_q", 1, "pu", "pu/s", "line current, q"),

@@ -49,40 +49,10 @@ impl Hpfc {
     /// [`Hpfc::advance_to`] with at most `budget` step attempts of the error-controlled
     /// solver (its steps may be far shorter than `solver_step`, which bounds the fixed grid's).
     pub(super) fn advance_within(&mut self, t_end: f64, budget: f64) -> Result<(), CoreError> {
-        if self.phase != Phase::Running {
-            return Err(CoreError::NoSteadyState {
-                reason: "the instance is not initialised".into(),
-            });
-        }
+        let t_end = self.checked_target(t_end)?;
         let grid = Grid {
             h: self.params.solver_step,
         };
-        let t_end = grid.snap(t_end);
-        if t_end < self.time - grid.tolerance() {
-            return Err(CoreError::TimeReversal {
-                now: self.time,
-                requested: t_end,
-            });
-        }
-        if t_end.is_nan() || t_end.abs() > grid.horizon() {
-            return Err(CoreError::TimeBeyondGrid {
-                time: t_end,
-                solver_step: grid.h,
-                horizon: grid.horizon(),
-            });
-        }
-        let steps = (t_end - self.time) / grid.h;
-        if steps > MAX_STEPS_PER_CALL {
-            return Err(CoreError::StepTooLong {
-                from: self.time,
-                to: t_end,
-                steps,
-                limit: MAX_STEPS_PER_CALL,
-            });
-        }
-        if self.frame.is_none() {
-            self.frame = Some(self.resolve_inputs());
-        }
         let f = self.frame();
         let window = [self.params.metric_t_start, self.params.metric_t_end];
         let controlled = self.error_controlled();

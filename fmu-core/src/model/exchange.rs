@@ -11,6 +11,11 @@ impl Hpfc {
 
     /// Why this configuration has no Model Exchange form, if it has none.
     pub fn model_exchange_support(&self) -> Result<(), CoreError> {
+        if self.params.converter_model == ConverterModel::ThreeLevel {
+            return Err(CoreError::NotInModelExchange {
+                reason: "the three-level converters switch at instants set by the PWM carrier and a sampled controller, which is no ODE (converter_model = 2)",
+            });
+        }
         if self.params.controller == ControllerKind::DiscontinuousFiniteTime {
             return Err(CoreError::NotInModelExchange {
                 reason: "DFT-C's plain sign makes the continuous-time loop a sliding mode with unbounded switching (controller = 3)",

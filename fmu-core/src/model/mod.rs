@@ -6,7 +6,7 @@ use crate::delay::DelayLine;
 use crate::dq::{current_for_power, from_polar, j, port_power};
 use crate::error::CoreError;
 use crate::observer::{AdaptiveObserver, Hold, N_OBSERVER, ObserverGains, PACKED_NAMES, Packed};
-use crate::params::{ControllerKind, Parameters};
+use crate::params::{ControllerKind, ConverterModel, Parameters};
 use crate::plant::{self, Circuit, PlantState};
 use crate::reference::{self, References, Setpoints};
 use crate::solver::{Grid, dp5_step_t, rk4_step_t};
@@ -15,6 +15,7 @@ use serde::{Deserialize, Serialize};
 
 mod average;
 mod exchange;
+mod three_level;
 
 /// Number of states integrated by the plant solver: plant (9), DC PI (1), PI-C integrators
 /// (4) and the performance-measure integrals (10).
@@ -169,6 +170,23 @@ pub struct Outputs {
     pub mitae_q: f64,
     /// Control effort (1/t_d) int u^2 dt of u1_d, u1_q, u2_d, u2_q.
     pub effort: [f64; 4],
+    /// Leg voltages of VSC1 and VSC2, phases a, b, c, relative to the DC neutral point
+    /// (three-level model: +v_C1, 0 or -v_C2; average model: the phase voltages of u).
+    pub u1_abc: [f64; 3],
+    pub u2_abc: [f64; 3],
+    /// Phase currents of the line, VSC1 and VSC2.
+    pub i_abc: [f64; 3],
+    pub i_sh1_abc: [f64; 3],
+    pub i_sh2_abc: [f64; 3],
+    /// Upper and lower DC capacitor voltages and the neutral point's (v_C1 - v_C2) / 2.
+    pub v_c1: f64,
+    pub v_c2: f64,
+    pub v_np: f64,
+    /// Instantaneous port powers (P_r ... are carrier-period means in the three-level model).
+    pub p_r_inst: f64,
+    pub q_r_inst: f64,
+    pub p_s_inst: f64,
+    pub q_s_inst: f64,
 }
 
 /// Where the instance is in its life.
@@ -241,6 +259,8 @@ pub struct Hpfc {
     outputs_fresh: bool,
     #[serde(skip)]
     derivatives_fresh: bool,
+    /// The switching model's circuit, modulator and sampled controller (converter_model 2).
+    three_level: Option<three_level::ThreeLevel>,
 }
 
 fn zero_derivatives() -> SVector<f64, N_CONTINUOUS> {
@@ -301,6 +321,7 @@ impl Hpfc {
             derivatives: zero_derivatives(),
             outputs_fresh: false,
             derivatives_fresh: false,
+            three_level: None,
             params,
         }
     }
@@ -662,6 +683,10 @@ impl Hpfc {
         self.rung = 0;
         self.rejected = 0;
         self.sample_dft_sign(&f);
+        self.three_level = None;
+        if self.params.converter_model == ConverterModel::ThreeLevel {
+            self.start_three_level()?;
+        }
         self.phase = Phase::Running;
         self.changed();
         self.refresh_outputs()
@@ -670,7 +695,51 @@ impl Hpfc {
     /// Integrates to `t_end` with the inputs held. On error the state stays at the last
     /// good step and the instance is marked failed.
     pub fn advance_to(&mut self, t_end: f64) -> Result<(), CoreError> {
-        self.advance_within(t_end, MAX_STEPS_PER_CALL)
+        match self.three_level {
+            Some(_) => self.advance_three_level(t_end),
+            None => self.advance_within(t_end, MAX_STEPS_PER_CALL),
+        }
+    }
+
+    /// `t_end` snapped to the solver grid, if the instance may step there: initialised, not
+    /// backwards, within the grid's horizon and the per-call step limit. Resolves the
+    /// inputs for the steps to come.
+    fn checked_target(&mut self, t_end: f64) -> Result<f64, CoreError> {
+        if self.phase != Phase::Running {
+            return Err(CoreError::NoSteadyState {
+                reason: "the instance is not initialised".into(),
+            });
+        }
+        let grid = Grid {
+            h: self.params.solver_step,
+        };
+        let t_end = grid.snap(t_end);
+        if t_end < self.time - grid.tolerance() {
+            return Err(CoreError::TimeReversal {
+                now: self.time,
+                requested: t_end,
+            });
+        }
+        if t_end.is_nan() || t_end.abs() > grid.horizon() {
+            return Err(CoreError::TimeBeyondGrid {
+                time: t_end,
+                solver_step: grid.h,
+                horizon: grid.horizon(),
+            });
+        }
+        let steps = (t_end - self.time) / grid.h;
+        if steps > MAX_STEPS_PER_CALL {
+            return Err(CoreError::StepTooLong {
+                from: self.time,
+                to: t_end,
+                steps,
+                limit: MAX_STEPS_PER_CALL,
+            });
+        }
+        if self.frame.is_none() {
+            self.frame = Some(self.resolve_inputs());
+        }
+        Ok(t_end)
     }
 
     fn check(&self, y: &State, t: f64) -> Result<(), CoreError> {
@@ -757,6 +826,9 @@ impl Hpfc {
     }
 
     fn compute_outputs(&self) -> Outputs {
+        if let Some(tl) = &self.three_level {
+            return self.three_level_outputs(tl);
+        }
         let f = self.frame();
         let y = &self.y;
         let x = Self::plant_state(y);
@@ -796,6 +868,39 @@ impl Hpfc {
             miae_q: m(4),
             mitae_q: m(5),
             effort: [m(6), m(7), m(8), m(9)],
+            ..self.phase_outputs(&f, &x, &s, p_r, q_r, p_s, q_s)
+        }
+    }
+
+    /// The average model's three-phase view at the frame angle w t: phase quantities of
+    /// the dq vectors, both DC halves at v_dc, port powers as they are.
+    #[allow(clippy::too_many_arguments)]
+    fn phase_outputs(
+        &self,
+        _f: &Frame,
+        x: &PlantState,
+        s: &Signals,
+        p_r: f64,
+        q_r: f64,
+        p_s: f64,
+        q_s: f64,
+    ) -> Outputs {
+        let angle = self.plant_c.w * self.time;
+        let abc = |v: &Vector2<f64>| crate::npc::phases(&crate::npc::rotate(v, angle));
+        Outputs {
+            u1_abc: abc(&s.u1),
+            u2_abc: abc(&s.u2),
+            i_abc: abc(&x.line_current),
+            i_sh1_abc: abc(&x.shunt1_current),
+            i_sh2_abc: abc(&x.shunt2_current),
+            v_c1: s.v_dc,
+            v_c2: s.v_dc,
+            v_np: 0.0,
+            p_r_inst: p_r,
+            q_r_inst: q_r,
+            p_s_inst: p_s,
+            q_s_inst: q_s,
+            ..Outputs::default()
         }
     }
 }

@@ -1,0 +1,533 @@
+//! The three-level switching model's stepping (MODEL.md section 10, `converter_model = 2`).
+//!
+//! A digital controller samples at the carriers' peaks and valleys, `t_k = k / (2 f_c)`:
+//! there it measures the circuit (whose currents then equal their ripple-free averages),
+//! advances the observer (or reads the delay line) over the interval that ended, runs the
+//! same references and current laws as the average model ([`Hpfc::closed_loop`]) on the
+//! measurements in dq, and hands the commands to the modulator ([`crate::pwm`]). The
+//! integrators of those laws (DC-voltage PI, PI-C) and the performance measures advance
+//! once per sample, with the rates of the sample held over the interval - a digital
+//! controller's forward-Euler integrators. The observer runs on the samples too, with the
+//! measurements linear in between: it is what a digital implementation computes, and the
+//! switching ripple, which it would otherwise take for a disturbance, never reaches it.
+//!
+//! Between samples the circuit ([`crate::npc`]) is integrated by Dormand-Prince 5(4) with
+//! error control from one switching instant to the next; the instants follow in closed
+//! form from the held signals, so every step ends exactly on one. Communication points
+//! only cut a step: the samples stay on their grid from t = 0, so results do not depend on
+//! the master's step beyond the solver tolerance.
+
+use super::*;
+use crate::npc::{self, Npc, nx};
+use crate::pwm::{self, HalfPeriod};
+
+/// Integrator rates and metric integrands held over a sample interval: the states of the
+/// plant solver's vector from x_dc on.
+const HELD: usize = N - ix::XDC;
+
+/// What the sampled controller decided at its last sample and holds until the next.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub(super) struct Held {
+    /// The sample's time.
+    time: f64,
+    /// References i*, i*_sh1, i*_sh2 (dq).
+    refs: [[f64; 2]; 3],
+    /// Commands u1*, u2* (dq).
+    u: [[f64; 2]; 2],
+    v_ru: [f64; 2],
+    rates: [f64; HELD],
+    /// The observer's measurements at the sample: i_d, i_q, v_2d, v_2q.
+    meas: [f64; 4],
+}
+
+/// The switching model's state beside the instance's: the circuit, the modulator's held
+/// half period, the controller's held decision, and the port-power integrals at the last
+/// three samples (for the means over a carrier period).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub(super) struct ThreeLevel {
+    y: Npc,
+    half: HalfPeriod,
+    held: Held,
+    /// (time, integrals of P_r, Q_r, P_s, Q_s) at the last three samples, oldest first.
+    power: [(f64, [f64; 4]); 3],
+    /// The step the error control tries next.
+    h: f64,
+}
+
+fn pair(y: &Npc, at: usize) -> Vector2<f64> {
+    Vector2::new(y[at], y[at + 1])
+}
+
+fn set_pair(y: &mut Npc, at: usize, v: &Vector2<f64>) {
+    y[at] = v.x;
+    y[at + 1] = v.y;
+}
+
+/// Pairs of (position in the circuit's states, position in the plant solver's dq states).
+const AC_STATES: [(usize, usize); 4] = [
+    (nx::LINE, ix::LINE),
+    (nx::SH1, ix::SH1),
+    (nx::SH2, ix::SH2),
+    (nx::VC, ix::VC),
+];
+
+impl Hpfc {
+    /// The controller's sampling period, half a carrier period.
+    fn sample_period(&self) -> f64 {
+        0.5 / self.params.f_carrier
+    }
+
+    /// Starts the switching model at the average model's operating point (in `self.y` at
+    /// `self.time`) with both DC halves at v_dc*, and takes the first sample there.
+    pub(super) fn start_three_level(&mut self) -> Result<(), CoreError> {
+        let angle = self.plant_c.w * self.time;
+        let mut y = Npc::zeros();
+        for (at, from) in AC_STATES {
+            set_pair(&mut y, at, &npc::rotate(&v2(&self.y, from), angle));
+        }
+        let v_dc = self.plant_c.dc_voltage(self.y[ix::W]);
+        y[nx::C1] = v_dc;
+        y[nx::C2] = v_dc;
+        let held = Held {
+            time: self.time,
+            refs: [[0.0; 2]; 3],
+            u: [[0.0; 2]; 2],
+            v_ru: [0.0; 2],
+            rates: [0.0; HELD],
+            meas: [0.0; 4],
+        };
+        let ts = self.sample_period();
+        self.three_level = Some(ThreeLevel {
+            y,
+            half: HalfPeriod {
+                start: self.time,
+                length: ts,
+                rising: true,
+                m: [0.0; 6],
+            },
+            held,
+            power: [(self.time, [0.0; 4]); 3],
+            h: 0.02 * ts,
+        });
+        self.sample(self.time, true)?;
+        // Back-date the power integrals so that the first means are the start's powers.
+        let f = self.frame();
+        let p = self.instantaneous_powers(&f);
+        let tl = self.three_level.as_mut().expect("just set");
+        for (j, slot) in tl.power.iter_mut().enumerate() {
+            let back = (2 - j) as f64 * ts;
+            *slot = (self.time - back, p.map(|x| -x * back));
+        }
+        Ok(())
+    }
+
+    /// The controller's sample at `t`: closes the interval that ended (integrators,
+    /// measures, observer or delay line), measures, computes the commands and the
+    /// modulation of the half period from `t`.
+    fn sample(&mut self, t: f64, first: bool) -> Result<(), CoreError> {
+        let f = self.frame();
+        let ts = self.sample_period();
+        let tl = self.three_level.as_ref().expect("three-level state");
+        let (y, held) = (tl.y, tl.held);
+        let dt = t - held.time;
+        if !first {
+            for k in ix::XDC..ix::MET {
+                self.y[k] += held.rates[k - ix::XDC] * dt;
+            }
+            let overlap = (t.min(self.params.metric_t_end)
+                - held.time.max(self.params.metric_t_start))
+            .max(0.0);
+            for k in ix::MET..N {
+                self.y[k] += held.rates[k - ix::XDC] * overlap;
+            }
+        }
+        // The measurements, in dq.
+        let angle = self.plant_c.w * t;
+        for (at, to) in AC_STATES {
+            put(&mut self.y, to, &npc::rotate(&pair(&y, at), -angle));
+        }
+        let v_dc = 0.5 * (y[nx::C1] + y[nx::C2]);
+        if v_dc <= 0.0 || y[nx::C1] <= 0.0 || y[nx::C2] <= 0.0 {
+            return Err(CoreError::DcLinkCollapsed {
+                energy: npc::dc_energy(&self.plant_c, y[nx::C1], y[nx::C2]),
+                time: t,
+            });
+        }
+        self.y[ix::W] = self.plant_c.dc_energy(v_dc);
+        self.time = t;
+        let v_2 = f.v_s - v2(&self.y, ix::VC);
+        let meas = [self.y[ix::LINE], self.y[ix::LINE + 1], v_2.x, v_2.y];
+        if !first && dt > 0.0 {
+            if self.params.observer {
+                let hold = Hold::linear(
+                    &SVector::<f64, 4>::from(held.meas),
+                    &SVector::<f64, 4>::from(meas),
+                    dt,
+                );
+                self.observer
+                    .advance(&self.obs_gains, dt, t, self.params.solver_step, &hold)
+                    .map_err(|stiffness| CoreError::ObserverTooStiff { stiffness, time: t })?;
+                let o = &self.observer;
+                let healthy = o
+                    .theta_hat
+                    .iter()
+                    .chain(o.v_ru.iter())
+                    .all(|v| v.is_finite() && v.abs() < DIVERGENCE_LIMIT);
+                if !healthy {
+                    return Err(CoreError::Diverged {
+                        variable: "vr_hat",
+                        value: o.theta_hat.norm(),
+                        time: t,
+                    });
+                }
+            } else {
+                self.delay.record(held.time, t, &f.v_r);
+            }
+        }
+        let v_ru = self.v_ru_now(&f);
+        self.sample_dft_sign(&f);
+        let s = self.closed_loop(&f, &self.y, &v_ru);
+        let mut rates = self.rate(&f, &self.y, &v_ru, t, true);
+
+        // The half period the sample starts (or, at a start off the sample grid, is in).
+        let k = {
+            let q = t / ts;
+            if (q - q.round()).abs() <= 1e-9 * q.abs().max(1.0) {
+                q.round()
+            } else {
+                q.floor()
+            }
+        };
+        let start = k * ts;
+        // The commands hold for the half period: turn them at its middle, which makes up
+        // for the half period that a held value lags on average.
+        let mid = self.plant_c.w * (0.5 * (t + start + ts));
+        let modulation = pwm::modulate(
+            start,
+            ts,
+            (k as i64).rem_euclid(2) == 0,
+            [npc::rotate(&s.u1, mid), npc::rotate(&s.u2, mid)],
+            [pair(&y, nx::SH1), pair(&y, nx::SH2)],
+            y[nx::C1],
+            y[nx::C2],
+            self.params.k_np,
+        );
+        // A clamped modulator is a limited converter: PI-C must not wind up.
+        if self.params.controller == ControllerKind::ProportionalIntegral {
+            let x = Self::plant_state(&self.y);
+            for (clamped, at, i, i_ref, u) in [
+                (
+                    modulation.clamped[0],
+                    ix::XPI1,
+                    x.shunt1_current,
+                    s.refs.shunt1,
+                    s.u1_unlimited,
+                ),
+                (
+                    modulation.clamped[1],
+                    ix::XPI2,
+                    x.shunt2_current,
+                    s.refs.shunt2,
+                    s.u2_unlimited,
+                ),
+            ] {
+                if clamped {
+                    put(
+                        &mut rates,
+                        at,
+                        &control::pi_integrator_rate(&(i - i_ref), &u, true),
+                    );
+                }
+            }
+        }
+        let mut held_rates = [0.0; HELD];
+        held_rates.copy_from_slice(&rates.as_slice()[ix::XDC..]);
+        let tl = self.three_level.as_mut().expect("three-level state");
+        tl.half = modulation.half;
+        tl.held = Held {
+            time: t,
+            refs: [arr(&s.refs.line), arr(&s.refs.shunt1), arr(&s.refs.shunt2)],
+            u: [arr(&s.u1), arr(&s.u2)],
+            v_ru: arr(&v_ru),
+            rates: held_rates,
+            meas,
+        };
+        tl.power.rotate_left(1);
+        let mut integrals = [0.0; 4];
+        integrals.copy_from_slice(&y.as_slice()[nx::POWER..nx::POWER + 4]);
+        tl.power[2] = (t, integrals);
+        Ok(())
+    }
+
+    /// Steps the switching model to `t_end`: through the switching instants of each half
+    /// period, sampling at its end.
+    pub(super) fn advance_three_level(&mut self, t_end: f64) -> Result<(), CoreError> {
+        let t_end = self.checked_target(t_end)?;
+        let f = self.frame();
+        let ts = self.sample_period();
+        let close = 1e-9 * ts;
+        let result = (|| {
+            while t_end - self.time > close {
+                let next = {
+                    let half = &self.three_level.as_ref().expect("three-level state").half;
+                    half.start + half.length
+                };
+                let stop = if next - t_end <= close { next } else { t_end };
+                self.integrate_half_period(&f, stop)?;
+                if (stop - next).abs() <= close {
+                    self.sample(next, false)?;
+                }
+            }
+            Ok(())
+        })();
+        if let Err(e) = result {
+            self.phase = Phase::Failed;
+            self.invalidate();
+            return Err(e);
+        }
+        self.invalidate();
+        self.refresh_outputs()
+    }
+
+    /// Integrates the circuit from the current time to `stop` within the current half
+    /// period, one segment between consecutive switching instants at a time.
+    fn integrate_half_period(&mut self, f: &Frame, stop: f64) -> Result<(), CoreError> {
+        let half = self.three_level.as_ref().expect("three-level state").half;
+        let mut cuts = [stop; 7];
+        for (leg, cut) in cuts.iter_mut().take(6).enumerate() {
+            let tau = half.switching_fraction(leg);
+            if tau > 0.0 && tau < 1.0 {
+                *cut = half.start + tau * half.length;
+            }
+        }
+        cuts.sort_by(f64::total_cmp);
+        let close = 1e-12 * half.length;
+        for &b in &cuts {
+            if b > self.time + close && b <= stop {
+                self.integrate_segment(f, &half, b)?;
+            }
+        }
+        if stop > self.time {
+            self.integrate_segment(f, &half, stop)?;
+        }
+        self.time = stop;
+        Ok(())
+    }
+
+    /// Integrates the circuit to `b` with the switching states of the segment from now:
+    /// Dormand-Prince 5(4) with error control (classical RK4 on steps of at most
+    /// solver_step when solver_tolerance is 0).
+    fn integrate_segment(&mut self, f: &Frame, half: &HalfPeriod, b: f64) -> Result<(), CoreError> {
+        let a = self.time;
+        let legs = half.legs_at(half.fraction(0.5 * (a + b)));
+        let c = self.plant_c;
+        let w = c.w;
+        let rhs_from = |t0: f64| {
+            move |s: f64, y: &Npc| {
+                let angle = w * (t0 + s);
+                npc::derivative(
+                    &c,
+                    y,
+                    &npc::rotate(&f.v_s, angle),
+                    &npc::rotate(&f.v_r, angle),
+                    &legs,
+                )
+            }
+        };
+        let tolerance = self.params.solver_tolerance;
+        let h_floor = 1e-6 * self.params.solver_step;
+        let mut t = a;
+        let mut y = self.three_level.as_ref().expect("three-level state").y;
+        let mut h = self.three_level.as_ref().expect("three-level state").h;
+        let mut k1 = rhs_from(t)(0.0, &y);
+        while b - t > 1e-15 * b.abs().max(1e-3) {
+            if tolerance == 0.0 {
+                let step = self.params.solver_step.min(b - t);
+                y = rk4_step_t(&rhs_from(t), &y, step);
+                t = if b - t - step <= 1e-12 * step {
+                    b
+                } else {
+                    t + step
+                };
+                self.steps = self.steps.wrapping_add(1);
+                Self::check_circuit(&y, t)?;
+                continue;
+            }
+            let last = h >= b - t;
+            let step_len = if last { b - t } else { h };
+            let step = dp5_step_t(&rhs_from(t), &y, &k1, step_len);
+            let mut err: f64 = 0.0;
+            for k in 0..nx::POWER {
+                let scale = y[k].abs().max(step.y[k].abs()).max(1.0);
+                err = err.max(step.error[k].abs() / scale);
+            }
+            let err = err / tolerance;
+            if err.is_nan() {
+                return Err(CoreError::Diverged {
+                    variable: "three-level circuit",
+                    value: f64::NAN,
+                    time: t,
+                });
+            }
+            let factor = (0.9 * err.max(1e-10).powf(-0.2)).clamp(0.2, 5.0);
+            if err <= 1.0 {
+                y = step.y;
+                k1 = step.rate_end;
+                t = if last { b } else { t + step_len };
+                self.steps = self.steps.wrapping_add(1);
+                Self::check_circuit(&y, t)?;
+                // A step cut short to reach the segment's end does not set the pace.
+                if !last || factor < 1.0 {
+                    h = step_len * factor;
+                }
+            } else {
+                self.rejected = self.rejected.wrapping_add(1);
+                h = step_len * factor;
+                if h < h_floor {
+                    return Err(CoreError::ToleranceNotMet {
+                        time: t,
+                        step: step_len,
+                        error: err,
+                        tolerance,
+                    });
+                }
+            }
+        }
+        let tl = self.three_level.as_mut().expect("three-level state");
+        tl.y = y;
+        tl.h = h;
+        self.time = b;
+        Ok(())
+    }
+
+    /// The checks of a step: finite, currents and voltages below the divergence limit, both
+    /// DC halves charged.
+    fn check_circuit(y: &Npc, t: f64) -> Result<(), CoreError> {
+        const NAMES: [&str; nx::POWER] = [
+            "i_alpha",
+            "i_beta",
+            "i_sh1_alpha",
+            "i_sh1_beta",
+            "i_sh2_alpha",
+            "i_sh2_beta",
+            "v_c_alpha",
+            "v_c_beta",
+            "v_C1",
+            "v_C2",
+        ];
+        for k in 0..nx::POWER {
+            if !y[k].is_finite() || y[k].abs() > DIVERGENCE_LIMIT {
+                return Err(CoreError::Diverged {
+                    variable: NAMES[k],
+                    value: y[k],
+                    time: t,
+                });
+            }
+        }
+        if y[nx::C1] <= 0.0 || y[nx::C2] <= 0.0 {
+            return Err(CoreError::DcLinkCollapsed {
+                energy: 0.25 * (y[nx::C1] * y[nx::C1] + y[nx::C2] * y[nx::C2]),
+                time: t,
+            });
+        }
+        Ok(())
+    }
+
+    /// Instantaneous P_r, Q_r, P_s, Q_s of the circuit now.
+    fn instantaneous_powers(&self, f: &Frame) -> [f64; 4] {
+        let tl = self.three_level.as_ref().expect("three-level state");
+        let angle = self.plant_c.w * self.time;
+        let (v_s, v_r) = (npc::rotate(&f.v_s, angle), npc::rotate(&f.v_r, angle));
+        let d = npc::derivative(&self.plant_c, &tl.y, &v_s, &v_r, &[0; 6]);
+        let mut p = [0.0; 4];
+        p.copy_from_slice(&d.as_slice()[nx::POWER..nx::POWER + 4]);
+        p
+    }
+
+    /// The outputs of the switching model: instantaneous quantities (dq ones by Park's
+    /// transform), the held references and commands, and the port powers' means over the
+    /// last carrier period.
+    pub(super) fn three_level_outputs(&self, tl: &ThreeLevel) -> Outputs {
+        let f = self.frame();
+        let angle = self.plant_c.w * self.time;
+        let y = &tl.y;
+        let dq = |at: usize| npc::rotate(&pair(y, at), -angle);
+        let (i, i_sh1, i_sh2, v_c) = (dq(nx::LINE), dq(nx::SH1), dq(nx::SH2), dq(nx::VC));
+        let (v_c1, v_c2) = (y[nx::C1], y[nx::C2]);
+        let legs = tl.half.legs_at(tl.half.fraction(self.time));
+        let leg1 = npc::leg_voltages(&legs[..3], v_c1, v_c2);
+        let leg2 = npc::leg_voltages(&legs[3..], v_c1, v_c2);
+        let u1 = npc::rotate(&npc::clarke(&leg1), -angle);
+        let u2 = npc::rotate(&npc::clarke(&leg2), -angle);
+        let (p_r, q_r) = port_power(&f.v_r, &i);
+        let (p_s, q_s) = port_power(&f.v_s, &(i - i_sh2 - i_sh1));
+        let (old, new) = (tl.power[0], tl.power[2]);
+        let span = new.0 - old.0;
+        let mean = |j: usize| (new.1[j] - old.1[j]) / span;
+        let held = &tl.held;
+        let refs = held.refs.map(|r| Vector2::new(r[0], r[1]));
+        let (c1, c2) = self.converters();
+        let lyapunov =
+            (i_sh1 - refs[1]).abs().sum() * c1.l_hat + (i_sh2 - refs[2]).abs().sum() * c2.l_hat;
+        let t_d = self.params.metric_t_end - self.params.metric_t_start;
+        let overlap = (self.time.min(self.params.metric_t_end)
+            - held.time.max(self.params.metric_t_start))
+        .max(0.0);
+        let m =
+            |k: usize| (self.y[ix::MET + k] + held.rates[ix::MET - ix::XDC + k] * overlap) / t_d;
+        Outputs {
+            p_r: mean(0),
+            q_r: mean(1),
+            p_s: mean(2),
+            q_s: mean(3),
+            i: arr(&i),
+            i_sh1: arr(&i_sh1),
+            i_sh2: arr(&i_sh2),
+            v_c: arr(&v_c),
+            v_dc: 0.5 * (v_c1 + v_c2),
+            u1: arr(&u1),
+            u2: arr(&u2),
+            v_2: arr(&(f.v_s - v_c)),
+            i_ref: held.refs[0],
+            i_sh1_ref: held.refs[1],
+            i_sh2_ref: held.refs[2],
+            vr_hat: arr(&self.observer.theta_hat),
+            vr_used: held.v_ru,
+            vr_error: arr(&(self.observer.theta_hat - f.v_r)),
+            lyapunov,
+            mise_p: m(0),
+            miae_p: m(1),
+            mitae_p: m(2),
+            mise_q: m(3),
+            miae_q: m(4),
+            mitae_q: m(5),
+            effort: [m(6), m(7), m(8), m(9)],
+            u1_abc: leg1,
+            u2_abc: leg2,
+            i_abc: npc::phases(&pair(y, nx::LINE)),
+            i_sh1_abc: npc::phases(&pair(y, nx::SH1)),
+            i_sh2_abc: npc::phases(&pair(y, nx::SH2)),
+            v_c1,
+            v_c2,
+            v_np: 0.5 * (v_c1 - v_c2),
+            p_r_inst: p_r,
+            q_r_inst: q_r,
+            p_s_inst: p_s,
+            q_s_inst: q_s,
+        }
+    }
+}
+
+#[cfg(test)]
+pub(super) mod probe {
+    //! Access for the tests: the circuit's states and the modulator's half period.
+    use super::*;
+
+    pub fn circuit(m: &Hpfc) -> Npc {
+        m.three_level.as_ref().expect("three-level").y
+    }
+
+    pub fn half_period(m: &Hpfc) -> HalfPeriod {
+        m.three_level.as_ref().expect("three-level").half
+    }
+}
