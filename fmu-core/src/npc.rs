@@ -18,8 +18,9 @@ use nalgebra::{SVector, Vector2};
 /// Number of states: line current, VSC1 and VSC2 currents and capacitor voltage (alpha-beta,
 /// 8), the two DC capacitor voltages, the integrals of the instantaneous port powers P_r,
 /// Q_r, P_s, Q_s (for their means over a carrier period) and of the power the six legs
-/// deliver (for the energy balance).
-pub const N3: usize = 15;
+/// deliver (for the energy balance), and of the capacitor voltage (for its mean over a
+/// sampling interval: its ripple peaks where the currents' ripple crosses zero).
+pub const N3: usize = 17;
 pub type Npc = SVector<f64, N3>;
 
 /// Positions in [`Npc`].
@@ -34,6 +35,8 @@ pub mod nx {
     pub const POWER: usize = 10;
     /// Integral of the legs' power.
     pub const LEGS: usize = 14;
+    /// Integral of the capacitor voltage (alpha-beta).
+    pub const VC_INTEGRAL: usize = 15;
 }
 
 /// Switching states of the six legs, VSC1 a, b, c then VSC2 a, b, c: +1 connects the phase
@@ -144,6 +147,7 @@ pub fn derivative(
     d[nx::POWER + 2] = p_s;
     d[nx::POWER + 3] = q_s;
     d[nx::LEGS] = 1.5 * (u1.dot(&i_sh1) + u2.dot(&i_sh2));
+    d.fixed_rows_mut::<2>(nx::VC_INTEGRAL).copy_from(&v_c);
     d
 }
 

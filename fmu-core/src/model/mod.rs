@@ -965,3 +965,5 @@ fn first_fixed_change(a: &Parameters, b: &Parameters) -> Option<&'static str> {
 
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod three_level_tests;

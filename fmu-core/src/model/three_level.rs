@@ -38,6 +38,8 @@ pub(super) struct Held {
     rates: [f64; HELD],
     /// The observer's measurements at the sample: i_d, i_q, v_2d, v_2q.
     meas: [f64; 4],
+    /// The capacitor voltage's integral at the sample (alpha-beta).
+    vc_integral: [f64; 2],
 }
 
 /// The switching model's state beside the instance's: the circuit, the modulator's held
@@ -95,6 +97,7 @@ impl Hpfc {
             v_ru: [0.0; 2],
             rates: [0.0; HELD],
             meas: [0.0; 4],
+            vc_integral: [0.0; 2],
         };
         let ts = self.sample_period();
         self.three_level = Some(ThreeLevel {
@@ -141,10 +144,18 @@ impl Hpfc {
                 self.y[k] += held.rates[k - ix::XDC] * overlap;
             }
         }
-        // The measurements, in dq.
+        // The measurements, in dq. The currents' ripple crosses zero at the carriers' peaks
+        // and valleys, but the series capacitor integrates it: its voltage is at the top of
+        // its ripple there. It is measured as its mean over the interval that ended (an
+        // averaging ADC), turned at the interval's middle.
         let angle = self.plant_c.w * t;
         for (at, to) in AC_STATES {
             put(&mut self.y, to, &npc::rotate(&pair(&y, at), -angle));
+        }
+        if !first && dt > 0.0 {
+            let mean = (pair(&y, nx::VC_INTEGRAL) - Vector2::from(held.vc_integral)) / dt;
+            let mid = self.plant_c.w * (t - 0.5 * dt);
+            put(&mut self.y, ix::VC, &npc::rotate(&mean, -mid));
         }
         let v_dc = 0.5 * (y[nx::C1] + y[nx::C2]);
         if v_dc <= 0.0 || y[nx::C1] <= 0.0 || y[nx::C2] <= 0.0 {
@@ -251,6 +262,7 @@ impl Hpfc {
             v_ru: arr(&v_ru),
             rates: held_rates,
             meas,
+            vc_integral: arr(&pair(&y, nx::VC_INTEGRAL)),
         };
         tl.power.rotate_left(1);
         let mut integrals = [0.0; 4];

@@ -1,0 +1,314 @@
+//! Tests of the three-level switching model (MODEL.md 10.5) against the average model and
+//! against the circuit's own invariants.
+
+use super::three_level::probe;
+use super::*;
+use crate::npc;
+
+fn three_level(kind: ControllerKind, observer: bool) -> Hpfc {
+    Hpfc::new(Parameters {
+        controller: kind,
+        observer,
+        converter_model: ConverterModel::ThreeLevel,
+        ..Parameters::default()
+    })
+}
+
+/// Means over [from, to] of P_r, Q_r, v_dc, i_d, i_q, i_sh1d, i_sh1q, i_sh2d, i_sh2q,
+/// sampled every `dt` from the instantaneous outputs.
+fn means(m: &mut Hpfc, from: f64, to: f64, dt: f64) -> [f64; 9] {
+    m.advance_to(from).unwrap();
+    let n = ((to - from) / dt).round() as usize;
+    let mut acc = [0.0; 9];
+    for k in 0..n {
+        m.advance_to(from + (k + 1) as f64 * dt).unwrap();
+        let o = m.outputs();
+        let row = [
+            o.p_r_inst, o.q_r_inst, o.v_dc, o.i[0], o.i[1], o.i_sh1[0], o.i_sh1[1], o.i_sh2[0],
+            o.i_sh2[1],
+        ];
+        for (a, r) in acc.iter_mut().zip(row) {
+            *a += r / n as f64;
+        }
+    }
+    acc
+}
+
+/// In steady state the means over a fundamental period agree with the average model's:
+/// P_r within 1 % of |P_r|, everything else within 0.01 pu, for every controller and both
+/// modes. DFT-C's plain sign, sampled, settles into a limit cycle whose mean depends on the
+/// sampling (the average model's DFT-C moves by 3e-2 between 5 us and a finer grid): its P_r
+/// is held to 2 % (measured: 1.0 % centralised, 0.2 % decentralised).
+#[test]
+fn the_switching_model_averages_to_the_average_model() {
+    for kind in ControllerKind::ALL {
+        for observer in [false, true] {
+            let mut avg = Hpfc::new(Parameters {
+                controller: kind,
+                observer,
+                ..Parameters::default()
+            });
+            let mut sw = three_level(kind, observer);
+            avg.initialize(0.0).unwrap();
+            sw.initialize(0.0).unwrap();
+            let a = means(&mut avg, 0.06, 0.08, 1e-5);
+            let s = means(&mut sw, 0.06, 0.08, 1e-5);
+            let what = format!("{} observer {observer}", kind.label());
+            let share = match kind {
+                ControllerKind::DiscontinuousFiniteTime => 0.02,
+                _ => 0.01,
+            };
+            assert!(
+                (s[0] - a[0]).abs() <= share * a[0].abs(),
+                "{what}: P_r {s:?} vs {a:?}"
+            );
+            for k in 1..9 {
+                assert!(
+                    (s[k] - a[k]).abs() <= 0.01,
+                    "{what}: quantity {k}: {s:?} vs {a:?}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn legs_take_three_levels_and_line_to_line_voltages_five() {
+    let mut m = three_level(ControllerKind::FiniteTime, false);
+    m.initialize(0.0).unwrap();
+    let mut line_levels = std::collections::BTreeSet::new();
+    for k in 0..4000 {
+        m.advance_to((k + 1) as f64 * 5e-6).unwrap();
+        let o = m.outputs();
+        for u in [o.u1_abc, o.u2_abc] {
+            for x in u {
+                let exact = x == o.v_c1 || x == 0.0 || x == -o.v_c2;
+                assert!(
+                    exact,
+                    "leg voltage {x} is none of +{}, 0, -{}",
+                    o.v_c1, o.v_c2
+                );
+            }
+            for (p, q) in [(0, 1), (1, 2), (2, 0)] {
+                let levels = (u[p] - u[q]) / o.v_dc;
+                let nearest = levels.round();
+                assert!((levels - nearest).abs() < 0.05, "{levels}");
+                line_levels.insert(nearest as i32);
+            }
+        }
+    }
+    assert_eq!(
+        line_levels.into_iter().collect::<Vec<_>>(),
+        [-2, -1, 0, 1, 2]
+    );
+}
+
+/// The largest |v_np| over `from..to`.
+fn neutral_point_excursion(k_np: f64, from: f64, to: f64) -> f64 {
+    let mut m = Hpfc::new(Parameters {
+        converter_model: ConverterModel::ThreeLevel,
+        observer: false,
+        k_np,
+        ..Parameters::default()
+    });
+    m.initialize(0.0).unwrap();
+    m.advance_to(from).unwrap();
+    let mut worst: f64 = 0.0;
+    let n = ((to - from) / 1e-5).round() as usize;
+    for k in 0..n {
+        m.advance_to(from + (k + 1) as f64 * 1e-5).unwrap();
+        worst = worst.max(m.outputs().v_np.abs());
+    }
+    worst
+}
+
+#[test]
+fn the_neutral_point_stays_balanced_with_the_balancing_term_and_drifts_without() {
+    let with = neutral_point_excursion(20.0, 0.05, 0.08);
+    let without = neutral_point_excursion(0.0, 0.05, 0.08);
+    assert!(with <= 0.01, "with balancing |v_np| reaches {with}");
+    assert!(
+        without > 0.02,
+        "without balancing |v_np| reaches only {without}"
+    );
+}
+
+/// The stored DC energy changes by exactly the integral of the legs' power (MODEL.md
+/// 10.2), here through a step of the power reference, relative to the energy VSC2 passed.
+#[test]
+fn dc_energy_changes_by_the_integral_of_the_leg_powers() {
+    let mut m = three_level(ControllerKind::FiniteTime, true);
+    m.initialize(0.0).unwrap();
+    let energy = |m: &Hpfc| {
+        let y = probe::circuit(m);
+        npc::dc_energy(&m.plant_c, y[npc::nx::C1], y[npc::nx::C2])
+    };
+    let (w0, legs0) = (energy(&m), probe::circuit(&m)[npc::nx::LEGS]);
+    let mut passed = 0.0;
+    for k in 0..400 {
+        if k == 100 {
+            m.set_inputs(|i| i.p_ref = 1.2).unwrap();
+        }
+        m.advance_to((k + 1) as f64 * 1e-4).unwrap();
+        let o = m.outputs();
+        passed += (1.5 * (o.u2[0] * o.i_sh2[0] + o.u2[1] * o.i_sh2[1])).abs() * 1e-4;
+    }
+    let change = energy(&m) - w0;
+    let delivered = probe::circuit(&m)[npc::nx::LEGS] - legs0;
+    assert!(
+        change.abs() > 1e-6,
+        "the link's energy should move: {change}"
+    );
+    assert!(
+        (change + delivered).abs() <= 1e-6 * passed,
+        "dW {change:e}, leg energy {delivered:e}, passed {passed:e}"
+    );
+}
+
+/// Between the switching instants predicted from the held signals the legs do not move;
+/// across each they take the predicted new state.
+#[test]
+fn legs_change_only_at_the_predicted_instants() {
+    let mut m = three_level(ControllerKind::FiniteTime, false);
+    m.initialize(0.0).unwrap();
+    m.advance_to(0.02).unwrap();
+    let legs_now = |m: &Hpfc| {
+        let o = m.outputs();
+        let code = |x: f64| {
+            if x > 0.0 {
+                1
+            } else if x < 0.0 {
+                -1
+            } else {
+                0
+            }
+        };
+        let mut l = [0i8; 6];
+        for k in 0..3 {
+            l[k] = code(o.u1_abc[k]);
+            l[3 + k] = code(o.u2_abc[k]);
+        }
+        l
+    };
+    let mut switched = 0;
+    for _ in 0..40 {
+        let half = probe::half_period(&m);
+        let mut instants: Vec<f64> = (0..6)
+            .map(|leg| half.switching_fraction(leg))
+            .filter(|tau| *tau > 1e-6 && *tau < 1.0 - 1e-6)
+            .map(|tau| half.start + tau * half.length)
+            .collect();
+        instants.sort_by(f64::total_cmp);
+        instants.dedup();
+        let mut bounds = vec![m.time()];
+        bounds.extend(&instants);
+        bounds.push(half.start + half.length);
+        for w in bounds.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            if b - a < 1e-8 {
+                continue;
+            }
+            // Within (a, b): constant, and what the held signals say.
+            let mut seen = None;
+            for j in 1..4 {
+                m.advance_to(a + (b - a) * j as f64 / 4.0).unwrap();
+                let l = legs_now(&m);
+                assert_eq!(l, half.legs_at(half.fraction(m.time())));
+                if let Some(prev) = seen {
+                    assert_eq!(l, prev, "legs moved between instants {a} and {b}");
+                }
+                seen = Some(l);
+            }
+            if b < half.start + half.length {
+                m.advance_to(b - 1e-9).unwrap();
+                let before = legs_now(&m);
+                m.advance_to(b + 1e-9).unwrap();
+                let after = legs_now(&m);
+                assert_ne!(before, after, "no leg switched at the predicted {b}");
+                switched += 1;
+            }
+        }
+        m.advance_to(half.start + half.length).unwrap();
+    }
+    assert!(switched > 100, "{switched} instants checked");
+}
+
+/// Communication steps of 1e-3, 1e-4 and 3.7e-5 s (not a multiple of the sampling
+/// period) through a reference step give the same carrier-period means of P_r, Q_r.
+#[test]
+fn results_do_not_depend_on_the_communication_step() {
+    let run = |h: f64| {
+        let mut m = three_level(ControllerKind::FiniteTime, true);
+        m.initialize(0.0).unwrap();
+        let mut t = 0.0;
+        let mut at_ms = std::collections::BTreeMap::new();
+        while t < 0.03 - 1e-12 {
+            let mut next = (t + h).min(0.03);
+            if t < 0.01 - 1e-12 && next > 0.01 - 1e-12 {
+                // The reference steps at 10 ms for every h: a call ends there.
+                next = 0.01;
+            }
+            m.advance_to(next).unwrap();
+            t = next;
+            let ms = (t * 1e3).round();
+            if (t * 1e3 - ms).abs() < 1e-9 {
+                at_ms.insert(ms as i64, (m.outputs().p_r, m.outputs().q_r));
+            }
+            if (t - 0.01).abs() < 1e-12 {
+                m.set_inputs(|i| i.p_ref = 1.1).unwrap();
+            }
+        }
+        at_ms
+    };
+    let coarse = run(1e-3);
+    assert_eq!(coarse.len(), 30);
+    for h in [1e-4, 3.7e-5] {
+        let fine = run(h);
+        let mut compared = 0;
+        for (ms, c) in &coarse {
+            if let Some(f) = fine.get(ms) {
+                compared += 1;
+                assert!(
+                    (c.0 - f.0).abs() < 1e-4 && (c.1 - f.1).abs() < 1e-4,
+                    "h = {h} at {ms} ms: {c:?} vs {f:?}"
+                );
+            }
+        }
+        assert!(compared >= 2, "h = {h}: {compared} common points");
+    }
+}
+
+#[test]
+fn a_clone_taken_mid_half_period_continues_bit_identically() {
+    let mut a = three_level(ControllerKind::ProportionalIntegral, true);
+    a.initialize(0.0).unwrap();
+    a.advance_to(0.012_345_6).unwrap();
+    let mut b = a.clone();
+    a.advance_to(0.02).unwrap();
+    b.advance_to(0.02).unwrap();
+    assert_eq!(a, b);
+    assert_eq!(a.outputs().p_r.to_bits(), b.outputs().p_r.to_bits());
+}
+
+#[test]
+fn the_carrier_and_the_model_are_checked() {
+    let mut m = Hpfc::default();
+    assert!(matches!(
+        m.set_params(|p| p.f_carrier = 100.0),
+        Err(CoreError::OutOfRange {
+            name: "f_carrier",
+            ..
+        })
+    ));
+    m.set_params(|p| p.converter_model = ConverterModel::ThreeLevel)
+        .unwrap();
+    assert!(matches!(
+        m.model_exchange_support(),
+        Err(CoreError::NotInModelExchange { .. })
+    ));
+    m.initialize(0.0).unwrap();
+    assert!(matches!(
+        m.set_params(|p| p.f_carrier = 5000.0),
+        Err(CoreError::NotTunable { name: "f_carrier" })
+    ));
+}
