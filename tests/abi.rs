@@ -570,3 +570,46 @@ fn states_are_freed_once_with_their_instance_or_before_through_any() {
     drop(maker);
     assert_eq!(user.step(1e-4, 1e-4), OK, "{}", user.last_message());
 }
+
+/// The three-level model through the C ABI: its fixed parameters are checked, its state
+/// (circuit, modulator, held controller) saves, serialises and restores into another
+/// instance, which then continues bit for bit.
+#[test]
+fn the_three_level_model_is_configured_checked_and_restored_through_the_abi() {
+    let a = api();
+    let s = Slave::new();
+    assert_eq!(s.set_integer("converter_model", 3), DISCARD);
+    assert!(
+        s.last_message().contains("converter_model"),
+        "{}",
+        s.last_message()
+    );
+    assert_eq!(s.set_reals(&[("f_carrier", 100.0)]), DISCARD);
+    assert!(
+        s.last_message().contains("f_carrier"),
+        "{}",
+        s.last_message()
+    );
+    assert_eq!(s.set_integer("converter_model", 2), OK);
+    s.initialize();
+    assert_eq!(s.set_reals(&[("f_carrier", 5000.0)]), ERROR);
+    let s = Slave::new();
+    assert_eq!(s.set_integer("converter_model", 2), OK);
+    s.initialize();
+    let first = run_scenario1(&s, 0.0, 0.0123, 3.7e-5);
+    let mut saved: *mut c_void = ptr::null_mut();
+    assert_eq!(unsafe { (a.get_fmu_state)(s.c, &mut saved) }, OK);
+    let bytes = serialize(&s, saved).expect("serialize");
+    let t0 = first.last().unwrap().0;
+    let here = run_scenario1(&s, t0, t0 + 0.005, 3.7e-5);
+    let other = Slave::new();
+    let (status, restored) = deserialize(&other, &bytes);
+    assert_eq!(status, OK, "{}", other.last_message());
+    assert_eq!(unsafe { (a.set_fmu_state)(other.c, restored) }, OK);
+    let there = run_scenario1(&other, t0, t0 + 0.005, 3.7e-5);
+    assert_eq!(here, there);
+    let legs = s.reals(&["u2_a", "u2_b", "u2_c", "v_C1", "v_C2"]);
+    for u in &legs[..3] {
+        assert!(*u == legs[3] || *u == 0.0 || *u == -legs[4], "{legs:?}");
+    }
+}

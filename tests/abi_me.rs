@@ -483,3 +483,19 @@ fn absurd_states_are_an_error_naming_the_variable_not_an_infinity() {
         }
     }
 }
+
+#[test]
+fn the_three_level_model_is_refused_in_model_exchange() {
+    let a = api();
+    let s = Slave::of_type(0);
+    assert_eq!(s.set_integer("converter_model", 2), OK);
+    assert_eq!(s.setup(0.0), OK);
+    assert_eq!(unsafe { (a.enter_initialization_mode)(s.c) }, OK);
+    assert_eq!(unsafe { (a.exit_initialization_mode)(s.c) }, ERROR);
+    assert!(
+        s.last_message().contains("converter_model = 2")
+            && s.last_message().contains("Co-Simulation"),
+        "{}",
+        s.last_message()
+    );
+}
