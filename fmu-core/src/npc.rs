@@ -106,14 +106,16 @@ fn rail_currents(legs: &[i8], i: &[f64; 3]) -> (f64, f64) {
     (p, n)
 }
 
-/// Time derivative of the circuit for bus voltages `v_s`, `v_r` (alpha-beta, instantaneous)
-/// and the legs' switching states.
+/// Time derivative of the circuit for bus voltages `v_s`, `v_r` (alpha-beta, instantaneous),
+/// the legs' switching states and a DC chopper across the whole link with threshold
+/// `v_chopper` (0: none).
 pub fn derivative(
     c: &Circuit,
     y: &Npc,
     v_s: &Vector2<f64>,
     v_r: &Vector2<f64>,
     legs: &Legs,
+    v_chopper: f64,
 ) -> Npc {
     let (i, i_sh1, i_sh2, v_c) = (
         v2(y, nx::LINE),
@@ -140,8 +142,16 @@ pub fn derivative(
     d.fixed_rows_mut::<2>(nx::SH1).copy_from(&di1);
     d.fixed_rows_mut::<2>(nx::SH2).copy_from(&di2);
     d.fixed_rows_mut::<2>(nx::VC).copy_from(&dvc);
-    d[nx::C1] = -(p1 + p2) / c_half;
-    d[nx::C2] = (n1 + n2) / c_half;
+    // The chopper's current runs from P to N through both halves.
+    let v_dc = 0.5 * (v_c1 + v_c2);
+    let chopper = crate::params::chopper_power(v_chopper, v_dc);
+    let i_chopper = if chopper > 0.0 {
+        chopper / (2.0 * v_dc)
+    } else {
+        0.0
+    };
+    d[nx::C1] = -(p1 + p2 + i_chopper) / c_half;
+    d[nx::C2] = (n1 + n2 - i_chopper) / c_half;
     d[nx::POWER] = p_r;
     d[nx::POWER + 1] = q_r;
     d[nx::POWER + 2] = p_s;
@@ -213,7 +223,7 @@ mod tests {
                 *l = (n % 3) as i8 - 1;
                 n /= 3;
             }
-            let d = derivative(&c, &y, &v_s, &v_r, &legs);
+            let d = derivative(&c, &y, &v_s, &v_r, &legs, 0.0);
             let ch = half_capacitance(&c);
             let de = ch * (y[nx::C1] * d[nx::C1] + y[nx::C2] * d[nx::C2]);
             let p = leg_power(&y, &legs);

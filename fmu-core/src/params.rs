@@ -70,6 +70,10 @@ pub mod domain {
     pub const U_MAX: Range = Range::new(0.0, 10.0);
     /// Converter current limit (pu); 0 means none.
     pub const I_MAX: Range = Range::new(0.0, 10.0);
+    /// DC-link support threshold (pu); 0 means off.
+    pub const V_DC_MIN: Range = Range::new(0.0, 10.0);
+    /// DC chopper threshold (pu); 0 means none.
+    pub const V_CHOPPER: Range = Range::new(0.0, 10.0);
     /// PWM carrier frequency (Hz): 10 to 400 times 50 Hz.
     pub const F_CARRIER: Range = Range::new(500.0, 20_000.0);
     /// Neutral-point balancing gain.
@@ -96,6 +100,18 @@ pub mod domain {
     pub const SOLVER_STEP: Range = Range::new(1e-8, 1e-4);
     /// The solver tolerance: 0 (fixed-grid RK4) or in [1e-8, 1e-3].
     pub const SOLVER_TOLERANCE: Range = Range::new(0.0, 1e-3);
+}
+
+/// Power the DC chopper takes per pu of overvoltage, at v_dc = 1 (pu).
+pub const CHOPPER_GAIN: f64 = 20.0;
+
+/// Power a DC chopper with threshold `v_chopper` (0: none) takes from a link at `v_dc`.
+pub fn chopper_power(v_chopper: f64, v_dc: f64) -> f64 {
+    if v_chopper > 0.0 && v_dc > v_chopper {
+        CHOPPER_GAIN * (v_dc - v_chopper) * v_dc
+    } else {
+        0.0
+    }
 }
 
 /// Domains of the [`BranchParams`] fields, in the order of [`PLANT_NAMES`].
@@ -283,6 +299,13 @@ pub struct Parameters {
     /// of the FMU's current base); 0 means no limit. VSC1 keeps its d part (along v_s: the
     /// DC link) first, VSC2 is scaled as a vector.
     pub i_max: f64,
+    /// DC-link support (pu; 0: off): below `v_dc_min + 0.2 v_dc*` the line-current
+    /// reference shrinks in proportion, to zero at `v_dc_min`, so that VSC2 draws no more
+    /// than VSC1 can return.
+    pub v_dc_min: f64,
+    /// DC chopper threshold (pu; 0: none): above it a braking resistor takes
+    /// `CHOPPER_GAIN (v_dc - v_chopper) v_dc` from the link.
+    pub v_chopper: f64,
     // Section 4.
     pub kp_dc: f64,
     pub ki_dc: f64,
@@ -331,6 +354,8 @@ impl Default for Parameters {
             ki2: 6.56,
             u_max: 0.0,
             i_max: 0.0,
+            v_dc_min: 0.0,
+            v_chopper: 0.0,
             kp_dc: 0.5,
             ki_dc: 10.0,
             v_dc_ref: 1.0,
@@ -350,7 +375,7 @@ impl Default for Parameters {
 
 impl Parameters {
     /// The scalar Real parameters with their FMU names and domains.
-    fn scalars(&self) -> [(&'static str, f64, Range); 27] {
+    fn scalars(&self) -> [(&'static str, f64, Range); 29] {
         use domain::*;
         [
             ("f_nominal", self.f_nominal, F_NOMINAL),
@@ -367,6 +392,8 @@ impl Parameters {
             ("Ki2", self.ki2, INTEGRAL_GAIN),
             ("u_max", self.u_max, U_MAX),
             ("i_max", self.i_max, I_MAX),
+            ("v_dc_min", self.v_dc_min, V_DC_MIN),
+            ("v_chopper", self.v_chopper, V_CHOPPER),
             ("f_carrier", self.f_carrier, F_CARRIER),
             ("k_np", self.k_np, K_NP),
             ("Kp_dc", self.kp_dc, GAIN),

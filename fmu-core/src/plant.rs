@@ -85,7 +85,8 @@ pub fn converter_power(u: &Vector2<f64>, i: &Vector2<f64>) -> f64 {
     1.5 * u.dot(i)
 }
 
-/// Time derivative of the plant (MODEL.md section 3) for converter voltages `u1`, `u2`.
+/// Time derivative of the plant (MODEL.md section 3) for converter voltages `u1`, `u2`, and
+/// a DC chopper with threshold `v_chopper` (0: none).
 pub fn derivative(
     c: &Circuit,
     x: &PlantState,
@@ -93,6 +94,7 @@ pub fn derivative(
     v_r: &Vector2<f64>,
     u1: &Vector2<f64>,
     u2: &Vector2<f64>,
+    v_chopper: f64,
 ) -> PlantState {
     let v_2 = x.node2_voltage(v_s);
     let i_c = x.capacitor_current();
@@ -102,7 +104,8 @@ pub fn derivative(
         shunt2_current: inductor(c.w, c.r_sh2, c.l_sh2, &x.shunt2_current, &(u2 - v_2)),
         capacitor_voltage: (i_c - c.w * c.c_series * j(&x.capacitor_voltage)) * (1.0 / c.c_series),
         dc_energy: -(converter_power(u1, &x.shunt1_current)
-            + converter_power(u2, &x.shunt2_current)),
+            + converter_power(u2, &x.shunt2_current))
+            - crate::params::chopper_power(v_chopper, c.dc_voltage(x.dc_energy.max(0.0))),
     }
 }
 
@@ -134,6 +137,7 @@ mod tests {
             &(v - x.capacitor_voltage),
             &Vector2::zeros(),
             &Vector2::zeros(),
+            0.0,
         );
         assert!(
             (dx.capacitor_voltage.x - c.w).abs() < 1e-6 * c.w,

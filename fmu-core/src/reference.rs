@@ -75,7 +75,15 @@ pub fn references(
     v_dc: f64,
     x_dc: f64,
 ) -> References {
-    let line = current_for_power(set.p_ref, set.q_ref, v_ru);
+    // DC-link support: VSC2 carries the line current and draws its power from the link;
+    // when VSC1 cannot return it (a sag at bus s), the link's voltage falls and the line's
+    // share of the schedule with it.
+    let support = if p.v_dc_min > 0.0 {
+        ((v_dc - p.v_dc_min) / (0.2 * p.v_dc_ref)).clamp(0.0, 1.0)
+    } else {
+        1.0
+    };
+    let line = current_for_power(set.p_ref, set.q_ref, v_ru) * support;
 
     // Deviation from Eq. 7 (MODEL.md section 4): the measured instantaneous i_c would close
     // an unstable loop; use its steady-state estimate plus active damping instead.
@@ -94,7 +102,10 @@ pub fn references(
     // The integrator moves i*_sh1 along v_s by -Ki_dc (v_dc* - v_dc) per second: it winds
     // up when the limit cut the d part and that motion points further out.
     let cut = (shunt1 - limited).dot(&along_vs);
-    let dc_limited = cut != 0.0 && cut * (p.v_dc_ref - v_dc) < 0.0;
+    // While the support holds the line back, the link's voltage is low on purpose: its
+    // integral would wind up and overshoot after the sag.
+    let dc_limited =
+        (cut != 0.0 && cut * (p.v_dc_ref - v_dc) < 0.0) || (support < 1.0 && v_dc < p.v_dc_ref);
 
     References {
         line,

@@ -3,6 +3,7 @@
 
 use crate::error::CoreError;
 use crate::model::{Hpfc, Inputs};
+use crate::params::Parameters;
 
 /// End of scenario 1 (s).
 pub const SCENARIO1_END: f64 = 0.7;
@@ -66,6 +67,24 @@ pub fn scenario1_csv() -> String {
     }
     out.push_str(&row(SCENARIO1_END, &scenario1_inputs(SCENARIO1_END)));
     out
+}
+
+/// The fault ride-through protections of scenario 2, all off by default (scenario 1's
+/// transients reach 2.4 pu of current, 3.5 pu of converter voltage and v_dc = 0.79 with the
+/// paper's controllers, so any of them would change its published measures): converter
+/// currents limited to 1.5 pu (2.25 times the currents of P* = 1) and voltages to 1.15 pu
+/// (about the three-level modulator's linear range at v_dc = 1), the DC-link support from
+/// 0.95 down to 0.75 pu, a chopper above 1.1 pu, and a tolerance of 1e-6: the limits' kinks
+/// hold the error control's shortest step to 1e-6 of relative error.
+pub fn with_ride_through(p: Parameters) -> Parameters {
+    Parameters {
+        i_max: 1.5,
+        u_max: 1.15,
+        v_dc_min: 0.75,
+        v_chopper: 1.1,
+        solver_tolerance: 1e-6,
+        ..p
+    }
 }
 
 #[cfg(test)]

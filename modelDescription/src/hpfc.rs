@@ -419,6 +419,20 @@ table! {[
         "converter current limit on |i*| of each VSC (VSC1 keeps its d part first, VSC2 is scaled); 0 = no limit",
         i_max
     ),
+    param!(
+        "v_dc_min",
+        Tunable,
+        "pu",
+        "DC-link support: below v_dc_min + 0.2 v_dc_ref the line-current reference shrinks in proportion, to zero at v_dc_min; 0 = off",
+        v_dc_min
+    ),
+    param!(
+        "v_chopper",
+        Tunable,
+        "pu",
+        "DC chopper threshold: above it a braking resistor takes 20 (v_dc - v_chopper) v_dc pu from the link; 0 = none",
+        v_chopper
+    ),
     // The three-level converters (MODEL.md section 10).
     Variable {
         name: "converter_model",

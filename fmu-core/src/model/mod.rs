@@ -513,7 +513,15 @@ impl Hpfc {
     fn rate(&self, f: &Frame, y: &State, v_ru: &Vector2<f64>, t: f64, in_window: bool) -> State {
         let x = Self::plant_state(y);
         let s = self.closed_loop(f, y, v_ru);
-        let dx = plant::derivative(&self.plant_c, &x, &f.v_s, &f.v_r, &s.u1, &s.u2);
+        let dx = plant::derivative(
+            &self.plant_c,
+            &x,
+            &f.v_s,
+            &f.v_r,
+            &s.u1,
+            &s.u2,
+            self.params.v_chopper,
+        );
         let mut d = State::zeros();
         put(&mut d, ix::LINE, &dx.line_current);
         put(&mut d, ix::SH1, &dx.shunt1_current);

@@ -334,6 +334,7 @@ impl Hpfc {
         let legs = half.legs_at(half.fraction(0.5 * (a + b)));
         let c = self.plant_c;
         let w = c.w;
+        let v_chopper = self.params.v_chopper;
         let rhs_from = |t0: f64| {
             move |s: f64, y: &Npc| {
                 let angle = w * (t0 + s);
@@ -343,6 +344,7 @@ impl Hpfc {
                     &npc::rotate(&f.v_s, angle),
                     &npc::rotate(&f.v_r, angle),
                     &legs,
+                    v_chopper,
                 )
             }
         };
@@ -450,7 +452,7 @@ impl Hpfc {
         let tl = self.three_level.as_ref().expect("three-level state");
         let angle = self.plant_c.w * self.time;
         let (v_s, v_r) = (npc::rotate(&f.v_s, angle), npc::rotate(&f.v_r, angle));
-        let d = npc::derivative(&self.plant_c, &tl.y, &v_s, &v_r, &[0; 6]);
+        let d = npc::derivative(&self.plant_c, &tl.y, &v_s, &v_r, &[0; 6], 0.0);
         let mut p = [0.0; 4];
         p.copy_from_slice(&d.as_slice()[nx::POWER..nx::POWER + 4]);
         p
