@@ -201,6 +201,58 @@ def baseline_section(bench_bin, traces, rust, rounds, modes):
     return figs
 
 
+def scenario2_fmpy(fmu, rust, rounds):
+    """Scenario 2 of the Rust half (three-level FT-C, 10 kHz carrier, protections, a sag to
+    0.5 pu from 0.2 s for five cycles) through fmpy's FMU2Slave, 5000 steps of 1e-4 s."""
+    import fmpy
+    from fmpy.fmi2 import FMU2Slave
+
+    work = Path(tempfile.mkdtemp(prefix="hpfc-bench-s2-"))
+    try:
+        unzipdir = fmpy.extract(str(fmu), unzipdir=str(work / "unzipped"))
+        md = fmpy.read_model_description(unzipdir, validate=False)
+        vr = {v.name: v.valueReference for v in md.modelVariables}
+        reals = {"i_max": 1.5, "u_max": 1.15, "v_dc_min": 0.75, "v_chopper": 1.1,
+                 "solver_tolerance": 1e-6, "P_ref": 1.0, "Q_ref": 0.0}
+
+        def run():
+            s = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir,
+                          modelIdentifier=md.coSimulation.modelIdentifier, instanceName="s2")
+            s.instantiate()
+            s.setInteger([vr["converter_model"]], [2])
+            s.setBoolean([vr["observer"]], [False])
+            s.setReal([vr[k] for k in reals], list(reals.values()))
+            s.setupExperiment(startTime=0.0)
+            s.enterInitializationMode()
+            s.exitInitializationMode()
+            vin, vout = [vr["Vs_mag"], vr["Vr_mag"]], [vr["P_r"], vr["Q_r"]]
+            h = 1e-4
+            for k in range(5000):
+                t = k * h
+                v = 0.5 if 0.2 - 1e-9 <= t < 0.3 - 1e-9 else 1.0
+                s.setReal(vin, [v, v])
+                s.doStep(t, h)
+                s.getReal(vout)
+            s.terminate()
+            s.freeInstance()
+
+        best = min(_timed(run) for _ in range(max(rounds, 1)))
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    inproc = rust.get("scenario2_three-level_10k_inproc_ms", float("nan")) / 1e3
+    print("### Scenario 2 through fmpy\n")
+    print("| three-level FT-C, 5000 steps of 1e-4 s | wall (ms) |\n|---|---:|")
+    print(f"| fmpy FMU2Slave (set 2, step, get 2 per step) | {best * 1e3:.1f} |")
+    print(f"| in process (Rust half) | {inproc * 1e3:.1f} |\n")
+    return {"scenario2_fmpy_s": best, "scenario2_fmpy_ratio": best / inproc}
+
+
+def _timed(f):
+    t0 = time.perf_counter()
+    f()
+    return time.perf_counter() - t0
+
+
 def targets_table(r, p):
     """Every target of the issue with its figure from this run."""
     nan = float("nan")
@@ -225,7 +277,14 @@ def targets_table(r, p):
         rows.append((">= 100x faster than SciPy, decentralised FT-C, same accuracy",
                      f"{p['scipy_ftc_dec_ratio']:.2f}x (CPU time: {p['scipy_ftc_dec_ratio_cpu']:.2f}x)",
                      p["scipy_ftc_dec_ratio"] >= 100))
+    s2 = g(r, "scenario2_three-level_10k_inproc_ms")
     rows += [
+        ("Scenario 2, three-level model at the default carrier, 0.5 s in process < 250 ms",
+         f"{s2:.1f} ms", s2 < 250),
+        ("Scenario 2 through fmpy at 1e-4 s within 2x of that target (< 500 ms)",
+         f"{g(p, 'scenario2_fmpy_s') * 1e3:.0f} ms ({g(p, 'scenario2_fmpy_ratio'):.1f}x the "
+         "in-process time: fmpy's own cost per step dominates)",
+         g(p, "scenario2_fmpy_s") < 0.5),
         ("fmi2DoStep overhead beyond the model's work < 100 ns",
          f"{g(r, 'dostep_overhead_ns'):.0f} ns", g(r, "dostep_overhead_ns") < 100),
         ("fmi2GetReal of 10 values < 100 ns", f"{g(r, 'getreal10_ns'):.0f} ns",
@@ -261,6 +320,7 @@ def main():
     py.update(fmpy_section(Path(a.fmu), a.bench_bin, traces, reps))
     modes = MODES[:1] if a.no_decentralised_baseline else MODES
     py.update(baseline_section(a.bench_bin, traces, rust, reps, modes))
+    py.update(scenario2_fmpy(Path(a.fmu), rust, reps))
     targets_table(rust, py)
     py["python_bench_seconds"] = time.perf_counter() - t0
     (rust_dir / "python.json").write_text(json.dumps(py, indent=1) + "\n")

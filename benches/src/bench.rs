@@ -10,6 +10,7 @@
 //!
 //!     hpfc-bench [--quick] [--out DIR]
 //!     hpfc-bench --time-scenario ftc_cen    # one configuration's best wall and CPU seconds
+//!     hpfc-bench --scenario2                # only the scenario-2 table
 //!
 //! Run it through `scripts/bench`, which builds it with the release profile.
 
@@ -17,8 +18,8 @@ mod abi;
 mod alloc;
 
 use abi::{Api, Fmu};
-use fmu_core::scenario::{SCENARIO1_END, run_scenario1, scenario1_inputs};
-use fmu_core::{ControllerKind, Hpfc, Inputs, Parameters};
+use fmu_core::scenario::{SCENARIO1_END, run_scenario1, scenario1_inputs, with_ride_through};
+use fmu_core::{ControllerKind, ConverterModel, Hpfc, Inputs, Parameters};
 use std::fmt::Write as _;
 use std::hint::black_box;
 use std::path::PathBuf;
@@ -280,6 +281,16 @@ fn main() {
         return;
     }
     std::fs::create_dir_all(&cfg.out).unwrap();
+    if args.iter().any(|a| a == "--scenario2") {
+        let api = Api::load(
+            std::path::Path::new(hpfc_fmu::FMU_PATH),
+            &std::env::temp_dir().join(format!("hpfc-bench-{}", std::process::id())),
+        );
+        let (mut fig, mut md) = (Figures::default(), String::new());
+        scenario2_table(&cfg, &api, &mut fig, &mut md);
+        print!("{md}");
+        return;
+    }
     let api = Api::load(
         std::path::Path::new(hpfc_fmu::FMU_PATH),
         &std::env::temp_dir().join(format!("hpfc-bench-{}", std::process::id())),
@@ -311,6 +322,11 @@ fn main() {
     scaling_table(&cfg, &api, &mut fig, &mut md);
     eprintln!(
         "hpfc-bench: scaling done ({:.1} s)",
+        run_t0.elapsed().as_secs_f64()
+    );
+    scenario2_table(&cfg, &api, &mut fig, &mut md);
+    eprintln!(
+        "hpfc-bench: scenario 2 done ({:.1} s)",
         run_t0.elapsed().as_secs_f64()
     );
     fig.put("rust_bench_seconds", run_t0.elapsed().as_secs_f64());
@@ -986,6 +1002,146 @@ fn scaling_table(cfg: &Config, api: &Api, fig: &mut Figures, md: &mut String) {
         cfg.scaling_work,
         load.split_whitespace().take(3).collect::<Vec<_>>().join(" "),
         verdict(ratio_1000 >= 1.8)
+    )
+    .unwrap();
+}
+
+/// Scenario 2's run for the benchmark: 0.5 s of FT-C with the ride-through protections,
+/// P* = 1, Q* = 0, both terminal voltages sagging to 0.5 pu from 0.2 s for five cycles
+/// (prescribed here; the network master computes them), 1e-4 s communication steps.
+const SCENARIO2_END: f64 = 0.5;
+
+fn scenario2_voltage(t: f64) -> f64 {
+    if (0.2 - 1e-9..0.3 - 1e-9).contains(&t) {
+        0.5
+    } else {
+        1.0
+    }
+}
+
+fn scenario2_params(converter_model: ConverterModel, f_carrier: f64) -> Parameters {
+    with_ride_through(Parameters {
+        observer: false,
+        converter_model,
+        f_carrier,
+        ..Parameters::default()
+    })
+}
+
+/// Runs scenario 2 in process: the model at the end and its P_r just before the sag, or the
+/// error if the run stopped.
+fn scenario2_in_process(p: &Parameters) -> Result<(Hpfc, f64), fmu_core::CoreError> {
+    let mut m = Hpfc::new(p.clone());
+    m.set_inputs(|i| {
+        i.p_ref = 1.0;
+        i.q_ref = 0.0;
+    })?;
+    m.initialize(0.0)?;
+    let n = (SCENARIO2_END / MASTER_STEP).round() as usize;
+    let mut before = f64::NAN;
+    for k in 0..n {
+        let t = k as f64 * MASTER_STEP;
+        let v = scenario2_voltage(t);
+        m.set_inputs(|i| {
+            i.vs_mag = v;
+            i.vr_mag = v;
+        })?;
+        m.advance_to((k + 1) as f64 * MASTER_STEP)?;
+        black_box(m.outputs().p_r);
+        if k + 1 == 2000 {
+            before = m.outputs().p_r;
+        }
+    }
+    Ok((m, before))
+}
+
+/// Scenario 2 through the C ABI, reading P_r, Q_r after every step.
+fn scenario2_abi(api: &Api, p: &Parameters) {
+    let s = Fmu::instantiate(api);
+    let reals = [
+        ("i_max", p.i_max),
+        ("u_max", p.u_max),
+        ("v_dc_min", p.v_dc_min),
+        ("v_chopper", p.v_chopper),
+        ("solver_tolerance", p.solver_tolerance),
+        ("f_carrier", p.f_carrier),
+    ];
+    s.set(&api.vrs(&reals.map(|r| r.0)), &reals.map(|r| r.1));
+    let model = p.converter_model as i32;
+    unsafe {
+        assert_eq!(
+            (api.set_integer)(s.c, &api.vr("converter_model"), 1, &model),
+            abi::OK
+        );
+    }
+    s.initialize(1, false, &[("P_ref", 1.0), ("Q_ref", 0.0)]);
+    let (vin, vout) = (api.vrs(&["Vs_mag", "Vr_mag"]), api.vrs(&["P_r", "Q_r"]));
+    let mut pq = [0.0; 2];
+    let n = (SCENARIO2_END / MASTER_STEP).round() as usize;
+    for k in 0..n {
+        let t = k as f64 * MASTER_STEP;
+        let v = scenario2_voltage(t);
+        s.set(&vin, &[v, v]);
+        s.step(t, MASTER_STEP);
+        s.get(&vout, &mut pq);
+        black_box(pq);
+    }
+}
+
+fn scenario2_table(cfg: &Config, api: &Api, fig: &mut Figures, md: &mut String) {
+    writeln!(
+        md,
+        "### Scenario 2: the three-level model through a sag\n\n0.5 s of FT-C, centralised, with the ride-through protections, both terminals at 0.5 pu from 0.2 s for five cycles, communication step 1e-4 s (5000 calls). Best of {} runs.\n",
+        cfg.reps
+    )
+    .unwrap();
+    writeln!(
+        md,
+        "| model | carrier | P_r before the sag (P* = 1) | in process (ms) | C ABI (ms) | steps | rejected | real time x |\n|---|---:|---:|---:|---:|---:|---:|---:|"
+    )
+    .unwrap();
+    let cases = [
+        (ConverterModel::Average, 10_000.0, "average"),
+        (ConverterModel::ThreeLevel, 10_000.0, "three-level"),
+        (ConverterModel::ThreeLevel, 2_000.0, "three-level"),
+    ];
+    for (cm, fc, name) in cases {
+        let p = scenario2_params(cm, fc);
+        let carrier = if cm == ConverterModel::Average {
+            "-".to_string()
+        } else {
+            format!("{} kHz", fc / 1e3)
+        };
+        match scenario2_in_process(&p) {
+            Ok((m, before)) => {
+                let (wall, _) = best(cfg.reps, || scenario2_in_process(&p).unwrap());
+                let (abi_wall, _) = best(cfg.reps, || scenario2_abi(api, &p));
+                let tag = format!("scenario2_{name}_{}k", fc / 1e3);
+                fig.put(format!("{tag}_inproc_ms"), ms(wall));
+                fig.put(format!("{tag}_abi_ms"), ms(abi_wall));
+                fig.put(format!("{tag}_steps"), m.steps() as f64);
+                writeln!(
+                    md,
+                    "| {name} | {carrier} | {before:.4} | {:.1} | {:.1} | {} | {} | {:.1} |",
+                    ms(wall),
+                    ms(abi_wall),
+                    m.steps(),
+                    m.rejected_steps(),
+                    SCENARIO2_END / wall.as_secs_f64()
+                )
+                .unwrap();
+            }
+            Err(e) => {
+                writeln!(md, "| {name} | {carrier} | stopped: {e} | | | | | |").unwrap();
+            }
+        }
+    }
+    let t = fig_get(fig, "scenario2_three-level_10k_inproc_ms");
+    writeln!(
+        md,
+        "\nTarget: 0.5 s of scenario 2 with the switching model at the default carrier in under 250 ms in process: {:.1} ms, {}. (MODEL.md's 2 kHz carrier is not the default: sampled at 4 kHz the paper's FT-C gains are beyond the discrete loop's stability limit, see docs/model.md.)\n",
+        t,
+        verdict(t < 250.0)
     )
     .unwrap();
 }
