@@ -168,8 +168,9 @@ impl Hpfc {
         self.time = t;
         let v_2 = f.v_s - v2(&self.y, ix::VC);
         let meas = [self.y[ix::LINE], self.y[ix::LINE + 1], v_2.x, v_2.y];
+        // The observer runs in both modes (in the centralised one as a monitor of v_r).
         if !first && dt > 0.0 {
-            if self.params.observer {
+            {
                 let hold = Hold::linear(
                     &SVector::<f64, 4>::from(held.meas),
                     &SVector::<f64, 4>::from(meas),
@@ -191,7 +192,8 @@ impl Hpfc {
                         time: t,
                     });
                 }
-            } else {
+            }
+            if !self.params.observer {
                 self.delay.record(held.time, t, &f.v_r);
             }
         }
