@@ -221,17 +221,39 @@ mod tests {
         (to_bytes(&snap, &guid).unwrap(), guid)
     }
 
+    /// The decoded model continues exactly as the original, never-serialised one: a field
+    /// lost on decoding would show here (comparing two decoded copies would not see it).
     #[test]
     fn round_trip_restores_the_model_exactly() {
-        let (bytes, guid) = blob();
-        let snap: Snapshot<Hpfc> = from_bytes(&bytes, &guid).unwrap();
-        let mut a = snap.model.clone();
-        let mut b = from_bytes::<Hpfc>(&to_bytes(&snap, &guid).unwrap(), &guid)
-            .unwrap()
-            .model;
-        a.advance_to(2e-3).unwrap();
-        b.advance_to(2e-3).unwrap();
-        assert_eq!(a, b);
+        let guid = model_description::guid::<Hpfc>();
+        for three_level in [false, true] {
+            let mut original = Hpfc::default();
+            if three_level {
+                original
+                    .set_params(|p| p.converter_model = fmu_core::ConverterModel::ThreeLevel)
+                    .unwrap();
+            }
+            original.initialize(0.0).unwrap();
+            original.advance_to(1.234e-3).unwrap();
+            let snap = Snapshot {
+                tag: SNAPSHOT_TAG,
+                state: FmiState::StepComplete,
+                model_exchange: false,
+                start_time: 0.0,
+                model: original.clone(),
+                owner: None,
+            };
+            let mut decoded = from_bytes::<Hpfc>(&to_bytes(&snap, &guid).unwrap(), &guid)
+                .unwrap()
+                .model;
+            original.advance_to(3e-3).unwrap();
+            decoded.advance_to(3e-3).unwrap();
+            assert_eq!(original, decoded, "three-level {three_level}");
+            assert_eq!(
+                original.outputs().p_r.to_bits(),
+                decoded.outputs().p_r.to_bits()
+            );
+        }
     }
 
     #[test]

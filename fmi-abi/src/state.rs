@@ -231,6 +231,70 @@ impl Call {
 mod tests {
     use super::*;
 
+    /// The co-simulation state table of FMI 2.0.x section 4.2.4, written out from the
+    /// standard, cell by cell: columns Instantiated, InitializationMode, StepComplete,
+    /// StepInProgress, StepFailed, StepCanceled, Terminated, Error, Fatal. One deliberate
+    /// difference: fmi2FreeInstance is also honoured after fmi2Fatal, so that the master's
+    /// memory is always released.
+    #[test]
+    fn every_cell_of_the_co_simulation_table() {
+        const STATES: [FmiState; 9] = [
+            Instantiated,
+            InitializationMode,
+            StepComplete,
+            StepInProgress,
+            StepFailed,
+            StepCanceled,
+            Terminated,
+            Error,
+            Fatal,
+        ];
+        let table: [(Call, &str); 31] = [
+            (Call::SetDebugLogging, "xxxxxxxx."),
+            (Call::FreeInstance, "xxx.xxxxx"),
+            (Call::SetupExperiment, "x........"),
+            (Call::EnterInitializationMode, "x........"),
+            (Call::ExitInitializationMode, ".x......."),
+            (Call::Terminate, "..x.x...."),
+            (Call::Reset, "xxx.xxxx."),
+            (Call::GetReal, ".xx.xxxx."),
+            (Call::GetInteger, ".xx.xxxx."),
+            (Call::GetBoolean, ".xx.xxxx."),
+            (Call::GetString, ".xx.xxxx."),
+            (Call::SetReal, "xxx......"),
+            (Call::SetInteger, "xxx......"),
+            (Call::SetBoolean, "xxx......"),
+            (Call::SetString, "xxx......"),
+            (Call::GetFMUstate, "xxx.xxxx."),
+            (Call::SetFMUstate, "xxx.xxxx."),
+            (Call::FreeFMUstate, "xxx.xxxx."),
+            (Call::SerializedFMUstateSize, "xxx.xxxx."),
+            (Call::SerializeFMUstate, "xxx.xxxx."),
+            (Call::DeSerializeFMUstate, "xxx.xxxx."),
+            (Call::GetDirectionalDerivative, ".xx.xxxx."),
+            (Call::SetRealInputDerivatives, "xxx......"),
+            (Call::GetRealOutputDerivatives, "..x.xxxx."),
+            (Call::DoStep, "..x......"),
+            (Call::CancelStep, "...x....."),
+            (Call::GetStatus, "..xxx.x.."),
+            (Call::GetRealStatus, "..xxx.x.."),
+            (Call::GetIntegerStatus, "..xxx.x.."),
+            (Call::GetBooleanStatus, "..xxx.x.."),
+            (Call::GetStringStatus, "..xxx.x.."),
+        ];
+        for (call, row) in table {
+            for (state, cell) in STATES.iter().zip(row.chars()) {
+                assert_eq!(
+                    call.is_allowed_in(*state),
+                    cell == 'x',
+                    "{} in {}",
+                    call.name(),
+                    state.name()
+                );
+            }
+        }
+    }
+
     #[test]
     fn masks_follow_the_standard_table() {
         assert!(Call::DoStep.is_allowed_in(StepComplete));

@@ -625,6 +625,50 @@ mod tests {
         );
     }
 
+    /// At the frozen fixed point S_th = m Lam^T Lam / rho_th, so the theta gain
+    /// K2 = m S_th^-1 Lam^T is exactly rho_th Lam^-1, with Lam from its own fixed point
+    /// Lam = -(Az - m S_x^-1)^-1 Phi and S_x from the Lyapunov equation. Computed here from
+    /// those equations alone; and the estimate's early transient, which K2 sets, is pinned:
+    /// 40 us after a 1 % error in theta_hat(0) it is below 1e-6 (1.9e-8 measured; half the
+    /// gain leaves 4.9e-4).
+    #[test]
+    fn the_theta_gain_is_rho_th_times_lambda_inverse_and_sets_the_early_transient() {
+        let g = gains();
+        let v_r = Vector2::new(0.99, 0.087);
+        let v_2 = Vector2::new(1.02, 0.25);
+        let c = Circuit::new(&BranchParams::NOMINAL, 50.0);
+        let zl = nalgebra::Complex::new(c.r_line, c.w * c.l_line);
+        let i = nalgebra::Complex::new(v_2.x - v_r.x, v_2.y - v_r.y) / zl;
+        let z = Vector2::new(i.re, i.im);
+        let w = SVector::<f64, 4>::new(z.x, z.y, v_2.x, v_2.y);
+        let mut obs = AdaptiveObserver::new(z, Vector2::new(1.0, 0.0));
+        let h = 5e-6;
+        let mut at_40us = f64::NAN;
+        for k in 0..200 {
+            obs.advance(&g, h, 0.0, h, &Hold::linear(&w, &w, h))
+                .unwrap();
+            if k == 7 {
+                at_40us = (obs.theta_hat - v_r).norm();
+            }
+        }
+        assert!(at_40us < 1e-6, "theta_hat error at 40 us: {at_40us:e}");
+        // S_x solves rho_x S + Az^T S + S Az = m I: for Az = -a I + w J it is m/(rho_x - 2a) I.
+        let a = c.r_line / c.l_line;
+        let s_x = Matrix2::identity() * (100.0 / (1e6 - 2.0 * a));
+        let az = Matrix2::new(-a, c.w, -c.w, -a);
+        let phi = -Matrix2::identity() / c.l_line;
+        let lam = -(az - 100.0 * s_x.try_inverse().unwrap())
+            .try_inverse()
+            .unwrap()
+            * phi;
+        let k2_exact = 1e6 * lam.try_inverse().unwrap();
+        let (_, k2) = obs.gains(&g);
+        assert!(
+            (k2 - k2_exact).norm() < 1e-6 * k2_exact.norm(),
+            "K2 {k2:?} against {k2_exact:?}"
+        );
+    }
+
     /// An observer whose matrices have settled under constant measurements `w`, and the
     /// measurements `w1` a step later.
     fn frozen_with_measurements(

@@ -219,7 +219,9 @@ fn error_controlled_solver_matches_a_fine_fixed_grid() {
             .zip(&fine)
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
-        assert!(worst < 2e-5, "observer {observer}: max |dP_r| {worst:e}");
+        // Measured 1.6e-6 centralised, 9.3e-7 decentralised. The bound also pins the error
+        // control's acceptance: accepting steps up to 10 times the tolerance gives 5.2e-6.
+        assert!(worst < 3e-6, "observer {observer}: max |dP_r| {worst:e}");
         assert!(
             steps * 20 < fine_steps,
             "observer {observer}: {steps} steps against {fine_steps}"
@@ -451,4 +453,33 @@ fn an_unstable_loop_stops_with_an_error_not_a_nan() {
     assert_eq!(m.phase(), Phase::Failed);
     let o = m.outputs();
     assert!(o.p_r.is_finite() && o.v_dc.is_finite());
+}
+
+/// MITAE weighs |e| by the time since the window opened (Eq. 32): over a window in steady
+/// state, where the P error is constant, MITAE = MIAE t_d / 2 and MISE = MIAE^2.
+#[test]
+fn the_measures_weigh_the_error_as_eq_32_says() {
+    let mut m = Hpfc::new(Parameters {
+        observer: false,
+        metric_t_start: 0.02,
+        metric_t_end: 0.05,
+        ..Parameters::default()
+    });
+    m.initialize(0.0).unwrap();
+    m.advance_to(0.06).unwrap();
+    let o = m.outputs();
+    let t_d = 0.03;
+    assert!(
+        o.miae_p > 1e-4,
+        "the plant mismatch leaves a P error: {}",
+        o.miae_p
+    );
+    assert!(
+        (o.mitae_p - o.miae_p * t_d / 2.0).abs() < 1e-3 * o.mitae_p,
+        "MITAE {} MIAE {}",
+        o.mitae_p,
+        o.miae_p
+    );
+    assert!((o.mise_p - o.miae_p * o.miae_p).abs() < 1e-3 * o.mise_p);
+    assert!((o.mitae_q - o.miae_q * t_d / 2.0).abs() < 1e-3 * o.mitae_q);
 }
