@@ -43,6 +43,8 @@ CLAIMS = [
     ("F3", "4.2, Fig. 11", "The VSC2 current magnitude increases during the fault"),
     ("F4", "4.2, Fig. 11", "The VSC2 current returns to its steady state immediately after "
                            "clearance"),
+    ("F5", "4.2, Fig. 11", "The 3-level VSC2 injects a sinusoidal current (THD of the VSC2 and line "
+                           "currents against IEEE 519's 5 %)"),
     # section 4.3
     ("G1", "4.3, Fig. 12a", "A larger beta shortens the settling time"),
     ("G2", "4.3, Fig. 12b", "A smaller alpha shortens the settling time"),

@@ -34,10 +34,9 @@ T_EPS = 1e-9
 class Config:
     """Sizes of the experiments: the full report or the reduced --quick one."""
 
-    def __init__(self, quick, mc_samples=None, seed=2017, sag=0.7):
+    def __init__(self, quick, mc_samples=None, seed=2017):
         self.quick = quick
         self.seed = seed
-        self.sag = sag  # retained voltage during the fault, pu
         self.mc_samples = mc_samples if mc_samples is not None else (2 if quick else 250)
         if quick:
             self.betas = [0.2, 1.0, 5.0]
@@ -118,21 +117,6 @@ def fine_specs(cfg, s1):
              "start_values": {"controller": CONTROLLERS[name], "observer": False},
              "input": s1, "outputs": ("P_r", "Q_r", "v_dc", "u1_d", "u2_d", "u2_q"),
              "keep": "trace"} for name in ("FT-C", "DFT-C")]
-
-
-FAULT_START, FAULT_END = 0.2, 0.3
-FAULT_BASE = dict(OPERATING, P_ref=1.0, Q_ref=0.0)
-
-
-def fault_specs(cfg):
-    v = cfg.sag
-    tab = steps(0.5, [(FAULT_START, {"Vs_mag": v, "Vr_mag": v}),
-                      (FAULT_END, {"Vs_mag": 1.0, "Vr_mag": 1.0})], FAULT_BASE)
-    out = ("P_r", "Q_r", "P_s", "Q_s", "v_dc", "i_sh1d", "i_sh1q", "i_sh2d", "i_sh2q",
-           "u2_d", "u2_q", "vr_err_d", "vr_err_q")
-    return [{"tag": ("fault", mode), "stop_time": 0.5, "output_interval": 5e-5,
-             "start_values": {"controller": 1, "observer": obs},
-             "input": tab, "outputs": out, "keep": "trace"} for mode, obs in MODES.items()]
 
 
 T_STEP12 = 1e-3  # time of the current-reference step of the settling-time experiment

@@ -172,36 +172,6 @@ def fig7_observer(path, s1runs, s1, bias):
     _finish(fig, path, "Fig. 7 - adaptive observer: estimation of v_r and tracking without communication")
 
 
-def fig_fault(path, runs, sag):
-    fig, axes = plt.subplots(3, 2, figsize=(13, 11))
-    styles = {"decentralised": dict(color="tab:purple"), "centralised": dict(color="tab:blue", ls="--")}
-    for mode, r in runs.items():
-        if not len(r.get("time", [])):
-            continue
-        t = r["time"]
-        lab = mode + ("" if r.get("_ok", True) else " (FMU error, run ended)")
-        axes[0, 0].plot(t, r["v_dc"], label=lab, **styles[mode])
-        axes[0, 1].plot(t, np.hypot(r["i_sh2d"], r["i_sh2q"]), label=lab, **styles[mode])
-        axes[1, 0].plot(t, r["P_r"], label=lab, **styles[mode])
-        axes[1, 1].plot(t, r["Q_r"], label=lab, **styles[mode])
-        axes[2, 0].plot(t, r["i_sh2d"], label=f"i_sh2d {mode}", **styles[mode])
-        axes[2, 0].plot(t, r["i_sh2q"], label=f"i_sh2q {mode}", lw=0.8, **styles[mode])
-        axes[2, 1].plot(t, np.hypot(r["u2_d"], r["u2_q"]), label=lab, **styles[mode])
-    titles = ("DC-link voltage v_dc", "VSC2 current magnitude |i_sh2|", "P_r", "Q_r",
-              "VSC2 current, dq", "VSC2 voltage magnitude |u2|")
-    for ax, title in zip(axes.flat, titles):
-        ax.axvspan(ex.FAULT_START, ex.FAULT_END, color="0.85", zorder=0)
-        ax.set_title(title)
-        ax.set_xlabel("time [s]")
-        ax.set_ylabel("pu")
-        _grid(ax)
-        ax.legend(fontsize=8)
-    axes[1, 0].axhline(ex.FAULT_BASE["P_ref"], color="k", ls=":", lw=1)
-    axes[1, 1].axhline(ex.FAULT_BASE["Q_ref"], color="k", ls=":", lw=1)
-    _finish(fig, path, f"Fault ride-through (paper 4.2, average model): |v_s| = |v_r| = {sag:g} pu "
-                       f"for 5 cycles from {ex.FAULT_START:g} s, FT-C")
-
-
 def fig12_settling(path, settle, example):
     fig, axes = plt.subplots(1, 3, figsize=(16, 5.2))
     marks = ["o", "s", "^"]

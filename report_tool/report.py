@@ -17,6 +17,7 @@ from . import PROMISED_FILES
 from . import claims as cl
 from . import experiments as ex
 from . import figures as fg
+from . import scenario2 as sc2
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_FMU = REPO / "target" / "fmu" / "hpfc.fmu"
@@ -72,9 +73,6 @@ def run_experiments(runner, cfg, fmu_path, out_dir, log):
 
     res = runner.map("Fig. 6 fine runs", "simulate", ex.fine_specs(cfg, s1))
     R["fine"] = {r["tag"][1]: with_ok(r) for r in res}
-
-    res = runner.map("fault ride-through", "simulate", ex.fault_specs(cfg))
-    R["fault"] = {r["tag"][1]: with_ok(r) for r in res}
 
     res = runner.map("Fig. 12 beta/alpha", "simulate", ex.settling_specs(cfg))
     R["settle_raw"] = res
@@ -190,31 +188,8 @@ def analyse(R):
         del vr
         A["observer"] = obs
 
-    # fault ride-through
-    fa = {}
-    for mode, r in R["fault"].items():
-        d = {"ok": r["_ok"], "error": r["_error"]}
-        if len(r.get("time", [])):
-            t = r["time"]
-            pre = lambda x: float(np.interp(ex.FAULT_START - 0.005, t, x))  # noqa: E731
-            ish2 = np.hypot(r["i_sh2d"], r["i_sh2q"])
-            d.update(P_pre=pre(r["P_r"]), Q_pre=pre(r["Q_r"]), i_pre=pre(ish2))
-            d["t_end"] = float(t[-1])
-            m = ex.window(t, ex.FAULT_START + 0.01, ex.FAULT_END)
-            d["i_fault"] = float(np.mean(ish2[m])) if m.any() else math.nan
-            mm = ex.window(t, ex.FAULT_START, t[-1])
-            d["vdc_dev"] = float(np.max(np.abs(r["v_dc"][mm] - 1.0))) if mm.any() else math.nan
-            d["vdc_min"] = float(np.min(r["v_dc"]))
-            d["vdc_max"] = float(np.max(r["v_dc"]))
-            d["P_fault_min"] = float(np.min(r["P_r"][m])) if m.any() else math.nan
-            if r["_ok"]:
-                tp = ex.settle_after(t, r["P_r"] - d["P_pre"], ex.FAULT_END, 0.5, 0.01 * abs(d["P_pre"]))
-                tq = ex.settle_after(t, r["Q_r"] - d["Q_pre"], ex.FAULT_END, 0.5, 0.01)
-                ti = ex.settle_after(t, ish2 - d["i_pre"], ex.FAULT_END, 0.5, 0.01 * d["i_pre"])
-                d.update(t_restore_P=tp, t_restore_Q=tq, t_restore_i=ti)
-                d["vdc_end"] = float(r["v_dc"][-1])
-        fa[mode] = d
-    A["fault"] = fa
+    # scenario 2: the fault from the two-bus network
+    A["s2"] = sc2.analyse(R["s2"])
 
     # Fig. 12
     rows, example = [], None
@@ -609,45 +584,8 @@ def verdicts(R, A, ieee):
                 + " (criterion 90 %)")
     put("M1", m1)
 
-    fa = A["fault"]
-    sag = R["cfg"].sag
-
-    def f1():
-        d = fa["decentralised"]
-        c = fa["centralised"]
-        t = max(d["t_restore_P"], d["t_restore_Q"])
-        extra = (f"; centralised: {ms(max(c['t_restore_P'], c['t_restore_Q']))}" if c["ok"]
-                 else f"; centralised: FMU error at {fmt(c.get('t_end'))} s ({c['error']})")
-        return ("reproduced" if t <= 0.02 else "not reproduced",
-                f"sag to {sag:g} pu, decentralised FT-C: P_r within 1 % and Q_r within 0.01 pu of the "
-                f"pre-fault values {ms(t)} after clearance (criterion one cycle, 20 ms){extra}")
-    put("F1", f1)
-
-    def f2():
-        d, c = fa["decentralised"], fa["centralised"]
-        verdict = "reproduced" if d["vdc_dev"] < 0.1 else (
-            "partly reproduced" if d["ok"] and abs(d["vdc_end"] - 1) < 0.01 else "not reproduced")
-        extra = (f"centralised {fmt(c['vdc_min'])}..{fmt(c['vdc_max'])}" if c["ok"]
-                 else f"centralised: DC link collapsed, FMU error at {fmt(c.get('t_end'))} s")
-        return (verdict, f"decentralised v_dc {fmt(d['vdc_min'])}..{fmt(d['vdc_max'])} pu through fault "
-                         f"and recovery (max deviation {fmt(100 * d['vdc_dev'])} %, criterion 10 %), "
-                         f"{fmt(d.get('vdc_end'))} at 0.5 s; {extra}")
-    put("F2", f2)
-
-    def f3():
-        d = fa["decentralised"]
-        r = d["i_fault"] / d["i_pre"]
-        return ("reproduced" if r > 1.05 else "not reproduced",
-                f"mean |i_sh2| during the sag {fmt(d['i_fault'])} pu against {fmt(d['i_pre'])} before "
-                f"({r:.3g}x), decentralised")
-    put("F3", f3)
-
-    def f4():
-        d = fa["decentralised"]
-        t = d["t_restore_i"]
-        return ("reproduced" if t <= 0.02 else "not reproduced",
-                f"|i_sh2| back within 1 % of its pre-fault value {ms(t)} after clearance (criterion 20 ms)")
-    put("F4", f4)
+    for cid, verdict in sc2.verdicts(A["s2"], R["s2_info"], fmt).items():
+        V[cid] = verdict
 
     rows = [r for r in A["settle"] if math.isfinite(r.get("T_meas", math.nan))]
 
@@ -760,7 +698,7 @@ def make_figures(R, A, ieee, out):
     do("fig5_voltages.png", fg.fig5_voltages, s1runs)
     do("fig6_chattering.png", fg.fig6_chattering, R["fine"], s1)
     do("fig7_observer.png", fg.fig7_observer, s1runs, s1, A.get("observer", {}).get("bias"))
-    do("fig_fault.png", fg.fig_fault, R["fault"], R["cfg"].sag)
+    sc2.figures(out, R["s2"], do)
     do("fig12_settling.png", fg.fig12_settling, A["settle"], A["settle_example"])
     B = A["bode"]
     for fam, name in (("PI-C", "fig13_bode_pi.png"), ("ECN-C", "fig13_bode_ecn.png")):
@@ -883,25 +821,7 @@ def write_index(R, A, V, ieee, runner, out, args, walls, fig_errors, fmu_path):
           f"{fmt(o.get('Sth_norm1'))} (the paper: 0.001).\n")
     w("![Fig. 7](fig7_observer.png)\n")
 
-    w("## Fault ride-through (paper 4.2, average model)\n")
-    w(f"The paper's detailed 3-level PWM model is out of scope (MODEL.md section 8); here the average "
-      f"model sees the fault as the master would feed it: |v_s| and |v_r| drop to {cfg.sag:g} pu "
-      f"(a {100 * (1 - cfg.sag):g} % sag) for 5 cycles, {ex.FAULT_START:g}-{ex.FAULT_END:g} s, with "
-      f"P* = {ex.FAULT_BASE['P_ref']:g}, Q* = {ex.FAULT_BASE['Q_ref']:g}, FT-C, in both modes "
-      "(the paper uses the observer).\n")
-    rows = []
-    for mode, d in A["fault"].items():
-        if d["ok"]:
-            rows.append([mode, "ok", fmt(d["vdc_min"]), fmt(d["vdc_max"]), fmt(d["P_fault_min"]),
-                         fmt(d["i_pre"]), fmt(d["i_fault"]), ms(max(d["t_restore_P"], d["t_restore_Q"])),
-                         ms(d["t_restore_i"])])
-        else:
-            rows.append([mode, f"FMU error at {fmt(d.get('t_end'))} s: {d['error']}",
-                         fmt(d.get("vdc_min")), fmt(d.get("vdc_max")), fmt(d.get("P_fault_min")),
-                         fmt(d.get("i_pre")), fmt(d.get("i_fault")), "-", "-"])
-    w(md_table(["mode", "run", "v_dc min", "v_dc max", "P_r min in sag", "|i_sh2| before",
-                "|i_sh2| in sag", "P, Q restored after", "|i_sh2| restored after"], rows))
-    w("\n![fault](fig_fault.png)\n")
+    sc2.index_section(w, A["s2"], R["s2_info"], R["s2"], fmt, md_table)
 
     w("## Fig. 12 - settling time against beta and alpha (paper 4.3)\n")
     w("A clean one-channel experiment: nominal plant (plant.* = nominal.*), FT-C with mu = rho = 0, "
@@ -1044,7 +964,6 @@ def main(argv=None):
     ap.add_argument("--mc-samples", type=int, default=None,
                     help="Monte Carlo plants (x 4 controllers; default 250 = 1000 runs, --quick 2 = 8 runs)")
     ap.add_argument("--seed", type=int, default=2017)
-    ap.add_argument("--sag", type=float, default=0.7, help="retained |v_s|, |v_r| during the fault, pu")
     ap.add_argument("--skip-ieee30", action="store_true", help="do not run examples/ieee30")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
@@ -1061,7 +980,7 @@ def main(argv=None):
     out.mkdir(parents=True, exist_ok=True)
     for name in PROMISED_FILES:
         (out / name).unlink(missing_ok=True)
-    cfg = ex.Config(args.quick, args.mc_samples, args.seed, args.sag)
+    cfg = ex.Config(args.quick, args.mc_samples, args.seed)
     workers = args.workers or min(8, os.cpu_count() or 2)
 
     from .cluster import Runner
@@ -1086,6 +1005,9 @@ def main(argv=None):
             walls["simulations"] = time.perf_counter() - t0
         finally:
             runner.close()
+        t0 = time.perf_counter()
+        R["s2"], R["s2_info"] = sc2.run_all(cfg, fmu_path, log)
+        walls["scenario 2 (client process)"] = time.perf_counter() - t0
         if cache:
             import pickle
 
@@ -1113,7 +1035,7 @@ def main(argv=None):
         [{"id": cid, "source": src, "claim": text, "verdict": V[cid][0], "detail": V[cid][1]}
          for cid, src, text in cl.CLAIMS], indent=1))
     summary = {"tables": A["table"], "steps": A["steps"], "bounds": A["bounds"], "chatter": A["chatter"],
-               "fault": A["fault"], "settle": A["settle"], "mc_stats": A["mc"]["stats"],
+               "scenario2": A["s2"], "settle": A["settle"], "mc_stats": A["mc"]["stats"],
                "mc_wins": A["mc"]["wins"], "margins": A["bode"]["margins"], "delay_runs": A["delay"],
                "sweeps": [{"name": s.name, "runs": s.runs, "failed": s.failed, "wall_s": s.wall,
                            "runs_per_s": s.rate} for s in runner.sweeps],

@@ -62,13 +62,18 @@ def test_one_verdict_line_per_claim(quick_report):
     assert all(c["verdict"] in VERDICTS for c in claims)
 
 
-def test_claims_are_evaluated(quick_report):
+def test_claims_are_evaluated(quick_report, fmu_path):
     """In the quick run every claim is decided from a simulation: 'not available' only for
-    the IEEE 30-bus figure when examples/ieee30 is missing."""
+    the IEEE 30-bus figure when examples/ieee30 is missing, and for the THD of the VSC2
+    current (F5) when the FMU has no three-level model (converter_model)."""
+    from fmpy import read_model_description
+
     out, _ = quick_report
     claims = {c["id"]: c for c in json.loads((out / "claims.json").read_text())}
     unavailable = [cid for cid, c in claims.items() if c["verdict"] == "not available"]
     allowed = {"H1"} if not (REPO / "examples" / "ieee30" / "run.py").is_file() else set()
+    if "converter_model" not in {v.name for v in read_model_description(str(fmu_path)).modelVariables}:
+        allowed.add("F5")
     assert set(unavailable) <= allowed, {cid: claims[cid]["detail"] for cid in unavailable}
 
 
