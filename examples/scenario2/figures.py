@@ -54,20 +54,25 @@ def featured(runs):
 
 
 def fig8_voltage(path, runs):
-    fig, axes = plt.subplots(1, 2, figsize=(13, 4.6), sharey=True)
-    for ax, key in zip(axes, ("Vs_mag", "Vr_mag")):
+    fig, axes = plt.subplots(2, 2, figsize=(13, 8), sharex=True,
+                             gridspec_kw=dict(height_ratios=(3, 2)))
+    for col, (mag, ang, where) in enumerate((("Vs_mag", "Vs_angle", "sending-end terminal v_s"),
+                                             ("Vr_mag", "Vr_angle", "receiving-end terminal v_r"))):
         for r in runs:
             t = r.table["time"]
-            ax.plot(t, r.table[key], label=_label(r), drawstyle="steps-pre", **_style(r))
+            axes[0, col].plot(t, r.table[mag], label=_label(r), drawstyle="steps-pre", **_style(r))
+            axes[1, col].plot(t, np.degrees(r.table[ang]), drawstyle="steps-pre", **_style(r))
+        axes[0, col].set_ylim(0, 1.1)
+        axes[0, col].set_ylabel("magnitude [pu]")
+        axes[0, col].set_title(f"|{where.split()[-1]}| at the {' '.join(where.split()[:-1])}")
+        axes[1, col].set_ylabel("angle [deg]")
+        axes[1, col].set_title(f"angle of {where.split()[-1]} (frame of the pre-fault v_s)")
+        axes[1, col].set_xlabel("time [s]")
+    for ax in axes.flat:
         _shade(ax, runs)
         ax.set_xlim(*T_VIEW)
-        ax.set_ylim(0, 1.1)
-        ax.set_xlabel("time [s]")
-        ax.set_ylabel("pu")
-        ax.set_title({"Vs_mag": "|v_s| at the sending-end terminal",
-                      "Vr_mag": "|v_r| at the receiving-end terminal"}[key])
         ax.grid(True, alpha=0.3)
-    axes[0].legend(fontsize=7, loc="lower left")
+    axes[0, 0].legend(fontsize=7, loc="lower left")
     _finish(fig, path, "Fig. 8 - voltage sag at the HPFC terminals (two-bus network, "
                        "fault at the middle of line 2, 0.2-0.3 s)")
 

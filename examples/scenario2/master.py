@@ -270,7 +270,7 @@ def run(converter_model=1, observer=True, controller=1, fault=None, stop=0.4, ma
                     controller=controller, fault_name=fault_name or fault.name, R_f=fault.R_f,
                     t_on=fault.t_on, t_off=fault.t_off, stop=stop, macro_step=macro_step,
                     injection=injection, fine_windows=list(fine_windows),
-                    fine_interval=fine_interval, start_values=dict(start_values or {}),
+                    fine_interval=fine_interval, start_values=dict(values),
                     network=data.describe())
     started = time.perf_counter()
     rows = []
@@ -281,6 +281,10 @@ def run(converter_model=1, observer=True, controller=1, fault=None, stop=0.4, ma
             raise FmuError(f"{fmu.path} has no parameter converter_model: this build has only "
                            "the average model (converter_model = 1)")
         fmu.set(values)
+        if fmu.has("f_carrier"):
+            settings["f_carrier"] = fmu.get("f_carrier")
+        if fmu.has("i_max"):
+            settings["i_max"] = fmu.get("i_max")
         names = list(CORE) + [x for x in PHASES + SWITCHING + tuple(outputs) if fmu.has(x)]
         read = fmu.real_reader(names)
         phase_source = "FMU" if all(fmu.has(x) for x in PHASES) else "dq"
@@ -294,7 +298,8 @@ def run(converter_model=1, observer=True, controller=1, fault=None, stop=0.4, ma
 
         def record(t, sol, inputs):
             y = dict(zip(names, read()))
-            row = {"time": t, "fault": int(fault.active(t)), **dict(zip(INPUTS, inputs)),
+            # `fault` and the inputs are those held over the step that ends at t
+            row = {"time": t, "fault": int(sol.R_f is not None), **dict(zip(INPUTS, inputs)),
                    "net_Vs_mag": abs(sol.V_s), "net_Vr_mag": abs(sol.V_r), "net_Vm_mag": abs(sol.V_m)}
             row.update(y)
             rows.append(row)
@@ -309,7 +314,7 @@ def run(converter_model=1, observer=True, controller=1, fault=None, stop=0.4, ma
                 iters += sol.iterations
                 held = sol.phasors()
                 if k == 0:
-                    rows.append({"time": 0.0, "fault": int(fault.active(0.0)), **dict(zip(INPUTS, held)),
+                    rows.append({"time": 0.0, "fault": int(sol.R_f is not None), **dict(zip(INPUTS, held)),
                                  "net_Vs_mag": abs(sol.V_s), "net_Vr_mag": abs(sol.V_r),
                                  "net_Vm_mag": abs(sol.V_m), **y})
                 fmu.set_voltages(held)

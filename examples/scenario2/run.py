@@ -59,7 +59,8 @@ def simulate_all(models, modes, controllers, faults, args, log=print):
                               controller=m.CONTROLLERS[ctrl], fault=fault, stop=args.stop,
                               macro_step=args.macro_step, injection=args.injection,
                               fmu_path=args.fmu, fine_windows=FINE_WINDOWS,
-                              fine_interval=args.fine_interval, progress=not args.no_progress)
+                              fine_interval=args.fine_interval, progress=not args.no_progress,
+                              start_values=args.start_values)
                     r.extra["fault_key"] = fault_key
                     status = "ok" if r.ok else f"ERROR: {r.error}"
                     log(f"scenario2: {r.label()}: {r.runtime_s:.2f} s, {r.steps} FMU steps, {status}")
@@ -137,10 +138,21 @@ def main(argv=None):
     ap.add_argument("--stop", type=float, default=0.4, help="stop time, s (default 0.4)")
     ap.add_argument("--injection", choices=("current", "power"), default="current",
                     help="how the network sees the HPFC (network.py); default current")
+    ap.add_argument("--set", metavar="NAME=VALUE", action="append", default=[],
+                    help="an FMU start value for every run, e.g. --set i_max=1.2 (repeatable)")
     ap.add_argument("--fmu", type=Path, default=m.FMU_PATH)
     ap.add_argument("--out-dir", type=Path, default=m.REPO / "out")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
+    args.start_values = {}
+    for item in args.set:
+        name, _, value = item.partition("=")
+        if not value:
+            ap.error(f"--set {item}: expected NAME=VALUE")
+        try:
+            args.start_values[name] = float(value)
+        except ValueError:
+            args.start_values[name] = value
     if not args.fmu.is_file():
         sys.exit(f"scenario2: {args.fmu} not found; build it with `cargo build --release`")
 

@@ -69,24 +69,3 @@ def pytest_configure(config):
     config.addinivalue_line(
         "markers", "converter_model_2: needs the three-level NPC model (converter_model = 2)")
 
-
-def pytest_collection_modifyitems(config, items):
-    """Until the FMU has converter_model (issue 13's Rust side), the tests of the switching
-    model are deselected, visibly; once it has it they run like every other test (and a
-    build that loses it again fails them with a message naming the parameter)."""
-    try:
-        from fmpy import read_model_description
-
-        names = {v.name for v in read_model_description(str(lib.FMU_PATH)).modelVariables}
-    except Exception:
-        return  # no FMU: the fmu_path fixture fails the tests with the reason
-    if "converter_model" in names:
-        return
-    keep, dropped = [], []
-    for item in items:
-        (dropped if item.get_closest_marker("converter_model_2") else keep).append(item)
-    if dropped:
-        config.hook.pytest_deselected(items=dropped)
-        items[:] = keep
-        print(f"\nconftest: {len(dropped)} converter_model_2 tests deselected: "
-              f"{lib.FMU_PATH} has no converter_model yet", file=sys.stderr)

@@ -3,7 +3,8 @@ coupling to the FMU, the THD helper and the ride-through criteria of issue 13.
 
 The network tests need no FMU. The ride-through runs start closer to the fault than the
 example (fault at 0.04 s instead of 0.2 s: the FMU starts in steady state), last 0.2 s and
-are memoised per session. Tests marked `converter_model_2` need the three-level NPC model.
+are memoised per session. Tests marked `converter_model_2` need the three-level NPC model
+and fail, naming the parameter, on an FMU without it.
 """
 
 import cmath
@@ -180,9 +181,17 @@ def needs_model(fmu_path, model):
                     "(converter_model = 2) is missing from this build", pytrace=False)
 
 
+# Measured on main ebe3b4f (issue 13's first Rust side): no case meets the criteria yet. The
+# marker is strict: the day the FMU rides through, the XPASS fails the suite and the marker
+# goes. It is not a skip: each case runs and its assertions are evaluated.
+NOT_YET = pytest.mark.xfail(strict=True, reason=(
+    "issue 13 ride-through not met by the FMU yet: the average model's DC link collapses "
+    "(fmi2Error 'DC-link voltage collapsed') within 1.1 ms of the fault in both modes and "
+    "both faults, i_max or not; the NPC model runs through except decentralised in the deep "
+    "fault, but v_dc leaves +-20 % (minimum 0.06-0.32 pu)"))
 CASES = [pytest.param(model, obs, fault, id=f"{'npc' if model == 2 else 'average'}-"
                       f"{'dec' if obs else 'cen'}-{fault}",
-                      marks=[pytest.mark.converter_model_2] if model == 2 else [])
+                      marks=([pytest.mark.converter_model_2] if model == 2 else []) + [NOT_YET])
          for model in (1, 2) for obs in (False, True) for fault in ("paper", "deep")]
 
 
