@@ -181,14 +181,14 @@ def needs_model(fmu_path, model):
                     "(converter_model = 2) is missing from this build", pytrace=False)
 
 
-# Measured on main ebe3b4f (issue 13's first Rust side): no case meets the criteria yet. The
+# Measured on main 197765c (issue 13's Rust side so far): no case meets the criteria yet. The
 # marker is strict: the day the FMU rides through, the XPASS fails the suite and the marker
 # goes. It is not a skip: each case runs and its assertions are evaluated.
 NOT_YET = pytest.mark.xfail(strict=True, reason=(
     "issue 13 ride-through not met by the FMU yet: the average model's DC link collapses "
     "(fmi2Error 'DC-link voltage collapsed') within 1.1 ms of the fault in both modes and "
     "both faults, i_max or not; the NPC model runs through except decentralised in the deep "
-    "fault, but v_dc leaves +-20 % (minimum 0.06-0.32 pu)"))
+    "fault, but v_dc leaves +-20 % (0.09-0.30 pu .. 1.69-1.83 pu) and Q_r takes 98 ms"))
 CASES = [pytest.param(model, obs, fault, id=f"{'npc' if model == 2 else 'average'}-"
                       f"{'dec' if obs else 'cen'}-{fault}",
                       marks=([pytest.mark.converter_model_2] if model == 2 else []) + [NOT_YET])
