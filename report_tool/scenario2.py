@@ -21,6 +21,7 @@ THD_WINDOWS = {"pre-fault": (0.16, 0.20), "fault": (0.26, 0.30)}
 IEEE519 = 0.05  # IEEE 519 current distortion limit (TDD, I_sc/I_L < 20, up to 69 kV)
 MAX_HARMONIC = 50  # IEEE 519 counts harmonics up to the 50th
 STOP = 0.4
+LIMITED = {"i_max": 1.0}  # the full report's extra runs with a converter current limit
 FIGURES = {"fig8_sag.png": "Fig. 8", "fig9_dc.png": "Fig. 9", "fig10_u2.png": "Fig. 10",
            "fig11_i_sh2.png": "Fig. 11", "fig_fault_power.png": "P_r, Q_r"}
 
@@ -30,7 +31,7 @@ def run_all(cfg, fmu_path, log, progress=False):
     for the paper fault in the full mode. Returns (runs, info)."""
     names = m.fmu_variables(fmu_path)
     models = [1] + ([2] if "converter_model" in names else [])
-    info = {"models": models, "network": nw.scenario_data().describe(),
+    info = {"models": models, "network": nw.scenario_data().describe(), "quick": cfg.quick,
             "missing_model_2": "converter_model" not in names}
     controllers = ["FT-C"] if cfg.quick else list(m.CONTROLLERS)
     runs = []
@@ -47,15 +48,27 @@ def run_all(cfg, fmu_path, log, progress=False):
                     runs.append(r)
                     log(f"report: scenario 2 {r.label()}: {r.runtime_s:.2f} s"
                         + ("" if r.ok else f", {r.error}"))
+                if not cfg.quick:  # FT-C again with a current limit (not the FMU's default)
+                    r = m.run(converter_model=model, observer=obs, controller=1, fault=fault,
+                              stop=STOP, fmu_path=fmu_path, start_values=LIMITED)
+                    r.extra.update(fault_key=fkey, variant=_variant(LIMITED))
+                    runs.append(r)
+                    log(f"report: scenario 2 {r.label()}, {_variant(LIMITED)}: {r.runtime_s:.2f} s"
+                        + ("" if r.ok else f", {r.error}"))
     info["wall"] = time.perf_counter() - started
     info["runs"] = len(runs)
     return runs, info
 
 
+def _variant(values):
+    return ", ".join(f"{k} = {v:g}" for k, v in values.items())
+
+
 def key(r):
+    """(model, mode, controller, fault, variant); variant "" = the FMU's defaults."""
     s = r.settings
     return (s["converter_model"], "decentralised" if s["observer"] else "centralised",
-            m._name(s["controller"]), r.extra.get("fault_key", "paper"))
+            m._name(s["controller"]), r.extra.get("fault_key", "paper"), r.extra.get("variant", ""))
 
 
 def thd_of(r):
@@ -76,6 +89,8 @@ def analyse(runs):
         d = m.ride_through(r)
         d["runtime_s"] = r.runtime_s
         d["phase_source"] = r.phase_source
+        d["f_carrier"] = r.settings.get("f_carrier")
+        d["i_max"] = r.settings.get("i_max")
         if r.settings["converter_model"] == 2 and r.ok:
             d["thd"] = thd_of(r)
         A[key(r)] = d
@@ -106,7 +121,7 @@ def verdicts(A, info, fmt):
     cases = [(mo, mode) for mo in models for mode in ("decentralised", "centralised")]
 
     def get(mo, mode, fault="paper", ctrl="FT-C"):
-        return A.get((mo, mode, ctrl, fault), {})
+        return A.get((mo, mode, ctrl, fault, ""), {})
 
     def outcome(d):
         if not d.get("ok"):
@@ -180,6 +195,7 @@ def verdicts(A, info, fmt):
                                     "average model's currents have no harmonics to measure")
     else:
         parts, verdict_ok, any_ok = [], True, False
+        fc = get(2, "decentralised").get("f_carrier") or get(2, "centralised").get("f_carrier")
         for mode in ("decentralised", "centralised"):
             d = get(2, mode)
             if not d.get("ok") or "thd" not in d:
@@ -194,7 +210,8 @@ def verdicts(A, info, fmt):
                 any_ok |= ok
                 parts.append(f"{mode} {wname}: THD i_sh2 {100 * a:.3g} %, line current i {100 * b:.3g} %")
         V["F5"] = (("reproduced" if verdict_ok else "partly reproduced" if any_ok else "not reproduced"),
-                   "NPC model at the default carrier (2 kHz), paper fault, FT-C, harmonics 2-50, worst "
+                   f"NPC model at the FMU's default carrier f_carrier = {fc:g} Hz (MODEL.md 10.3 says "
+                   "2 kHz), paper fault, FT-C, harmonics 2-50, worst "
                    "phase, over two cycles before the fault (0.16-0.20 s) and the fault's last two "
                    "(0.26-0.30 s): " + "; ".join(parts) + " (IEEE 519 limit 5 %)")
     return V
@@ -203,7 +220,7 @@ def verdicts(A, info, fmt):
 def figures(out, runs, do):
     """The report's scenario-2 figures through report.make_figures' `do` (placeholders on
     failure). Figs. 8, 9 and P, Q show FT-C's runs; Figs. 10-11 the featured run."""
-    ftc = [r for r in runs if r.settings["controller"] == 1]
+    ftc = [r for r in runs if r.settings["controller"] == 1 and not r.extra.get("variant")]
     do("fig8_sag.png", s2fig.fig8_voltage, ftc)
     do("fig9_dc.png", s2fig.fig9_dc, ftc)
     do("fig10_u2.png", s2fig.fig10_leg_voltages, ftc, FIG10_CYCLE)
@@ -222,26 +239,36 @@ def index_section(w, A, info, runs, fmt, md_table):
       "retains 0.5 pu at the HPFC's terminals (mean of |v_s|, |v_r|), a deeper one 0.3 pu. "
       + ("The switching model (converter_model = 2) is not in this FMU: only the average model runs. "
          if info["missing_model_2"] else
-         "Both converter models: 1 average, 2 three-level NPC with PWM at the default 2 kHz carrier. ")
+         "Both converter models: 1 average, 2 three-level NPC with PWM at the FMU's default carrier. ")
       + f"{info['runs']} runs, {info['wall']:.1f} s in the client process.\n")
     rows = []
     for r in runs:
         k = key(r)
         d = A[k]
         thd = d.get("thd", {})
-        rows.append([_model(k[0]), k[1], k[2], k[3], f"{r.settings['R_f']:.4f}",
-                     "ok" if d["ok"] else f"FMU error at {fmt(d['t_end'])} s",
+        rows.append([_model(k[0]), k[1], k[2] + (f" ({k[4]})" if k[4] else ""), k[3], f"{r.settings['R_f']:.4f}",
+                     "ok" if d["ok"] else f"error at {d['t_end']:.4f} s",
                      f"{fmt(d.get('v_s_fault'))}, {fmt(d.get('v_r_fault'))}",
                      f"{fmt(d.get('vdc_min'))}..{fmt(d.get('vdc_max'))}",
                      _ms(d.get("t_restore_P")), _ms(d.get("t_restore_Q")), _ms(d.get("t_restore_i")),
                      (f"{100 * thd['i_sh2|fault']:.3g} % / {100 * thd['i|fault']:.3g} %"
                       if "i_sh2|fault" in thd else "-")])
+    w("The verdicts F1-F5 use FT-C with the FMU's defaults (no current limit, i_max = 0). "
+      + ("" if info.get("quick") else f"The rows marked {_variant(LIMITED)} repeat FT-C with a converter "
+         "current limit, for comparison. ")
+      + "Restoration times count from the clearance until P_r stays within 1 % and Q_r within 0.01 pu "
+        "of their means over the last cycle before the fault (|i_sh2| within 1 %) to the end, 0.4 s.\n")
     w(md_table(["model", "mode", "controller", "fault", "R_f [pu]", "run", "mean |v_s|, |v_r| in fault",
                 "v_dc min..max", "P_r restored", "Q_r restored", "|i_sh2| restored",
                 "THD i_sh2 / i in fault"], rows))
-    errors = sorted({short_error(d["error"]) for d in A.values() if d.get("error")})
-    if errors:
-        w("\nErrors: " + "; ".join(errors[:4]) + ("" if len(errors) <= 4 else f" (and {len(errors) - 4} more)"))
+    kinds = {}
+    for d in A.values():
+        if d.get("error"):
+            text = short_error(d["error"]).split(" (")[0]
+            kinds[text] = kinds.get(text, 0) + 1
+    if kinds:
+        w("\nErrors (the FMU's or the network's message, count): "
+          + "; ".join(f"{k} ({n})" for k, n in sorted(kinds.items())))
     w("")
     for name, title in FIGURES.items():
         w(f"![{title}]({name})\n")
