@@ -36,6 +36,15 @@ def _shade(ax, runs):
     ax.axvspan(r.settings["t_on"], r.settings["t_off"], color="0.9", zorder=0)
 
 
+def _legend_below(fig, ax, title, ncol=4):
+    """The runs' legend under the panels (it would hide the fault in any corner)."""
+    handles, labels = ax.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=8, frameon=False)
+    fig.suptitle(title, fontsize=12)
+    rows = (len(labels) + ncol - 1) // ncol
+    fig.tight_layout(rect=(0, min(0.4, 0.035 * rows * 8 / fig.get_size_inches()[1]) + 0.01, 1, 0.95))
+
+
 def _finish(fig, path, title):
     fig.suptitle(title, fontsize=12)
     fig.tight_layout(rect=(0, 0, 1, 0.95))
@@ -72,13 +81,14 @@ def fig8_voltage(path, runs):
         _shade(ax, runs)
         ax.set_xlim(*T_VIEW)
         ax.grid(True, alpha=0.3)
-    axes[0, 0].legend(fontsize=7, loc="lower left")
-    _finish(fig, path, "Fig. 8 - voltage sag at the HPFC terminals (two-bus network, "
-                       "fault at the middle of line 2, 0.2-0.3 s)")
+    _legend_below(fig, axes[0, 0], "Fig. 8 - voltage sag at the HPFC terminals (two-bus network, "
+                                   "fault at the middle of line 2, 0.2-0.3 s)")
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
 
 
 def fig9_dc(path, runs):
-    fig, axes = plt.subplots(1, 2, figsize=(13, 4.6))
+    fig, axes = plt.subplots(1, 2, figsize=(13, 5.4))
     for r in runs:
         axes[0].plot(r.table["time"], r.table["v_dc"], label=_label(r), **_style(r))
     axes[0].axhspan(0.8, 1.2, color="tab:green", alpha=0.06, zorder=0)
@@ -99,8 +109,10 @@ def fig9_dc(path, runs):
         ax.set_xlabel("time [s]")
         ax.set_ylabel("pu")
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=7)
-    _finish(fig, path, "Fig. 9 - DC-link voltage through the fault (VSC1 regulates it)")
+    axes[1].legend(fontsize=7, loc="upper right")
+    _legend_below(fig, axes[0], "Fig. 9 - DC-link voltage through the fault (VSC1 regulates it)")
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
 
 
 def fig10_leg_voltages(path, runs, cycle):
@@ -157,7 +169,7 @@ def fig11_currents(path, runs):
 
 
 def fig_power(path, runs):
-    fig, axes = plt.subplots(1, 2, figsize=(13, 4.6))
+    fig, axes = plt.subplots(1, 2, figsize=(13, 5.4))
     for ax, key in zip(axes, ("P_r", "Q_r")):
         for r in runs:
             ax.plot(r.table["time"], r.table[key], label=_label(r), **_style(r))
@@ -168,8 +180,9 @@ def fig_power(path, runs):
         ax.set_ylabel("pu")
         ax.set_title(f"{key} at bus r (carrier-period mean for the NPC model)")
         ax.grid(True, alpha=0.3)
-    axes[0].legend(fontsize=7)
-    _finish(fig, path, "Active and reactive power delivered into bus r through the fault")
+    _legend_below(fig, axes[0], "Active and reactive power delivered into bus r through the fault")
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
 
 
 FIGURES = ("scenario2_fig8_voltage.png", "scenario2_fig9_dc.png", "scenario2_fig10_u2.png",

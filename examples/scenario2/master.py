@@ -370,7 +370,8 @@ def ride_through(r, restore_window=None):
     """The issue's ride-through figures of a run (pu, s):
 
     - vdc_min, vdc_max over the whole run, vdc_ok: within +-20 % of v_dc* = 1;
-    - P_pre, Q_pre: means of P_r, Q_r over the last cycle before the fault;
+    - P_pre, Q_pre: means of P_r, Q_r over the last cycle before the fault, and
+      P_ripple_pre, Q_ripple_pre: their largest deviation from those means in that cycle;
     - t_restore_P (Q): time after clearance from which |P_r - P_pre| < 1 % |P_pre|
       (|Q_r - Q_pre| < 0.01 pu) holds to the end of the run (inf if it does not);
       restored: both within one cycle (20 ms);
@@ -393,6 +394,9 @@ def ride_through(r, restore_window=None):
     if pre.any():
         out.update(P_pre=float(P[pre].mean()), Q_pre=float(Q[pre].mean()),
                    i_sh2_pre=float(ish2[pre].mean()))
+        # the steady ripple the restoration bands have to accommodate
+        out.update(P_ripple_pre=float(np.max(np.abs(P[pre] - out["P_pre"]))),
+                   Q_ripple_pre=float(np.max(np.abs(Q[pre] - out["Q_pre"]))))
     if dur.any():
         vs, vr = tab["Vs_mag"].to_numpy()[dur], tab["Vr_mag"].to_numpy()[dur]
         out.update(v_s_fault=float(vs.mean()), v_r_fault=float(vr.mean()),
