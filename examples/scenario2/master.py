@@ -305,7 +305,11 @@ def run(converter_model=1, observer=True, controller=1, fault=None, stop=0.4, ma
             rows.append(row)
             return y
 
+        # row 0: the outputs at t = 0 and the inputs the FMU was initialised with
         y = dict(zip(names, read()))
+        rows.append({"time": 0.0, "fault": int(sol.R_f is not None), **dict(zip(INPUTS, held)),
+                     "net_Vs_mag": abs(sol.V_s), "net_Vr_mag": abs(sol.V_r),
+                     "net_Vm_mag": abs(sol.V_m), **y})
         bar = _progress(n, progress, settings)
         try:
             for k in range(n):
@@ -313,10 +317,6 @@ def run(converter_model=1, observer=True, controller=1, fault=None, stop=0.4, ma
                 sol = coupling_step(net, fault, t, y, held, injection)
                 iters += sol.iterations
                 held = sol.phasors()
-                if k == 0:
-                    rows.append({"time": 0.0, "fault": int(sol.R_f is not None), **dict(zip(INPUTS, held)),
-                                 "net_Vs_mag": abs(sol.V_s), "net_Vr_mag": abs(sol.V_r),
-                                 "net_Vm_mag": abs(sol.V_m), **y})
                 fmu.set_voltages(held)
                 m = _substeps(t, macro_step, fine_windows, fine_interval)
                 for j in range(m):

@@ -217,3 +217,26 @@ def test_pre_fault_state_is_the_networks_steady_state(fmu_path, ride, observer):
     pre = r.table[r.table.time < T_ON - 1e-9]
     assert np.all(np.abs(pre.Vs_mag - 1) < 0.02) and np.all(np.abs(pre.Vr_mag - 1) < 0.02)
     assert rt["P_pre"] == pytest.approx(m.P_REF, rel=0.01)
+
+
+@pytest.mark.converter_model_2
+def test_the_run_is_the_coupling_function_step_by_step(fmu_path, ride, data):
+    """Replaying coupling_step on the recorded outputs reproduces, step by step, the inputs
+    the master gave the FMU: the loop is the one-step-lag scheme and nothing else (what
+    another master is compared against)."""
+    needs_model(fmu_path, 2)
+    r, _ = ride(2, False, "paper")
+    fault = nw.paper_fault(data, t_on=T_ON, duration=DURATION)
+    tab = r.table
+    assert len(tab) > 1000
+    net = nw.TwoBusNetwork(data)
+    t, flag = tab.time.to_numpy(), tab.fault.to_numpy()
+    inputs = tab[list(m.INPUTS)].to_numpy()
+    powers = tab[["P_s", "Q_s", "P_r", "Q_r"]].to_numpy()
+    worst = 0.0
+    for k in range(len(tab) - 1):
+        y = dict(zip(("P_s", "Q_s", "P_r", "Q_r"), powers[k]))
+        sol = m.coupling_step(net, fault, t[k], y, tuple(inputs[k]), "current")
+        worst = max(worst, float(np.max(np.abs(np.subtract(sol.phasors(), inputs[k + 1])))))
+        assert (sol.R_f is not None) == bool(flag[k + 1]), t[k]
+    assert worst < 1e-12, worst
