@@ -168,8 +168,9 @@ impl Hpfc {
         self.time = t;
         let v_2 = f.v_s - v2(&self.y, ix::VC);
         let meas = [self.y[ix::LINE], self.y[ix::LINE + 1], v_2.x, v_2.y];
+        // The observer runs in both modes (in the centralised one as a monitor of v_r).
         if !first && dt > 0.0 {
-            if self.params.observer {
+            {
                 let hold = Hold::linear(
                     &SVector::<f64, 4>::from(held.meas),
                     &SVector::<f64, 4>::from(meas),
@@ -191,7 +192,8 @@ impl Hpfc {
                         time: t,
                     });
                 }
-            } else {
+            }
+            if !self.params.observer {
                 self.delay.record(held.time, t, &f.v_r);
             }
         }
@@ -334,6 +336,7 @@ impl Hpfc {
         let legs = half.legs_at(half.fraction(0.5 * (a + b)));
         let c = self.plant_c;
         let w = c.w;
+        let v_chopper = self.params.v_chopper;
         let rhs_from = |t0: f64| {
             move |s: f64, y: &Npc| {
                 let angle = w * (t0 + s);
@@ -343,6 +346,7 @@ impl Hpfc {
                     &npc::rotate(&f.v_s, angle),
                     &npc::rotate(&f.v_r, angle),
                     &legs,
+                    v_chopper,
                 )
             }
         };
@@ -450,7 +454,7 @@ impl Hpfc {
         let tl = self.three_level.as_ref().expect("three-level state");
         let angle = self.plant_c.w * self.time;
         let (v_s, v_r) = (npc::rotate(&f.v_s, angle), npc::rotate(&f.v_r, angle));
-        let d = npc::derivative(&self.plant_c, &tl.y, &v_s, &v_r, &[0; 6]);
+        let d = npc::derivative(&self.plant_c, &tl.y, &v_s, &v_r, &[0; 6], 0.0);
         let mut p = [0.0; 4];
         p.copy_from_slice(&d.as_slice()[nx::POWER..nx::POWER + 4]);
         p
