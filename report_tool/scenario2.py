@@ -21,7 +21,6 @@ THD_WINDOWS = {"pre-fault": (0.16, 0.20), "fault": (0.26, 0.30)}
 IEEE519 = 0.05  # IEEE 519 current distortion limit (TDD, I_sc/I_L < 20, up to 69 kV)
 MAX_HARMONIC = 50  # IEEE 519 counts harmonics up to the 50th
 STOP = 0.4
-LIMITED = {"i_max": 1.0}  # the full report's extra runs with a converter current limit
 FIGURES = {"fig8_sag.png": "Fig. 8", "fig9_dc.png": "Fig. 9", "fig10_u2.png": "Fig. 10",
            "fig11_i_sh2.png": "Fig. 11", "fig_fault_power.png": "P_r, Q_r"}
 
@@ -48,20 +47,19 @@ def run_all(cfg, fmu_path, log, progress=False):
                     runs.append(r)
                     log(f"report: scenario 2 {r.label()}: {r.runtime_s:.2f} s"
                         + ("" if r.ok else f", {r.error}"))
-                if not cfg.quick:  # FT-C again with a current limit (not the FMU's default)
+                if not cfg.quick:  # FT-C again at the FMU's defaults, without the protections
                     r = m.run(converter_model=model, observer=obs, controller=1, fault=fault,
-                              stop=STOP, fmu_path=fmu_path, start_values=LIMITED)
-                    r.extra.update(fault_key=fkey, variant=_variant(LIMITED))
+                              stop=STOP, fmu_path=fmu_path, protections=False)
+                    r.extra.update(fault_key=fkey, variant=NO_PROTECTION)
                     runs.append(r)
-                    log(f"report: scenario 2 {r.label()}, {_variant(LIMITED)}: {r.runtime_s:.2f} s"
+                    log(f"report: scenario 2 {r.label()}: {r.runtime_s:.2f} s"
                         + ("" if r.ok else f", {r.error}"))
     info["wall"] = time.perf_counter() - started
     info["runs"] = len(runs)
     return runs, info
 
 
-def _variant(values):
-    return ", ".join(f"{k} = {v:g}" for k, v in values.items())
+NO_PROTECTION = "no protections"
 
 
 def key(r):
@@ -157,8 +155,16 @@ def verdicts(A, info, fmt):
         if not d.get("ok"):
             txt += f", {outcome(d)}"
         parts.append(txt)
+    deep = []
+    for mo, mode in cases:
+        d = get(mo, mode, "deep")
+        if d:
+            deep.append(f"{_model(mo)} {mode} {fmt(d.get('vdc_min'))}..{fmt(d.get('vdc_max'))}"
+                        + ("" if d.get("ok") else f" ({outcome(d)})"))
     V["F2"] = (("reproduced" if good == len(cases) else "partly reproduced" if good else "not reproduced"),
-               "; ".join(parts) + " (criterion +-20 % of v_dc* throughout)" + missing)
+               "; ".join(parts) + " (criterion +-20 % of v_dc* throughout)"
+               + (f"; the deep fault (0.3 pu, not the paper's): v_dc {', '.join(deep)}" if deep else "")
+               + missing)
 
     # F3: |i_sh2| increases during the fault
     parts, good, n = [], 0, 0
@@ -253,9 +259,12 @@ def index_section(w, A, info, runs, fmt, md_table):
                      _ms(d.get("t_restore_P")), _ms(d.get("t_restore_Q")), _ms(d.get("t_restore_i")),
                      (f"{100 * thd['i_sh2|fault']:.3g} % / {100 * thd['i|fault']:.3g} %"
                       if "i_sh2|fault" in thd else "-")])
-    w("The verdicts F1-F5 use FT-C with the FMU's defaults (no current limit, i_max = 0). "
-      + ("" if info.get("quick") else f"The rows marked {_variant(LIMITED)} repeat FT-C with a converter "
-         "current limit, for comparison. ")
+    w("Every run uses scenario 2's ride-through protections (examples/scenario2/master.py "
+      "PROTECTIONS, the FMU's scenario::with_ride_through, docs/model.md section 5: "
+      + ", ".join(f"{k} = {v:g}" for k, v in m.PROTECTIONS.items())
+      + "; the FMU's defaults have none of them). The verdicts F1-F5 use FT-C. "
+      + ("" if info.get("quick") else f"The rows marked '{NO_PROTECTION}' repeat FT-C at the FMU's defaults, "
+         "for comparison. ")
       + "Restoration times count from the clearance until P_r stays within 1 % and Q_r within 0.01 pu "
         "of their means over the last cycle before the fault (|i_sh2| within 1 %) to the end, 0.4 s.\n")
     w(md_table(["model", "mode", "controller", "fault", "R_f [pu]", "run", "mean |v_s|, |v_r| in fault",

@@ -47,6 +47,13 @@ CONVERTER_MODELS = {1: "average", 2: "three-level NPC"}
 MODES = {"centralised": False, "decentralised": True}  # value: the `observer` parameter
 P_REF, Q_REF = 1.0, 0.0  # the fault experiment's references (report_tool's FAULT_BASE)
 
+# The FMU's fault ride-through protections as scenario 2 runs them (fmu-core
+# scenario::with_ride_through, docs/model.md section 5; all off by default in the FMU):
+# converter currents limited to 1.5 pu, voltages to 1.15 pu, the DC-link support from
+# 0.95 down to 0.75 pu, a chopper above 1.1 pu, and the tolerance the limits' kinks need.
+PROTECTIONS = {"i_max": 1.5, "u_max": 1.15, "v_dc_min": 0.75, "v_chopper": 1.1,
+               "solver_tolerance": 1e-6}
+
 # Recorded from every FMU; the phase quantities and the DC halves when the FMU has them.
 CORE = ("P_r", "Q_r", "P_s", "Q_s", "v_dc", "i_d", "i_q", "i_sh1d", "i_sh1q", "i_sh2d",
         "i_sh2q", "u1_d", "u1_q", "u2_d", "u2_q", "v2_d", "v2_q", "vr_u_d", "vr_u_q")
@@ -222,7 +229,8 @@ class Run:
         s = self.settings
         return (f"{CONVERTER_MODELS.get(s['converter_model'], s['converter_model'])}, "
                 f"{'decentralised' if s['observer'] else 'centralised'}, "
-                f"{_name(s['controller'])}, {s['fault_name']}")
+                f"{_name(s['controller'])}, {s['fault_name']}"
+                + ("" if s.get("protections", True) else ", no protections"))
 
 
 def _name(code):
@@ -250,9 +258,11 @@ def _substeps(t0, h, fine_windows, fine_interval):
 
 def run(converter_model=1, observer=True, controller=1, fault=None, stop=0.4, macro_step=1e-4,
         injection="current", fault_name=None, data=None, fmu_path=FMU_PATH, start_values=None,
-        fine_windows=(), fine_interval=1e-5, progress=False, outputs=()):
+        fine_windows=(), fine_interval=1e-5, progress=False, outputs=(), protections=True):
     """The coupled run from t = 0 to `stop`. fault: a network.Fault (default: the paper's,
-    network.paper_fault()); data: the network (default network.scenario_data()).
+    network.paper_fault()); data: the network (default network.scenario_data());
+    protections: start with PROTECTIONS (False: the FMU's defaults, no protection);
+    start_values are applied after them.
 
     An FMU error or a network that does not converge ends the run: the Run then has
     `error` set (the FMU's log message or the network's) and the table up to the last good
@@ -265,8 +275,10 @@ def run(converter_model=1, observer=True, controller=1, fault=None, stop=0.4, ma
               "Qsh1_ref": 0.0}
     if converter_model != 1:
         values["converter_model"] = converter_model
+    if protections:
+        values.update(PROTECTIONS)
     values.update(start_values or {})
-    settings = dict(converter_model=converter_model, observer=bool(observer),
+    settings = dict(converter_model=converter_model, observer=bool(observer), protections=protections,
                     controller=controller, fault_name=fault_name or fault.name, R_f=fault.R_f,
                     t_on=fault.t_on, t_off=fault.t_off, stop=stop, macro_step=macro_step,
                     injection=injection, fine_windows=list(fine_windows),

@@ -60,7 +60,8 @@ def simulate_all(models, modes, controllers, faults, args, log=print):
                               macro_step=args.macro_step, injection=args.injection,
                               fmu_path=args.fmu, fine_windows=FINE_WINDOWS,
                               fine_interval=args.fine_interval, progress=not args.no_progress,
-                              start_values=args.start_values)
+                              start_values=args.start_values,
+                              protections=not args.no_protections)
                     r.extra["fault_key"] = fault_key
                     status = "ok" if r.ok else f"ERROR: {r.error}"
                     log(f"scenario2: {r.label()}: {r.runtime_s:.2f} s, {r.steps} FMU steps, {status}")
@@ -138,6 +139,9 @@ def main(argv=None):
     ap.add_argument("--stop", type=float, default=0.4, help="stop time, s (default 0.4)")
     ap.add_argument("--injection", choices=("current", "power"), default="current",
                     help="how the network sees the HPFC (network.py); default current")
+    ap.add_argument("--no-protections", action="store_true",
+                    help="run at the FMU's defaults, without scenario 2's ride-through protections "
+                         "(master.PROTECTIONS: i_max, u_max, v_dc_min, v_chopper)")
     ap.add_argument("--set", metavar="NAME=VALUE", action="append", default=[],
                     help="an FMU start value for every run, e.g. --set i_max=1.2 (repeatable)")
     ap.add_argument("--fmu", type=Path, default=m.FMU_PATH)

@@ -181,17 +181,19 @@ def needs_model(fmu_path, model):
                     "(converter_model = 2) is missing from this build", pytrace=False)
 
 
-# Measured on main 197765c (issue 13's Rust side so far): no case meets the criteria yet. The
-# marker is strict: the day the FMU rides through, the XPASS fails the suite and the marker
-# goes. It is not a skip: each case runs and its assertions are evaluated.
+# The runs use scenario 2's protections (master.PROTECTIONS). Measured on main 86491c0: the
+# three-level model's DC link dips to 0.786 (centralised) and 0.782 (decentralised) in the
+# deep fault, 2 % below the band. The marker is strict: the day the FMU meets the criterion
+# the XPASS fails the suite and the marker goes. It is not a skip: the case runs and every
+# assertion is evaluated.
 NOT_YET = pytest.mark.xfail(strict=True, reason=(
-    "issue 13 ride-through not met by the FMU yet: the average model's DC link collapses "
-    "(fmi2Error 'DC-link voltage collapsed') within 1.1 ms of the fault in both modes and "
-    "both faults, i_max or not; the NPC model runs through except decentralised in the deep "
-    "fault, but v_dc leaves +-20 % (0.09-0.30 pu .. 1.69-1.83 pu) and Q_r takes 98 ms"))
+    "issue 13: in the network's deep fault (0.3 pu, phase jump -13/-24 deg) the three-level "
+    "model's v_dc dips to 0.78-0.79 pu with the protections, below the 0.8 pu of the "
+    "criterion; everything else is met"))
 CASES = [pytest.param(model, obs, fault, id=f"{'npc' if model == 2 else 'average'}-"
                       f"{'dec' if obs else 'cen'}-{fault}",
-                      marks=([pytest.mark.converter_model_2] if model == 2 else []) + [NOT_YET])
+                      marks=([pytest.mark.converter_model_2] if model == 2 else [])
+                      + ([NOT_YET] if (model, fault) == (2, "deep") else []))
          for model in (1, 2) for obs in (False, True) for fault in ("paper", "deep")]
 
 
@@ -208,6 +210,16 @@ def test_ft_c_rides_through(fmu_path, ride, model, observer, fault):
     assert rt["vdc_min"] >= 0.8 and rt["vdc_max"] <= 1.2, (rt["vdc_min"], rt["vdc_max"])
     assert rt["t_restore_P"] <= CYCLE, f"P_r restored {rt['t_restore_P']} s after clearance"
     assert rt["t_restore_Q"] <= CYCLE, f"Q_r restored {rt['t_restore_Q']} s after clearance"
+
+
+def test_without_the_protections_the_run_ends_with_the_fmus_message(fmu_path):
+    """The FMU's defaults (no protection): the average model's centralised DC link
+    collapses in the paper's fault (docs/model.md section 5). The run stops at the failed
+    step and carries the FMU's own log message."""
+    r = m.run(converter_model=1, observer=False, fault=nw.paper_fault(t_on=T_ON, duration=DURATION),
+              stop=STOP, fmu_path=fmu_path, protections=False)
+    assert not r.ok and "DC-link voltage collapsed" in r.error, r.error
+    assert T_ON < r.table.time.iloc[-1] < T_ON + DURATION
 
 
 @pytest.mark.parametrize("observer", [False, True], ids=["cen", "dec"])
