@@ -312,7 +312,7 @@ def run(converter_model=1, observer=True, controller=1, fault=None, stop=0.4, ma
             y = dict(zip(names, read()))
             # `fault` and the inputs are those held over the step that ends at t
             row = {"time": t, "fault": int(sol.R_f is not None), **dict(zip(INPUTS, inputs)),
-                   "net_Vs_mag": abs(sol.V_s), "net_Vr_mag": abs(sol.V_r), "net_Vm_mag": abs(sol.V_m)}
+                   "Vm_mag": abs(sol.V_m)}  # |v| at the middle of line 2 (the fault)
             row.update(y)
             rows.append(row)
             return y
@@ -320,8 +320,7 @@ def run(converter_model=1, observer=True, controller=1, fault=None, stop=0.4, ma
         # row 0: the outputs at t = 0 and the inputs the FMU was initialised with
         y = dict(zip(names, read()))
         rows.append({"time": 0.0, "fault": int(sol.R_f is not None), **dict(zip(INPUTS, held)),
-                     "net_Vs_mag": abs(sol.V_s), "net_Vr_mag": abs(sol.V_r),
-                     "net_Vm_mag": abs(sol.V_m), **y})
+                     "Vm_mag": abs(sol.V_m), **y})
         bar = _progress(n, progress, settings)
         try:
             for k in range(n):

@@ -9,10 +9,11 @@
 the converter models, modes, controllers and faults given is one co-simulation
 (master.py; the network is network.py). Writes
 
-- DIR/scenario2.csv: one row per recorded point and run (long format): the run's
-  settings (converter_model, observer, controller, fault), time, the fault status, the
-  FMU's voltage inputs, its outputs;
-- DIR/scenario2_fig8_voltage.png ... fig11_current.png and scenario2_power.png: the
+- DIR/scenario2.csv: one row per recorded point and run (long format, 8 significant
+  digits): the run's settings (converter_model, observer, controller, fault_name), time,
+  the fault status and the FMU's voltage inputs held over the step that ends there,
+  Vm_mag (the fault point), the FMU's outputs;
+- DIR/scenario2_fig8_voltage.png ... scenario2_fig11_i_sh2.png and scenario2_power.png: the
   paper's Figs. 8-11 (terminal voltage, DC link, VSC2 leg voltages over one cycle of the
   fault, VSC2 phase currents) and P_r, Q_r;
 
@@ -79,7 +80,8 @@ def write_csv(path, runs):
         f.insert(0, "observer", int(s["observer"]))
         f.insert(0, "converter_model", s["converter_model"])
         frames.append(f)
-    pd.concat(frames, ignore_index=True).to_csv(path, index=False)
+    # 8 significant digits: the runs are tens of thousands of rows of some 70 signals
+    pd.concat(frames, ignore_index=True).to_csv(path, index=False, float_format="%.8g")
 
 
 def thd_figures(r):
