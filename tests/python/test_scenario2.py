@@ -105,6 +105,20 @@ def test_fault_retains_the_designed_voltage(data, design_currents, fault, target
     assert 0.5 * (abs(bolted.V_s) + abs(bolted.V_r)) < mean
 
 
+@pytest.mark.parametrize("S_s, S_r, X_s, X_r, delta_deg, V", [
+    (complex(1.06, 0.0), complex(1.0, 0.0), 0.25, 0.25, 5.0, 1.0),
+    (complex(0.5, -0.2), complex(0.45, 0.3), 0.1, 0.4, -8.0, 1.03),
+    (complex(1.7, 0.4), complex(1.6, -0.3), 0.15, 0.15, 12.0, 0.98)])
+def test_designed_sources_put_the_buses_where_asked(S_s, S_r, X_s, X_r, delta_deg, V):
+    """design_sources is exact: solving the network it returns (Newton, from the network
+    without the HPFC) gives the requested bus voltages back."""
+    d = nw.design_sources(S_s, S_r, X_s, X_r, math.radians(delta_deg), V)
+    sol = nw.TwoBusNetwork(d).solve_powers(S_s, S_r, start=np.array([1.0, 1.0], dtype=complex))
+    assert abs(sol.V_s - V) < 1e-9
+    assert abs(sol.V_r - V * cmath.exp(-1j * math.radians(delta_deg))) < 1e-9
+    assert kcl_residual(sol, S_s, S_r) < 1e-9
+
+
 def test_constant_power_beyond_the_transfer_limit_names_the_cause(data):
     net = nw.TwoBusNetwork(data)
     with pytest.raises(nw.NetworkDidNotConverge, match=r"Newton did not converge.*S_s = 3\.0000"):
@@ -220,6 +234,16 @@ def test_without_the_protections_the_run_ends_with_the_fmus_message(fmu_path):
               stop=STOP, fmu_path=fmu_path, protections=False)
     assert not r.ok and "DC-link voltage collapsed" in r.error, r.error
     assert T_ON < r.table.time.iloc[-1] < T_ON + DURATION
+
+
+def test_constant_power_coupling_stops_at_the_fault_with_the_networks_message(fmu_path):
+    """With the HPFC as constant powers the network has no solution at the fault's first
+    step (bus s cannot deliver the pre-fault 1.06 pu at that sag): the run ends there and
+    says so."""
+    r = m.run(converter_model=1, observer=False, fault=nw.paper_fault(t_on=T_ON, duration=DURATION),
+              stop=STOP, fmu_path=fmu_path, injection="power")
+    assert not r.ok and "Newton did not converge" in r.error and "R_f = 0.07" in r.error, r.error
+    assert r.table.time.iloc[-1] == pytest.approx(T_ON)
 
 
 @pytest.mark.parametrize("observer", [False, True], ids=["cen", "dec"])
