@@ -33,6 +33,12 @@ pub enum CoreError {
     },
     /// The DC-link voltage reached zero: the converters can no longer be modelled.
     DcLinkCollapsed { energy: f64, time: f64 },
+    /// One half of the three-level converters' split DC link discharged.
+    DcHalfCollapsed {
+        half: &'static str,
+        value: f64,
+        time: f64,
+    },
     /// This configuration has no Model Exchange form.
     NotInModelExchange { reason: &'static str },
     /// A vector of continuous states of the wrong length or with a non-finite entry.
@@ -122,6 +128,10 @@ impl fmt::Display for CoreError {
             CoreError::DcLinkCollapsed { energy, time } => write!(
                 f,
                 "DC-link voltage collapsed (v_dc <= 0, stored energy {energy:e} pu s) at t = {time:.9} s"
+            ),
+            CoreError::DcHalfCollapsed { half, value, time } => write!(
+                f,
+                "DC-link voltage collapsed: {half} = {value:e} <= 0 at t = {time:.9} s (one half of the split link discharged)"
             ),
             CoreError::NotInModelExchange { reason } => {
                 write!(

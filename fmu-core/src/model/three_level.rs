@@ -157,13 +157,8 @@ impl Hpfc {
             let mid = self.plant_c.w * (t - 0.5 * dt);
             put(&mut self.y, ix::VC, &npc::rotate(&mean, -mid));
         }
+        Self::check_circuit(&y, t)?;
         let v_dc = 0.5 * (y[nx::C1] + y[nx::C2]);
-        if v_dc <= 0.0 || y[nx::C1] <= 0.0 || y[nx::C2] <= 0.0 {
-            return Err(CoreError::DcLinkCollapsed {
-                energy: npc::dc_energy(&self.plant_c, y[nx::C1], y[nx::C2]),
-                time: t,
-            });
-        }
         self.y[ix::W] = self.plant_c.dc_energy(v_dc);
         self.time = t;
         let v_2 = f.v_s - v2(&self.y, ix::VC);
@@ -440,11 +435,14 @@ impl Hpfc {
                 });
             }
         }
-        if y[nx::C1] <= 0.0 || y[nx::C2] <= 0.0 {
-            return Err(CoreError::DcLinkCollapsed {
-                energy: 0.25 * (y[nx::C1] * y[nx::C1] + y[nx::C2] * y[nx::C2]),
-                time: t,
-            });
+        for (half, k) in [("v_C1", nx::C1), ("v_C2", nx::C2)] {
+            if y[k] <= 0.0 {
+                return Err(CoreError::DcHalfCollapsed {
+                    half,
+                    value: y[k],
+                    time: t,
+                });
+            }
         }
         Ok(())
     }
