@@ -483,3 +483,39 @@ fn the_measures_weigh_the_error_as_eq_32_says() {
     assert!((o.mise_p - o.miae_p * o.miae_p).abs() < 1e-3 * o.mise_p);
     assert!((o.mitae_q - o.miae_q * t_d / 2.0).abs() < 1e-3 * o.mitae_q);
 }
+
+/// The average model's three-phase outputs are the phases of its dq vectors at the frame
+/// angle: Clarke's transform of each turned back by w t gives the dq output, the DC halves
+/// both hold v_dc and the instantaneous powers are the powers.
+#[test]
+fn average_model_phase_outputs_are_its_dq_vectors_at_the_frame_angle() {
+    let mut m = with(ControllerKind::FiniteTime, true);
+    m.initialize(0.0).unwrap();
+    m.advance_to(0.0123).unwrap();
+    let o = m.outputs();
+    let angle = 2.0 * std::f64::consts::PI * 50.0 * m.time();
+    let back = |p: [f64; 3]| crate::npc::rotate(&crate::npc::clarke(&p), -angle);
+    for (abc, dq, what) in [
+        (o.i_abc, o.i, "i"),
+        (o.i_sh1_abc, o.i_sh1, "i_sh1"),
+        (o.i_sh2_abc, o.i_sh2, "i_sh2"),
+        (o.u1_abc, o.u1, "u1"),
+        (o.u2_abc, o.u2, "u2"),
+    ] {
+        let v = back(abc);
+        assert!(
+            (v.x - dq[0]).abs() < 1e-12 && (v.y - dq[1]).abs() < 1e-12,
+            "{what}: {abc:?} -> {v:?}, dq {dq:?}"
+        );
+        assert!(
+            (abc[0] + abc[1] + abc[2]).abs() < 1e-12,
+            "{what}: zero sequence"
+        );
+        assert!(abc[0].abs() > 1e-3, "{what}: not zero");
+    }
+    assert_eq!((o.v_c1, o.v_c2, o.v_np), (o.v_dc, o.v_dc, 0.0));
+    assert_eq!(
+        (o.p_r_inst, o.q_r_inst, o.p_s_inst, o.q_s_inst),
+        (o.p_r, o.q_r, o.p_s, o.q_s)
+    );
+}
