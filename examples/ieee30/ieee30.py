@@ -1,10 +1,11 @@
 """IEEE 30-bus grid (pandapower) co-simulated with the hpfc FMU: paper section 4.4.
 
-The HPFC replaces branch 1-2 of `pandapower.networks.case_ieee30()`. The line is taken out
-of service; the FMU gets that branch's R and X (plant and nominal alike, line charging
-neglected), its P_s, Q_s become a load at bus 1 and its P_r, Q_r a static generator at
-bus 2. A wind farm (static generator, bus 4) follows wind_profile.csv. The master is a
-fixed-step loop (see README.md for the scheme, its one-step delay and its stability):
+Built on the hpfc_grid package (python/hpfc_grid): its `GridCoupling` replaces branch 1-2
+of `pandapower.networks.case_ieee30()` by the HPFC (line out of service, its R and X in the
+FMU's per unit with the factor 1.5, line charging neglected, P_s, Q_s a load at bus 1 and
+P_r, Q_r a static generator at bus 2) and runs the fixed-step loop; this module adds the
+wind farm (static generator, bus 4, following wind_profile.csv) as the loop's hook and the
+figures of the study (see README.md for the scheme, its one-step delay and its stability):
 
     V(t_k) -> FMU inputs -> doStep(t_k, h) -> P_s, Q_s, P_r, Q_r at t_k+1
            -> injections + wind(t_k+1) -> power flow -> V(t_k+1)
@@ -16,7 +17,6 @@ in names are the paper's (1-based); pandapower indices are 0-based.
 """
 
 import math
-import shutil
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -24,6 +24,9 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+
+from hpfc_grid import FMU_Z_FACTOR, HpfcFmu
+from hpfc_grid.pandapower import GridCoupling, line_impedance_pu, time_grid
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parents[1]
@@ -33,13 +36,14 @@ WIND_CSV = HERE / "wind_profile.csv"
 S_BASE_MVA = 100.0  # the FMU's and case_ieee30's base
 BUS_S, BUS_R = 0, 1  # HPFC sending bus 1 and receiving bus 2 (pandapower indices)
 HPFC_LINE = 0  # pandapower line index of branch 1-2
+HPFC_NAME = "hpfc"  # its name in the coupling's table (columns hpfc.P_r, ...)
 WIND_BUS = 3  # bus 4: a load bus next to bus 2 (lines 2-4, 3-4, 4-6, trafo 4-12)
 WIND_Q_MVAR = -0.01  # the wind farm absorbs 0.01 Mvar (paper section 4.4)
 # Neighbouring branches whose flows are plotted (name -> pandapower line index, from-end).
 NEIGHBOURS = {"1-3": 1, "2-4": 2}
 # The FMU's port power is P = 1.5 v.i (MODEL.md section 1), so its current base is 1.5
 # times the power flow's and an impedance in its per unit is 1.5 times the power flow's.
-PU_CURRENT_BASE_RATIO = 1.5
+PU_CURRENT_BASE_RATIO = FMU_Z_FACTOR
 P_SCHEDULE, Q_SCHEDULE = 1.722, -0.326  # the paper's pre-scheduled flow into bus 2, pu
 SETTLE_S = 0.1  # tracking is judged after this time
 
@@ -72,16 +76,12 @@ class WindProfile:
 
 def branch_pu(net, line=HPFC_LINE):
     """(R, X, B) of a line in pu on its bus base z_base = vn_kv^2 / S_base."""
-    row = net.line.loc[line]
-    z_base = net.bus.vn_kv[row.from_bus] ** 2 / S_BASE_MVA
-    r = row.r_ohm_per_km * row.length_km / row.parallel / z_base
-    x = row.x_ohm_per_km * row.length_km / row.parallel / z_base
-    b = 2 * math.pi * net.f_hz * row.c_nf_per_km * 1e-9 * row.length_km * row.parallel * z_base
-    return r, x, b
+    return line_impedance_pu(net, line)
 
 
 class Grid:
-    """case_ieee30 with a wind farm; with_hpfc: branch 1-2 replaced by the HPFC's injections."""
+    """case_ieee30 with a wind farm; with_hpfc: branch 1-2 is to be replaced by the HPFC
+    (by `run_with_hpfc`'s GridCoupling, which owns the HPFC's injections and the solves)."""
 
     def __init__(self, with_hpfc, wind_bus=WIND_BUS, wind_on=True):
         import pandapower as pp
@@ -93,25 +93,13 @@ class Grid:
         self.branch = branch_pu(net)
         self.wind = pp.create_sgen(net, wind_bus, p_mw=0.0, q_mvar=WIND_Q_MVAR,
                                    name="wind farm", in_service=wind_on)
-        if with_hpfc:
-            net.line.loc[HPFC_LINE, "in_service"] = False
-            # P_s, Q_s are drawn from bus 1: a load. P_r, Q_r are delivered into bus 2: a
-            # generator (sgen, generator sign convention).
-            self.hpfc_s = pp.create_load(net, BUS_S, p_mw=0.0, q_mvar=0.0, name="HPFC P_s, Q_s")
-            self.hpfc_r = pp.create_sgen(net, BUS_R, p_mw=0.0, q_mvar=0.0, name="HPFC P_r, Q_r")
         self._solved = False
 
     def set_wind(self, p_mw):
         self.net.sgen.loc[self.wind, "p_mw"] = p_mw
 
-    def set_hpfc(self, P_s, Q_s, P_r, Q_r):
-        net = self.net
-        net.load.loc[self.hpfc_s, ["p_mw", "q_mvar"]] = (P_s * S_BASE_MVA, Q_s * S_BASE_MVA)
-        net.sgen.loc[self.hpfc_r, ["p_mw", "q_mvar"]] = (P_r * S_BASE_MVA, Q_r * S_BASE_MVA)
-
     def solve(self):
-        # After the first full run only the PQ injections change: pandapower's recycle
-        # reuses Ybus and the gen data (the same results, a third of the time).
+        """The plain grid's power flow (recycling as GridCoupling.solve does)."""
         kwargs = dict(numba=False, init="results", check_connectivity=False)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -145,77 +133,6 @@ class Grid:
         return row
 
 
-class HpfcFmu:
-    """The hpfc FMU through fmpy's low-level FMU2Slave API."""
-
-    def __init__(self, fmu_path=FMU_PATH, start_values=None):
-        from fmpy import extract, read_model_description
-        from fmpy.fmi2 import FMU2Slave
-
-        self.md = md = read_model_description(str(fmu_path))
-        self.vars = {v.name: v for v in md.modelVariables}
-        self._dir = extract(str(fmu_path))
-        self._failed = False
-        self.slave = FMU2Slave(guid=md.guid, unzipDirectory=self._dir,
-                               modelIdentifier=md.coSimulation.modelIdentifier,
-                               instanceName="hpfc")
-        self.slave.instantiate()
-        self.slave.setupExperiment(startTime=0.0)
-        self.slave.enterInitializationMode()
-        self.set(start_values or {})
-        self._inputs = [self.vars[n].valueReference
-                        for n in ("Vs_mag", "Vs_angle", "Vr_mag", "Vr_angle")]
-        self._outputs = ("P_r", "Q_r", "P_s", "Q_s") + FMU_COLUMNS
-        self._output_vrs = [self.vars[n].valueReference for n in self._outputs]
-
-    def set(self, values):
-        for name, value in values.items():
-            var = self.vars[name]
-            vr = [var.valueReference]
-            if var.type == "Real":
-                self.slave.setReal(vr, [float(value)])
-            elif var.type == "Integer":
-                self.slave.setInteger(vr, [int(value)])
-            elif var.type == "Boolean":
-                self.slave.setBoolean(vr, [bool(value)])
-            else:
-                raise TypeError(f"{name}: {var.type} variables are not supported here")
-
-    def get(self, name):
-        return self.slave.getReal([self.vars[name].valueReference])[0]
-
-    def set_voltages(self, vs, vr):
-        (vs_mag, vs_ang), (vr_mag, vr_ang) = vs, vr
-        self.slave.setReal(self._inputs, [vs_mag, vs_ang, vr_mag, vr_ang])
-
-    def exit_initialization(self):
-        self.slave.exitInitializationMode()
-
-    def do_step(self, t, h):
-        try:
-            self.slave.doStep(currentCommunicationPoint=t, communicationStepSize=h)
-        except Exception:
-            self._failed = True  # FMI 2.0: after an error only fmi2FreeInstance is allowed
-            raise
-
-    def outputs(self):
-        return dict(zip(self._outputs, self.slave.getReal(self._output_vrs)))
-
-    def close(self):
-        try:
-            if not self._failed:
-                self.slave.terminate()
-        finally:
-            self.slave.freeInstance()
-            shutil.rmtree(self._dir, ignore_errors=True)
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-
-
 @dataclass
 class Run:
     """One co-simulation: the table (one row per macro step, t = 0 included) and the grid
@@ -225,14 +142,6 @@ class Run:
     grid: Grid
     runtime_s: float
     settings: dict = field(default_factory=dict)
-
-
-def _time_grid(duration, macro_step):
-    n = round(duration / macro_step)
-    if n < 1 or abs(n * macro_step - duration) > 1e-9 * max(1.0, duration):
-        raise ValueError(f"duration {duration} s is not a whole number of macro steps "
-                         f"{macro_step} s")
-    return n, np.arange(n + 1) * macro_step
 
 
 def _progress(n, progress, desc):
@@ -248,52 +157,41 @@ def run_with_hpfc(duration=5.0, macro_step=0.01, wind=None, P_ref=P_SCHEDULE,
     line_z_scale multiplies the branch R, X given to the FMU: 1.5 by default, the ratio of
     the FMU's per-unit impedance to the power flow's (see README.md on the current base);
     1 gives the branch's R, X literally."""
-    n, times = _time_grid(duration, macro_step)
+    time_grid(duration, macro_step)  # refuse a bad duration before building anything
     grid = Grid(with_hpfc=True, wind_bus=wind_bus, wind_on=wind is not None)
-    r, x, _ = grid.branch
-    r, x = r * line_z_scale, x * line_z_scale
-    values = {"plant.R_line": r, "nominal.R_line": r, "plant.X_line": x,
-              "nominal.X_line": x, "controller": controller, "observer": observer,
-              "P_ref": P_ref, "Q_ref": Q_ref, "Qsh1_ref": 0.0, **(start_values or {})}
     wind_at = wind.at if wind is not None else (lambda t: 0.0)
-
-    started = time.perf_counter()
-    # t = 0: with bus 1 the slack, P_s and Q_s move no bus voltage, and the FMU starts in
-    # the steady state of its t = 0 inputs with P_r = P_ref, Q_r = Q_ref exactly. So one
-    # power flow with the references as bus-2 injection gives the consistent V(0).
-    grid.set_wind(wind_at(0.0))
-    grid.set_hpfc(P_ref, 0.0, P_ref, Q_ref)
-    grid.solve()
-    rows = []
-    with HpfcFmu(fmu_path, values) as fmu:
+    coupling = GridCoupling(grid.net, macro_step, fmu_path=fmu_path, z_factor=line_z_scale)
+    hpfc = coupling.add_hpfc(HPFC_LINE, P_ref, Q_ref, name=HPFC_NAME, controller=controller,
+                             observer=observer, start_values=start_values)
+    with HpfcFmu(fmu_path, hpfc.start_values) as fmu:
         solver_step = fmu.get("solver_step")
         R_sh = (fmu.get("plant.R_sh1"), fmu.get("plant.R_sh2"))
-        if abs(macro_step / solver_step - round(macro_step / solver_step)) > 1e-6:
-            raise ValueError(f"macro step {macro_step} s is not a multiple of the FMU's "
-                             f"solver_step {solver_step} s")
-        fmu.set_voltages(grid.phasor(BUS_S), grid.phasor(BUS_R))
-        fmu.exit_initialization()
+    if abs(macro_step / solver_step - round(macro_step / solver_step)) > 1e-6:
+        raise ValueError(f"macro step {macro_step} s is not a multiple of the FMU's "
+                         f"solver_step {solver_step} s")
 
-        def record(t):
-            y = fmu.outputs()
-            grid.set_hpfc(y["P_s"], y["Q_s"], y["P_r"], y["Q_r"])
-            grid.solve()
-            row = {"time": t, "wind_p": wind_at(t) / S_BASE_MVA}
-            row.update(grid.sample())
-            row.update(P_12=y["P_r"], Q_12=y["Q_r"], P_1=y["P_s"], Q_1=y["Q_s"])
-            row.update({k: y[k] for k in FMU_COLUMNS})
-            rows.append(row)
+    def hook(_coupling, t):
+        grid.set_wind(wind_at(t))
 
-        record(0.0)
-        for k in _progress(n, progress, "IEEE 30-bus + HPFC"):
-            # V(t_k) of the last power flow, held over the step (the one-step delay).
-            fmu.set_voltages(grid.phasor(BUS_S), grid.phasor(BUS_R))
-            fmu.do_step(times[k], macro_step)
-            grid.set_wind(wind_at(times[k + 1]))
-            record(times[k + 1])
-    table = pd.DataFrame(rows, columns=["time", "wind_p", *GRID_COLUMNS, *FMU_COLUMNS])
+    def sample(c):
+        row = {"wind_p": wind_at(c.time) / S_BASE_MVA}
+        row.update(grid.sample())
+        return row
+
+    started = time.perf_counter()
+    result = coupling.run(duration, hook=hook, sample=sample, progress=progress)
+    table = result[["time", "wind_p"]].copy()
+    pre = f"{HPFC_NAME}."
+    for col in GRID_COLUMNS:
+        table[col] = result[col] if col in result else np.nan
+    table["P_12"], table["Q_12"] = result[pre + "P_r"], result[pre + "Q_r"]
+    table["P_1"], table["Q_1"] = result[pre + "P_s"], result[pre + "Q_s"]
+    for col in FMU_COLUMNS:
+        table[col] = result[pre + col]
     settings = dict(duration=duration, macro_step=macro_step, P_ref=P_ref, Q_ref=Q_ref,
-                    observer=observer, controller=controller, R_line=r, X_line=x,
+                    observer=observer, controller=controller,
+                    R_line=hpfc.start_values["plant.R_line"],
+                    X_line=hpfc.start_values["plant.X_line"],
                     solver_step=solver_step, plant_R_sh=R_sh)
     return Run(table, grid, time.perf_counter() - started, settings)
 
@@ -302,7 +200,7 @@ def run_without_hpfc(duration=5.0, macro_step=0.01, wind=None, wind_bus=WIND_BUS
                      progress=False):
     """The original grid (branch 1-2 in service) under the same wind, one power flow per
     macro step."""
-    n, times = _time_grid(duration, macro_step)
+    n, times = time_grid(duration, macro_step)
     grid = Grid(with_hpfc=False, wind_bus=wind_bus, wind_on=wind is not None)
     wind_at = wind.at if wind is not None else (lambda t: 0.0)
     started = time.perf_counter()

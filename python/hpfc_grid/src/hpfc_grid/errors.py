@@ -1,0 +1,32 @@
+"""The exceptions of hpfc_grid: each names its cause, so a user can act on it."""
+
+
+class HpfcGridError(Exception):
+    """Base class of the errors raised by hpfc_grid."""
+
+
+class UnknownLineError(HpfcGridError, LookupError):
+    """A line index that the net does not have (or that cannot carry an HPFC)."""
+
+
+class ParameterRangeError(HpfcGridError, ValueError):
+    """A value outside what the FMU accepts (its modelDescription.xml's min/max, or the
+    FMU's own check, whose log message is quoted)."""
+
+
+class PowerFlowError(HpfcGridError, RuntimeError):
+    """The grid's power flow did not converge."""
+
+
+class FmuError(HpfcGridError, RuntimeError):
+    """An FMI call failed; the message carries the FMU's log lines."""
+
+    def __init__(self, message, log=()):
+        self.log = list(log)
+        if self.log:
+            message += "\nFMU log:\n" + "\n".join(f"  {line}" for line in self.log)
+        super().__init__(message)
+
+
+class FederationError(HpfcGridError, RuntimeError):
+    """A co-simulation federation (HELICS) failed: a peer died or timed out."""
