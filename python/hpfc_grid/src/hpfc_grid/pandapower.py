@@ -98,7 +98,7 @@ class LocalBank:
         self.fmu_path = fmu_path
         self.fmus = []
 
-    def start(self, hpfcs, voltages):
+    def start(self, hpfcs, voltages, steps=None, macro_step=None):
         self.close()
         for hpfc, v in zip(hpfcs, voltages):
             fmu = HpfcFmu(self.fmu_path, hpfc.start_values, name=hpfc.name)
@@ -313,7 +313,7 @@ class GridCoupling:
         started = _time.perf_counter()
         try:
             voltages = self.initial_voltages(hook)
-            self._take(self.bank.start(hpfcs, voltages))
+            self._take(self.bank.start(hpfcs, voltages, n, h))
             self.solve()
             rows = [self.row(sample)]
             for k in _progress(n, progress, f"HPFC x{len(hpfcs)} + pandapower"):
