@@ -109,7 +109,10 @@ class HpfcFmu:
             status = getattr(exc, "status", None)
             if status is None or status >= 3:  # error, fatal: only freeInstance is allowed
                 self._failed = True
-            raise FmuError(f"{self.name}: {what} failed ({exc})", self.log[mark:]) from None
+            label = ["ok", "warning", "discard", "error", "fatal", "pending"][status] \
+                if status in range(6) else None
+            detail = f"with status {label}" if label else f"({exc})"
+            raise FmuError(f"{self.name}: {what} failed {detail}", self.log[mark:]) from None
 
     # -- values ---------------------------------------------------------------------------
     def check(self, name, value):

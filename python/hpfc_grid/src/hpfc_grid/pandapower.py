@@ -158,6 +158,7 @@ class GridCoupling:
         self.hpfcs = {}
         self.time = 0.0
         self._solved = False
+        self._signature = None
 
     # -- set-up ---------------------------------------------------------------------------
     def add_hpfc(self, line, P_ref, Q_ref, Qsh1_ref=0.0, name=None, controller=1,
@@ -221,11 +222,13 @@ class GridCoupling:
         import pandapower as pp
 
         opts = dict(self.runpp_options)
-        if self._solved:
+        signature = _structure(self.net)
+        if self._solved and signature == self._signature:
             # only PQ injections changed: reuse Ybus and the gen data (the same results,
             # a third of the time)
             opts.update(init="results", check_connectivity=False,
                         recycle=dict(trafo=False, gen=False, bus_pq=True))
+        self._signature = signature
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
@@ -328,6 +331,24 @@ class GridCoupling:
             self.bank.close()
         self.runtime_s = _time.perf_counter() - started
         return pd.DataFrame(rows)
+
+
+_COUNTED = ("bus", "line", "trafo", "trafo3w", "gen", "ext_grid", "sgen", "load", "shunt",
+            "impedance", "ward", "xward", "switch", "storage", "dcline")
+_WATCHED = {"gen": ("p_mw", "vm_pu", "in_service"), "ext_grid": ("vm_pu", "va_degree", "in_service"),
+            "line": ("in_service",), "trafo": ("in_service", "tap_pos"), "switch": ("closed",),
+            "shunt": ("q_mvar", "p_mw", "in_service"), "bus": ("in_service",)}
+
+
+def _structure(net):
+    """What pandapower's recycle would not notice: element counts, generator set-points,
+    switching states. A hook that changes any of these gets a full power flow."""
+    parts = [tuple(len(net[t]) for t in _COUNTED if t in net)]
+    for table, cols in _WATCHED.items():
+        if table in net and len(net[table]):
+            cols = [c for c in cols if c in net[table]]
+            parts.append(net[table][cols].to_numpy().tobytes())
+    return tuple(parts)
 
 
 def _progress(n, progress, desc):
