@@ -54,7 +54,8 @@ def make_federate(name, broker_address=None, interface=LOOPBACK,
     h.helicsFederateInfoSetCoreTypeFromString(fi, core_type)
     # tick: the heartbeat by which a core notices a peer that has gone silent (HELICS's
     # default of several seconds makes a dead federate's peers linger)
-    init = ["--federates=1", f"--timeout={int(timeout_s * 1000)}ms", f"--tick={TICK_MS}ms"]
+    init = ["--federates=1", f"--timeout={int(timeout_s * 1000)}ms", f"--tick={TICK_MS}ms",
+            "--networkretries=1"]
     if broker_address:
         init.append(f"--broker_address={broker_address}")
     if interface:
@@ -247,13 +248,26 @@ def free_port():
         return s.getsockname()[1]
 
 
-def broker_command(federates, port, interface=LOOPBACK, loglevel="warning"):
+def _wait_listening(port, timeout_s, proc):
+    import socket
+
+    deadline = _time.monotonic() + timeout_s
+    while _time.monotonic() < deadline and proc.poll() is None:
+        with socket.socket() as s:
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                return
+        _time.sleep(0.02)
+    # let the federates' own connection timeout report it
+
+
+def broker_command(federates, port, interface=LOOPBACK, loglevel="warning", max_duration_s=None):
     """The helics_broker command line of a zmq broker for `federates` federates, bound to
     `interface` (loopback by default; `tcp://*` or a host address to accept other machines)."""
     exe = Path(sys.executable).with_name("helics_broker")
     exe = str(exe) if exe.exists() else "helics_broker"
     return [exe, f"--federates={federates}", "--coretype=zmq", f"--port={port}",
-            f"--local_interface={interface}", f"--loglevel={loglevel}", f"--tick={TICK_MS}ms"]
+            f"--local_interface={interface}", f"--loglevel={loglevel}", f"--tick={TICK_MS}ms"] + (
+                [f"--maxcosimduration={int(max_duration_s * 1000)}ms"] if max_duration_s else [])
 
 
 def run_federation(grid_command, hpfc_names, timeout_s=120.0, fed_timeout_s=DEFAULT_TIMEOUT_S,
@@ -271,7 +285,8 @@ def run_federation(grid_command, hpfc_names, timeout_s=120.0, fed_timeout_s=DEFA
         procs[key] = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                                       env=env, cwd=cwd, text=True)
 
-    start("broker", broker_command(1 + len(hpfc_names), port))
+    start("broker", broker_command(1 + len(hpfc_names), port, max_duration_s=timeout_s))
+    _wait_listening(port, min(10.0, timeout_s), procs["broker"])
     for name in hpfc_names:
         argv = [sys.executable, "-m", "hpfc_grid.helics", "hpfc", "--name", name,
                 "--broker-address", address, "--timeout", str(fed_timeout_s)]

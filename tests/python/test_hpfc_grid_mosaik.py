@@ -1,0 +1,68 @@
+"""hpfc_grid.mosaik: the mosaik 3 scenario (mosaik-pandapower-2's IEEE 30-bus grid, wind
+through mosaik-csv, the HPFC on branch 1-2) against hpfc_grid's own pandapower loop."""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "examples" / "mosaik"))
+
+import scenario  # noqa: E402
+
+DURATION = 1.0
+
+
+@pytest.fixture(scope="module")
+def runs(fmu_path, tmp_path_factory):
+    mos = scenario.run(DURATION, 0.01, fmu_path=fmu_path,
+                       workdir=tmp_path_factory.mktemp("mosaik"))
+    pkg = scenario.run_package_loop(DURATION, 0.01, fmu_path=fmu_path)
+    return mos, pkg
+
+
+def test_mosaik_agrees_with_the_package_loop(runs):
+    mos, pkg = runs
+    assert len(mos) == len(pkg) == round(DURATION / 0.01) + 1
+    dev = scenario.deviation(mos, pkg)
+    # everything in pu, angles in degrees: 1e-6 of either (measured: 4e-13 pu, 3e-8 deg,
+    # the power flows' own tolerance)
+    assert max(dev.values()) < 1e-6, dev
+
+
+def test_mosaik_run_holds_the_schedule_while_the_wind_moves_the_grid(runs):
+    mos, _ = runs
+    after = mos[mos.time >= 0.1]
+    P, Q = scenario.ieee30.P_SCHEDULE, scenario.ieee30.Q_SCHEDULE
+    assert np.max(np.abs(after.P_r - P)) < 0.01 * P
+    assert np.max(np.abs(after.Q_r - Q)) < 0.01
+    # the wind did reach the grid: bus 2's angle moves (by 0.1 deg or more)
+    assert np.ptp(mos.va_2) > 0.1, np.ptp(mos.va_2)
+    # the HPFC's draw from bus 1 is its delivery plus its losses
+    assert np.all(mos.P_s > mos.P_r) and np.all(mos.P_s - mos.P_r < 0.1 * P)
+
+
+def _world(fmu_path, **hpfc_params):
+    import mosaik
+
+    world = mosaik.World({"HPFC": {"python": "hpfc_grid.mosaik:HpfcSimulator"}},
+                         time_resolution=0.001)
+    sim = world.start("HPFC", step_size=10, fmu_path=str(fmu_path))
+    return world, sim
+
+
+def test_bad_parameters_and_missing_inputs(fmu_path):
+    from hpfc_grid import ParameterRangeError
+
+    world, sim = _world(fmu_path)
+    with pytest.raises(ParameterRangeError, match="plant.R_line.*must be >= 0"):
+        sim.HPFC(r_pu=-0.01, x_pu=0.05, P_ref=1.0, Q_ref=0.0)
+    world.shutdown()
+    world, sim = _world(fmu_path)
+    sim.HPFC(r_pu=0.01, x_pu=0.05, P_ref=1.0, Q_ref=0.0)  # no bus connected
+    try:
+        with pytest.raises(Exception, match=r"no input 'Vm_s\[pu\]'"):
+            world.run(until=30)
+    finally:
+        world.shutdown()
