@@ -200,3 +200,33 @@ def test_fmu_error_carries_the_fmu_log(fmu_path):
         c2 = GridCoupling(pn.case14(), H, fmu_path=fmu_path)
         c2.add_hpfc(LINE_A, 0.5, 0.0, start_values={"plant.R_sh1": 100.0})
         c2.run(0.02)
+
+
+def test_power_flow_recycling_sees_what_a_hook_changes(fmu_path):
+    """Only PQ changes are recycled; a generator set-point or a switched line gets a full
+    power flow (pandapower's recycle would ignore both)."""
+    from hpfc_grid.pandapower import _structure
+
+    net = pn.case14()
+    pp.runpp(net, numba=False)
+    assert _structure(net) == _structure(net)  # stable while nothing changes: recycled
+    before = _structure(net)
+    net.load.loc[0, "p_mw"] += 1.0
+    assert _structure(net) == before  # a PQ value: recycle handles it
+    net.gen.loc[0, "vm_pu"] += 0.01
+    assert _structure(net) != before
+    c = GridCoupling(pn.case14(), H, fmu_path=fmu_path)
+    c.add_hpfc(LINE_A, 0.5, 0.0, name="a")
+    gen_bus = int(c.net.gen.bus[0])
+
+    def hook(cp, t):
+        if t >= 0.05 - 1e-12:
+            cp.net.gen.loc[0, "vm_pu"] = 1.03
+        if t >= 0.1 - 1e-12:
+            cp.net.line.loc[LINE_B, "in_service"] = False
+
+    t = c.run(0.15, hook=hook, sample=lambda cp: {"vm_gen": cp.net.res_bus.vm_pu[gen_bus],
+                                                   "p_b": cp.net.res_line.p_from_mw[LINE_B]})
+    assert t.vm_gen.iloc[3] == pytest.approx(pn.case14().gen.vm_pu[0], abs=1e-9)
+    assert t.vm_gen.iloc[-1] == pytest.approx(1.03, abs=1e-9)
+    assert abs(t.p_b.iloc[8]) > 1 and t.p_b.iloc[-1] == 0

@@ -346,8 +346,10 @@ def _structure(net):
     parts = [tuple(len(net[t]) for t in _COUNTED if t in net)]
     for table, cols in _WATCHED.items():
         if table in net and len(net[table]):
-            cols = [c for c in cols if c in net[table]]
-            parts.append(net[table][cols].to_numpy().tobytes())
+            # column by column as floats: a mixed frame would give an object array, whose
+            # bytes are pointers, not values
+            parts.extend(net[table][c].to_numpy(dtype=float).tobytes()
+                         for c in cols if c in net[table])
     return tuple(parts)
 
 
