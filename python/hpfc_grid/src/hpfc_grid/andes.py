@@ -3,7 +3,7 @@
     from hpfc_grid.andes import AndesCoupling
     c = AndesCoupling(andes.get_case("kundur/kundur_full.xlsx"), line="Line_4",
                       P_ref=0.7, Q_ref=-0.1, macro_step=0.01)
-    c.add_fault(bus=8, t_on=1.0, t_off=1.1)
+    c.add_fault(bus=9, t_on=1.0, t_off=1.1, xf=0.02)
     table = c.run(5.0)
 
 What it does to the case (before ANDES's setup): the line goes out of service (u = 0), its
@@ -33,7 +33,6 @@ P_r, Q_r -> admittances -> ANDES advances to t_k+1 (`TDS.config.tf` raised, `TDS
 again, fixed internal step) -> V(t_k+1).
 """
 
-import math
 import time as _time
 
 import numpy as np
