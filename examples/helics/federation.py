@@ -10,6 +10,7 @@ time per step. See README.md here for running the federates on different machine
 """
 
 import argparse
+import subprocess
 import sys
 import tempfile
 import time
@@ -42,7 +43,8 @@ def run(duration=1.5, macro_step=0.01, fmu_path=None, timeout_s=120.0, fed_timeo
             cmd.append("--progress")
         started = time.perf_counter()
         procs = run_federation(cmd, ["hpfc"], timeout_s=timeout_s, fed_timeout_s=fed_timeout_s,
-                               fmu_path=fmu_path, env=env)
+                               fmu_path=fmu_path, env=env,
+                               grid_stdout=None if progress else subprocess.DEVNULL)
         wall = time.perf_counter() - started
         failed = {k: v for k, v in procs.items() if v[0] != 0}
         if failed:

@@ -60,7 +60,9 @@ def main(argv=None):
     bank = HelicsBank("grid", args.broker_address, args.interface, args.timeout)
     c, hook, sample = coupling(bank, args.macro_step, args.fmu)
     try:
-        table = c.run(args.duration, hook=hook, sample=sample, progress=args.progress)
+        # the bar on stdout: the federation runner keeps stderr for error messages
+        table = c.run(args.duration, hook=hook, sample=sample,
+                      progress=sys.stdout if args.progress else False)
     except Exception as exc:
         print(f"grid federate: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 1

@@ -271,18 +271,19 @@ def broker_command(federates, port, interface=LOOPBACK, loglevel="warning", max_
 
 
 def run_federation(grid_command, hpfc_names, timeout_s=120.0, fed_timeout_s=DEFAULT_TIMEOUT_S,
-                   fmu_path=None, env=None, cwd=None):
+                   fmu_path=None, env=None, cwd=None, grid_stdout=subprocess.DEVNULL):
     """Start a broker, one HPFC federate per name and the grid federate (`grid_command`, an
     argv list to which `--broker-address ADDR` is appended) on this machine, loopback only.
     Waits at most `timeout_s`; returns {process name: (return code, stderr text)} and
-    ends every process it started that is still alive then."""
+    ends every process it started that is still alive then. grid_stdout=None lets the grid
+    federate write to this process's stdout (its progress bar)."""
     port = free_port()
     address = f"{LOOPBACK}:{port}"
     env = dict(os.environ if env is None else env)
     procs = {}
 
-    def start(key, argv):
-        procs[key] = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+    def start(key, argv, stdout=subprocess.DEVNULL):
+        procs[key] = subprocess.Popen(argv, stdout=stdout, stderr=subprocess.PIPE,
                                       env=env, cwd=cwd, text=True)
 
     start("broker", broker_command(1 + len(hpfc_names), port, max_duration_s=timeout_s))
@@ -293,7 +294,7 @@ def run_federation(grid_command, hpfc_names, timeout_s=120.0, fed_timeout_s=DEFA
         if fmu_path:
             argv += ["--fmu", str(fmu_path)]
         start(name, argv)
-    start("grid", [*grid_command, "--broker-address", address])
+    start("grid", [*grid_command, "--broker-address", address], grid_stdout)
     deadline = _time.monotonic() + timeout_s
     result = {}
     try:

@@ -306,8 +306,9 @@ class GridCoupling:
     def run(self, duration, hook=None, sample=None, progress=False):
         """Co-simulate `duration` s in macro steps. hook(coupling, t) makes the user's
         changes for time t (loads, sgens, `set_reference`) before that time's power flow;
-        sample(coupling) -> dict adds columns to each row. Returns a DataFrame, one row per
-        macro step from t = 0; `self.runtime_s` is the wall time."""
+        sample(coupling) -> dict adds columns to each row; progress: a tqdm bar (True, or a
+        file to draw it on). Returns a DataFrame, one row per macro step from t = 0;
+        `self.runtime_s` is the wall time."""
         if not self.hpfcs:
             raise ValueError("no HPFC added: call add_hpfc first")
         n, times = time_grid(duration, self.macro_step)
@@ -354,8 +355,10 @@ def _structure(net):
 
 
 def _progress(n, progress, desc):
+    """tqdm over range(n) if progress (True: on stderr; a file object: on that file)."""
     if not progress:
         return range(n)
     from tqdm import tqdm
 
-    return tqdm(range(n), desc=desc, unit="step", leave=False)
+    out = None if progress is True else progress
+    return tqdm(range(n), desc=desc, unit="step", leave=False, file=out)
