@@ -62,3 +62,41 @@ def test_no_broker_is_an_error_not_a_hang(fmu_path):
     assert p.returncode == 1, p
     assert "cannot join the federation" in p.stderr, p.stderr
     assert time.monotonic() - started < 30
+
+
+def test_a_dying_grid_federate_ends_the_hpfc_federate_and_the_broker(fmu_path):
+    from hpfc_grid.helics import LOOPBACK, broker_command, free_port
+
+    port = free_port()
+    address = f"{LOOPBACK}:{port}"
+    procs = {}
+    try:
+        procs["broker"] = subprocess.Popen(broker_command(2, port, max_duration_s=60),
+                                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                           text=True)
+        procs["hpfc"] = subprocess.Popen(
+            [sys.executable, "-m", "hpfc_grid.helics", "hpfc", "--name", "hpfc",
+             "--broker-address", address, "--timeout", "10", "--fmu", str(fmu_path)],
+            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        procs["grid"] = subprocess.Popen(
+            [sys.executable, str(Path(grid_federate.__file__)), "--duration", "60",
+             "--timeout", "10", "--fmu", str(fmu_path), "--broker-address", address,
+             "--progress"], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+        # wait until the grid federate is stepping (its progress bar), then kill it
+        deadline = time.monotonic() + 60
+        seen = ""
+        while "step" not in seen and time.monotonic() < deadline:
+            seen += procs["grid"].stdout.read(1)
+        assert "step" in seen, "the grid federate never started stepping"
+        procs["grid"].kill()
+        killed = time.monotonic()
+        _, err = procs["hpfc"].communicate(timeout=30)
+        assert procs["hpfc"].returncode == 1, err
+        assert "FederationError" in err and "a peer federate" in err, err
+        procs["broker"].communicate(timeout=30)
+        assert time.monotonic() - killed < 30
+    finally:
+        for p in procs.values():
+            if p.poll() is None:
+                p.kill()
+                p.wait()
