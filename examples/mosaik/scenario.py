@@ -90,7 +90,10 @@ def run(duration=1.5, macro_step=0.01, wind=None, P_ref=ieee30.P_SCHEDULE,
             "HPFC": {"python": "hpfc_grid.mosaik:HpfcSimulator"},
             "Recorder": {"python": "hpfc_grid.mosaik:Recorder"},
         }
-        world = mosaik.World(sim_config, time_resolution=TIME_RESOLUTION)
+        # configure_logging=False: mosaik's default redirects Python's warnings into its
+        # logger for the rest of the process (and broke a later pytest module that way)
+        world = mosaik.World(sim_config, time_resolution=TIME_RESOLUTION,
+                             configure_logging=False, skip_greetings=not progress)
         grid_sim = world.start("Grid", step_size=step)
         csv_sim = world.start("CSV", sim_start=SIM_START, datafile=str(csv))
         hpfc_sim = world.start("HPFC", step_size=step, fmu_path=fmu_path)

@@ -22,6 +22,13 @@ def runs(fmu_path, tmp_path_factory):
     return mos, pkg
 
 
+def test_mosaik_leaves_pythons_warnings_alone(runs):
+    import warnings
+
+    # mosaik's World(configure_logging=True) would reroute them for the whole session
+    assert warnings.showwarning.__module__ == "warnings" or "pytest" in warnings.showwarning.__module__
+
+
 def test_mosaik_agrees_with_the_package_loop(runs):
     mos, pkg = runs
     assert len(mos) == len(pkg) == round(DURATION / 0.01) + 1
@@ -47,7 +54,7 @@ def _world(fmu_path, **hpfc_params):
     import mosaik
 
     world = mosaik.World({"HPFC": {"python": "hpfc_grid.mosaik:HpfcSimulator"}},
-                         time_resolution=0.001)
+                         time_resolution=0.001, configure_logging=False, skip_greetings=True)
     sim = world.start("HPFC", step_size=10, fmu_path=str(fmu_path))
     return world, sim
 
