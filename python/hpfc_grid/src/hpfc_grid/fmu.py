@@ -6,7 +6,9 @@ min/max, the variable's type) and turns a refused set (fmi2Discard) or a failed 
 """
 
 import atexit
+import itertools
 import math
+import weakref
 import shutil
 from ctypes import byref
 from functools import lru_cache
@@ -55,16 +57,53 @@ def variable_range(fmu, name):
     return lo, hi
 
 
+_LOGS = weakref.WeakValueDictionary()  # componentEnvironment id -> HpfcFmu
+_IDS = itertools.count(1)
+_LOGGER = None
+
+
+def _dispatch(env, _instance, status, _category, message):
+    label = ["ok", "warning", "discard", "error", "fatal", "pending"][status] \
+        if 0 <= status < 6 else str(status)
+    text = message.decode("utf-8", "replace")
+    owner = _LOGS.get(env or 0)
+    if owner is None:  # an FMU of another master in this process: print, as fmpy does
+        print(f"[{label.upper()}] {text}")
+    else:
+        owner.log.append(f"[{label}] {text}")
+
+
+def _callbacks(fmu):
+    """fmi2CallbackFunctions whose logger files the FMU's messages under `fmu`.
+
+    fmpy's addLoggerProxy (it formats the printf-style messages, which ctypes cannot) keeps
+    one target for the whole process, the last one given. So every instance gets the same,
+    never freed, Python logger, and tells it apart by componentEnvironment; a logger per
+    instance would leave fmpy's other users calling a freed callback."""
+    global _LOGGER
+    from fmpy import calloc, free
+    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                           fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+    from fmpy.logging import addLoggerProxy
+
+    if _LOGGER is None:
+        _LOGGER = (fmi2CallbackLoggerTYPE(_dispatch), fmi2CallbackAllocateMemoryTYPE(calloc),
+                   fmi2CallbackFreeMemoryTYPE(free))
+    key = next(_IDS)
+    _LOGS[key] = fmu
+    cb = fmi2CallbackFunctions()
+    cb.logger, cb.allocateMemory, cb.freeMemory = _LOGGER
+    cb.componentEnvironment = key
+    addLoggerProxy(byref(cb))
+    return cb
+
+
 class HpfcFmu:
     """One instance of the hpfc FMU in Co-Simulation, from instantiation to
     `exit_initialization()`, then `step()`; `close()` (or a with block) frees it."""
 
     def __init__(self, fmu_path=None, start_values=None, name="hpfc"):
-        from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE,
-                               fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
-                               fmi2CallbackLoggerTYPE)
-        from fmpy import calloc, free
-        from fmpy.logging import addLoggerProxy
+        from fmpy.fmi2 import FMU2Slave
 
         self.path = str(Path(fmu_path or _default_path()).resolve())
         self.name = name
@@ -74,21 +113,11 @@ class HpfcFmu:
         self._closed = False
         self._running = False  # after exitInitializationMode: fmi2Terminate is allowed
 
-        def logger(_env, _instance, status, category, message):
-            label = ["ok", "warning", "discard", "error", "fatal", "pending"][status] \
-                if 0 <= status < 6 else str(status)
-            self.log.append(f"[{label}] {message.decode('utf-8', 'replace')}")
-
-        cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(logger)
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        addLoggerProxy(byref(cb))  # formats the FMU's printf-style messages
-        self._callbacks = cb  # keep the ctypes callbacks alive as long as the instance
+        self._callbacks = _callbacks(self)  # kept alive as long as the instance
         self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=directory,
                                modelIdentifier=self.md.coSimulation.modelIdentifier,
                                instanceName=name)
-        self._call("fmi2Instantiate", self.slave.instantiate, callbacks=cb)
+        self._call("fmi2Instantiate", self.slave.instantiate, callbacks=self._callbacks)
         try:
             self._call("fmi2SetupExperiment", self.slave.setupExperiment, startTime=0.0)
             self._call("fmi2EnterInitializationMode", self.slave.enterInitializationMode)
