@@ -10,7 +10,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "examples" / "andes"))
 
-import run as kundur  # noqa: E402
+import kundur  # noqa: E402
 
 from hpfc_grid import FmuError, UnknownLineError  # noqa: E402
 

@@ -3,7 +3,7 @@
 system (ANDES's kundur_full case, line Line_4, bus 7 -> bus 8), a three-phase fault at
 bus 9 next to it, with and without the HPFC, at macro steps of 10 ms and 1 ms.
 
-    .venv/bin/python examples/andes/run.py [--duration 5] [--out-dir out]
+    .venv/bin/python examples/andes/kundur.py [--duration 5] [--out-dir out]
 
 Writes DIR/andes_kundur.csv and DIR/andes_kundur.png (rotor angles and speeds, the
 branch flow, bus voltages) and prints the coupling's stability figures. See README.md.
