@@ -10,7 +10,6 @@ branch flow, bus voltages) and prints the coupling's stability figures. See READ
 """
 
 import argparse
-import sys
 from pathlib import Path
 
 import numpy as np

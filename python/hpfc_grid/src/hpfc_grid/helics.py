@@ -23,7 +23,6 @@ a global error that ends the federation, never a hang.
 """
 
 import json
-import math
 import os
 import signal
 import subprocess

@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from .errors import ParameterRangeError, PowerFlowError, UnknownLineError
+from .errors import PowerFlowError, UnknownLineError
 from .fmu import FMU_Z_FACTOR, OUTPUTS, S_BASE_MVA, HpfcFmu
 
 INIT_TOLERANCE_PU = 1e-10
