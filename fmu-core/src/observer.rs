@@ -745,5 +745,21 @@ mod tests {
         )
         .unwrap();
         assert!(odd.partial.is_some_and(|p| (p.h - 1e-9).abs() < 1e-15));
+        // A remainder of another length does not reuse it: the same steps from a copy whose
+        // cache was emptied give the same bits.
+        let mut fresh = odd.clone();
+        fresh.invalidate();
+        for o in [&mut odd, &mut fresh] {
+            o.advance(
+                &g,
+                1e-4 + 3e-9,
+                0.0,
+                5e-6,
+                &Hold::linear(&w1, &w, 1e-4 + 3e-9),
+            )
+            .unwrap();
+        }
+        assert_eq!(odd.theta_hat, fresh.theta_hat);
+        assert_eq!(odd.z_hat, fresh.z_hat);
     }
 }

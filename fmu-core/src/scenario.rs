@@ -91,6 +91,27 @@ pub fn with_ride_through(p: Parameters) -> Parameters {
 mod tests {
     use super::*;
 
+    /// MODEL.md section 8, written out: P* 0.8, 1.2 from 0.1 s, 1.0 from 0.3 s; Q* -0.5,
+    /// -0.8, 0; Vr_angle = -delta = +5 degrees, -5 from 0.5 s; |v_s| = |v_r| = 1, th_s = 0.
+    #[test]
+    fn scenario1_follows_the_specification() {
+        let deg = 5f64.to_radians();
+        for (t, p, q, angle) in [
+            (0.0, 0.8, -0.5, deg),
+            (0.099, 0.8, -0.5, deg),
+            (0.1, 1.2, -0.8, deg),
+            (0.299, 1.2, -0.8, deg),
+            (0.3, 1.0, 0.0, deg),
+            (0.499, 1.0, 0.0, deg),
+            (0.5, 1.0, 0.0, -deg),
+            (0.7, 1.0, 0.0, -deg),
+        ] {
+            let i = scenario1_inputs(t);
+            assert_eq!((i.p_ref, i.q_ref, i.vr_angle), (p, q, angle), "t = {t}");
+            assert_eq!((i.vs_mag, i.vs_angle, i.vr_mag), (1.0, 0.0, 1.0));
+        }
+    }
+
     #[test]
     fn csv_steps_where_the_schedule_steps() {
         let csv = scenario1_csv();
