@@ -72,7 +72,7 @@ def test_the_hpfc_draws_its_delivery_plus_losses(runs):
 
 
 def test_a_bolted_fault_at_the_hpfc_bus_is_refused_by_the_fmu(fmu_path):
-    with pytest.raises(FmuError, match="voltage magnitude must lie in"):
+    with pytest.raises(FmuError, match=r"Vr_mag = .* rejected: must be finite and lie in \[1e-2, 1e1\]"):
         kundur.run(0.3, 0.01, fmu_path=fmu_path, fault=(8, 0.1, 0.2, 1e-4))
 
 

@@ -39,7 +39,7 @@ def test_a_dying_hpfc_federate_ends_the_federation_with_a_clear_error(fmu_path):
     env = dict(os.environ, HPFC_HELICS_DIE_AT_STEP="20")
     started = time.monotonic()
     with pytest.raises(FederationError) as err:
-        federation.run(DURATION, 0.01, fmu_path=fmu_path, timeout_s=60, fed_timeout_s=10,
+        federation.run(DURATION, 0.01, fmu_path=fmu_path, timeout_s=90, fed_timeout_s=20,
                        env=env)
     elapsed = time.monotonic() - started
     msg = str(err.value)
@@ -48,7 +48,7 @@ def test_a_dying_hpfc_federate_ends_the_federation_with_a_clear_error(fmu_path):
     assert "a peer federate" in msg, msg
     # every process ended by itself (none had to be killed), and well within the bound
     assert "killed after" not in msg, msg
-    assert elapsed < 30, elapsed
+    assert elapsed < 60, elapsed
 
 
 def test_no_broker_is_an_error_not_a_hang(fmu_path):

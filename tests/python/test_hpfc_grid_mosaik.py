@@ -63,7 +63,7 @@ def test_bad_parameters_and_missing_inputs(fmu_path):
     from hpfc_grid import ParameterRangeError
 
     world, sim = _world(fmu_path)
-    with pytest.raises(ParameterRangeError, match="plant.R_line.*must be >= 0"):
+    with pytest.raises(ParameterRangeError, match=r"plant.R_line.*outside the range \[0(\.0)?, 2(\.0)?\]"):
         sim.HPFC(r_pu=-0.01, x_pu=0.05, P_ref=1.0, Q_ref=0.0)
     world.shutdown()
     world, sim = _world(fmu_path)

@@ -163,8 +163,8 @@ def test_unknown_or_unusable_lines(fmu_path):
 
 def test_data_outside_the_fmu_ranges(fmu_path):
     c = GridCoupling(pn.case14(), H, fmu_path=fmu_path)
-    # P_ref: the FMU's own check, quoted
-    with pytest.raises(ParameterRangeError, match=r"P_ref.*\[-100, 100\]"):
+    # P_ref: the range modelDescription.xml declares
+    with pytest.raises(ParameterRangeError, match=r"P_ref.*\[-100(\.0)?, 100(\.0)?\]"):
         c.add_hpfc(LINE_A, 500.0, 0.0)
     # controller: the range modelDescription.xml declares
     with pytest.raises(ParameterRangeError, match=r"controller = 7 is outside the range \[1, 4\]"):
@@ -173,7 +173,7 @@ def test_data_outside_the_fmu_ranges(fmu_path):
         c.add_hpfc(LINE_A, 0.5, 0.0, start_values={"nonsense": 1.0})
     net = pn.case14()
     net.line.loc[LINE_A, "r_ohm_per_km"] = -1.0
-    with pytest.raises(ParameterRangeError, match="plant.R_line.*must be >= 0"):
+    with pytest.raises(ParameterRangeError, match=r"plant.R_line.*outside the range \[0(\.0)?, 2(\.0)?\]"):
         GridCoupling(net, H, fmu_path=fmu_path).add_hpfc(LINE_A, 0.5, 0.0)
     assert net.line.in_service[LINE_A], "a refused HPFC must leave the net as it was"
 
@@ -192,13 +192,13 @@ def test_failed_power_flow_names_the_time(fmu_path):
 
 def test_fmu_error_carries_the_fmu_log(fmu_path):
     c = GridCoupling(pn.case14(), H, fmu_path=fmu_path)
-    # a DC link far too small for the converters' power: the FMU's solver gives up
-    c.add_hpfc(LINE_A, 0.5, 0.0, start_values={"plant.X_dc": 1e3, "nominal.X_dc": 1e3})
+    # the smallest DC link the FMU admits (1/(w C_dc) = 100): its solver gives up
+    c.add_hpfc(LINE_A, 0.5, 0.0, start_values={"plant.X_dc": 100.0, "nominal.X_dc": 100.0})
     with pytest.raises(FmuError, match=r"fmi2DoStep.*failed(.|\n)*FMU log:(.|\n)*solver"):
         c.run(0.05)
     with pytest.raises(FmuError, match="no steady operating point"):
         c2 = GridCoupling(pn.case14(), H, fmu_path=fmu_path)
-        c2.add_hpfc(LINE_A, 0.5, 0.0, start_values={"plant.R_sh1": 100.0})
+        c2.add_hpfc(LINE_A, 0.5, 0.0, start_values={"plant.R_sh1": 1.0})
         c2.run(0.02)
 
 
