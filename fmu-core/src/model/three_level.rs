@@ -309,15 +309,14 @@ impl Hpfc {
                 *cut = half.start + tau * half.length;
             }
         }
+        // The legs that do not switch before `stop` left their cut at `stop`, so the last
+        // segment ends there.
         cuts.sort_by(f64::total_cmp);
         let close = 1e-12 * half.length;
         for &b in &cuts {
             if b > self.time + close && b <= stop {
                 self.integrate_segment(f, &half, b)?;
             }
-        }
-        if stop > self.time {
-            self.integrate_segment(f, &half, stop)?;
         }
         self.time = stop;
         Ok(())

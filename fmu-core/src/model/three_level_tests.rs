@@ -397,3 +397,72 @@ fn ft_c_rides_through_deep_sags_with_the_protections() {
         "{bare:?}"
     );
 }
+
+/// At a 5 kHz carrier the sampled FT-C cannot hold the DC link (docs/model.md 2.2): the
+/// run stops with an error naming the collapse or the divergence, and no output is NaN.
+#[test]
+fn a_loop_the_sampling_cannot_hold_stops_with_an_error() {
+    let mut m = Hpfc::new(Parameters {
+        converter_model: ConverterModel::ThreeLevel,
+        observer: false,
+        f_carrier: 5000.0,
+        ..Parameters::default()
+    });
+    m.initialize(0.0).unwrap();
+    let mut stopped = None;
+    for k in 0..2000 {
+        match m.advance_to((k + 1) as f64 * 1e-4) {
+            Ok(()) => {
+                let o = m.outputs();
+                assert!(o.v_dc.is_finite() && o.v_c1 > 0.0 && o.v_c2 > 0.0, "{o:?}");
+            }
+            Err(e) => {
+                stopped = Some(e);
+                break;
+            }
+        }
+    }
+    assert!(
+        matches!(
+            stopped,
+            Some(CoreError::DcHalfCollapsed { .. }) | Some(CoreError::Diverged { .. })
+        ),
+        "{stopped:?}"
+    );
+}
+
+/// The three-level model's measures advance once per sampling interval with the rate of
+/// its sample (a digital controller's integrals): read in the middle of an interval they lie
+/// on the straight line between the values at its two ends.
+#[test]
+fn three_level_measures_are_linear_within_a_sampling_interval() {
+    let mut m = Hpfc::new(Parameters {
+        converter_model: ConverterModel::ThreeLevel,
+        observer: false,
+        metric_t_start: 0.02,
+        metric_t_end: 0.05,
+        ..Parameters::default()
+    });
+    m.initialize(0.0).unwrap();
+    let ts = 0.5 / m.params().f_carrier;
+    let t0 = 600.0 * ts; // 0.03 s, inside the window
+    m.advance_to(t0).unwrap();
+    let read = |m: &Hpfc| {
+        let o = m.outputs();
+        [o.mise_p, o.miae_p, o.mitae_p, o.mise_q, o.effort[0]]
+    };
+    let start = read(&m);
+    let mut mid = m.clone();
+    mid.advance_to(t0 + ts / 3.0).unwrap();
+    m.advance_to(t0 + ts).unwrap();
+    let (middle, end) = (read(&mid), read(&m));
+    for k in 0..5 {
+        let line = start[k] + (end[k] - start[k]) / 3.0;
+        assert!(end[k] > start[k], "measure {k} must grow inside the window");
+        assert!(
+            (middle[k] - line).abs() <= 1e-9 * end[k],
+            "measure {k}: {} against {line}",
+            middle[k]
+        );
+    }
+}
