@@ -278,6 +278,21 @@ mod tests {
     }
 
     #[test]
+    fn type_names_are_fmi_s() {
+        let name_of = |n: &str| {
+            Hpfc::variables()
+                .iter()
+                .find(|v| v.name == n)
+                .unwrap()
+                .type_name()
+        };
+        assert_eq!(
+            [name_of("P_r"), name_of("controller"), name_of("observer")],
+            ["Real", "Integer", "Boolean"]
+        );
+    }
+
+    #[test]
     fn guid_is_stable_and_tracks_the_table() {
         assert_eq!(guid::<Hpfc>(), guid::<Hpfc>());
         assert_eq!(guid::<Hpfc>().len(), 38);
