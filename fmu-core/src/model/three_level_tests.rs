@@ -466,3 +466,87 @@ fn three_level_measures_are_linear_within_a_sampling_interval() {
         );
     }
 }
+
+/// Every output of both models is filled in: after a run through the measures' window, each
+/// field of [`Outputs`] is finite and, but for the average model's v_np, not zero (a field
+/// left out of its struct expression would read 0).
+#[test]
+fn every_output_of_both_models_is_filled_in() {
+    for converter_model in [ConverterModel::Average, ConverterModel::ThreeLevel] {
+        let mut m = Hpfc::new(Parameters {
+            converter_model,
+            metric_t_start: 0.01,
+            metric_t_end: 0.03,
+            ..Parameters::default()
+        });
+        m.initialize(0.0).unwrap();
+        m.advance_to(0.012_345).unwrap();
+        // Let Q* and the angles move everything off zero.
+        m.set_inputs(|i| i.qsh1_ref = 0.1).unwrap();
+        m.advance_to(0.035_678).unwrap();
+        let o = *m.outputs();
+        let fields: Vec<(&str, f64)> = [
+            ("p_r", o.p_r),
+            ("q_r", o.q_r),
+            ("p_s", o.p_s),
+            ("q_s", o.q_s),
+            ("v_dc", o.v_dc),
+            ("lyapunov", o.lyapunov),
+            ("mise_p", o.mise_p),
+            ("miae_p", o.miae_p),
+            ("mitae_p", o.mitae_p),
+            ("mise_q", o.mise_q),
+            ("miae_q", o.miae_q),
+            ("mitae_q", o.mitae_q),
+            ("v_c1", o.v_c1),
+            ("v_c2", o.v_c2),
+            ("p_r_inst", o.p_r_inst),
+            ("q_r_inst", o.q_r_inst),
+            ("p_s_inst", o.p_s_inst),
+            ("q_s_inst", o.q_s_inst),
+        ]
+        .into_iter()
+        .chain(
+            [
+                ("i", o.i),
+                ("i_sh1", o.i_sh1),
+                ("i_sh2", o.i_sh2),
+                ("v_c", o.v_c),
+                ("u1", o.u1),
+                ("u2", o.u2),
+                ("v_2", o.v_2),
+                ("i_ref", o.i_ref),
+                ("i_sh1_ref", o.i_sh1_ref),
+                ("i_sh2_ref", o.i_sh2_ref),
+                ("vr_hat", o.vr_hat),
+                ("vr_used", o.vr_used),
+                ("vr_error", o.vr_error),
+            ]
+            .into_iter()
+            .flat_map(|(n, v)| [(n, v[0]), (n, v[1])]),
+        )
+        .chain(
+            [
+                ("u1_abc", o.u1_abc),
+                ("u2_abc", o.u2_abc),
+                ("i_abc", o.i_abc),
+                ("i_sh1_abc", o.i_sh1_abc),
+                ("i_sh2_abc", o.i_sh2_abc),
+            ]
+            .into_iter()
+            .map(|(n, v)| (n, v[0].abs() + v[1].abs() + v[2].abs())),
+        )
+        .chain(o.effort.iter().map(|e| ("effort", *e)))
+        .collect();
+        for (name, v) in fields {
+            assert!(
+                v.is_finite() && v != 0.0,
+                "{converter_model:?}: {name} = {v}"
+            );
+        }
+        match converter_model {
+            ConverterModel::Average => assert_eq!(o.v_np, 0.0),
+            ConverterModel::ThreeLevel => assert!(o.v_np != 0.0 && o.v_np.abs() < 0.01),
+        }
+    }
+}
