@@ -63,3 +63,9 @@ def sim(fmu_path, scenario_input):
         return cache[key]
 
     return run
+
+
+def pytest_configure(config):
+    config.addinivalue_line(
+        "markers", "converter_model_2: needs the three-level NPC model (converter_model = 2)")
+
