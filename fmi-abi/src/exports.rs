@@ -15,16 +15,8 @@ use std::ffi::{CStr, CString};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::ptr;
 
-/// The model this library exports: the only line that names it.
-pub type Model = fmu_core::Hpfc;
-type Inst = Instance<Model>;
-type Snap = Snapshot<Model>;
-
-/// The GUID of this build, computed once: it depends only on the compiled-in table.
-fn guid() -> &'static str {
-    static GUID: std::sync::OnceLock<String> = std::sync::OnceLock::new();
-    GUID.get_or_init(model_description::guid::<Model>)
-}
+type Inst<M> = Instance<M>;
+type Snap<M> = Snapshot<M>;
 
 /// Longer arrays than this are taken for a corrupted length, not a request.
 const MAX_LEN: usize = 1 << 24;
@@ -47,8 +39,11 @@ fn panic_text(p: Box<dyn std::any::Any + Send>) -> String {
 
 /// Runs `f` on the instance behind `c`; a NULL or foreign pointer is fmi2Error, a panic
 /// is fmi2Fatal with a log line.
-fn guarded(c: fmi2Component, f: impl FnOnce(&mut Inst) -> fmi2Status) -> fmi2Status {
-    let p = c as *mut Inst;
+fn guarded<M: FmuModel>(
+    c: fmi2Component,
+    f: impl FnOnce(&mut Inst<M>) -> fmi2Status,
+) -> fmi2Status {
+    let p = c as *mut Inst<M>;
     // SAFETY: a non-null component is, by the FMI contract, a pointer this library returned
     // from fmi2Instantiate; the tag catches most foreign or freed pointers.
     if p.is_null() || unsafe { (*p).tag } != INSTANCE_TAG {
@@ -66,7 +61,7 @@ fn guarded(c: fmi2Component, f: impl FnOnce(&mut Inst) -> fmi2Status) -> fmi2Sta
     }
 }
 
-fn check_len(inst: &mut Inst, call: Call, n: usize) -> Result<(), fmi2Status> {
+fn check_len<M: FmuModel>(inst: &mut Inst<M>, call: Call, n: usize) -> Result<(), fmi2Status> {
     if n > MAX_LEN {
         return Err(inst.fail(
             fmi2Status::fmi2Error,
@@ -77,8 +72,8 @@ fn check_len(inst: &mut Inst, call: Call, n: usize) -> Result<(), fmi2Status> {
 }
 
 /// `n` elements at `p` as a slice; NULL is accepted only for `n == 0`.
-unsafe fn slice_in<'a, T>(
-    inst: &mut Inst,
+unsafe fn slice_in<'a, M: FmuModel, T>(
+    inst: &mut Inst<M>,
     call: Call,
     p: *const T,
     n: usize,
@@ -101,8 +96,8 @@ unsafe fn slice_in<'a, T>(
     Ok(unsafe { std::slice::from_raw_parts(p, n) })
 }
 
-unsafe fn slice_out<'a, T>(
-    inst: &mut Inst,
+unsafe fn slice_out<'a, M: FmuModel, T>(
+    inst: &mut Inst<M>,
     call: Call,
     p: *mut T,
     n: usize,
@@ -125,8 +120,8 @@ unsafe fn slice_out<'a, T>(
     Ok(unsafe { std::slice::from_raw_parts_mut(p, n) })
 }
 
-fn non_null<'a, T>(
-    inst: &mut Inst,
+fn non_null<'a, M: FmuModel, T>(
+    inst: &mut Inst<M>,
     call: Call,
     p: *mut T,
     what: &str,
@@ -142,12 +137,12 @@ fn non_null<'a, T>(
 }
 
 /// A snapshot pointer handed back by the master, checked to be one of ours.
-fn snapshot<'a>(
-    inst: &mut Inst,
+fn snapshot<'a, M: FmuModel>(
+    inst: &mut Inst<M>,
     call: Call,
     state: fmi2FMUstate,
-) -> Result<&'a mut Snap, fmi2Status> {
-    let p = state as *mut Snap;
+) -> Result<&'a mut Snap<M>, fmi2Status> {
+    let p = state as *mut Snap<M>;
     // SAFETY: by the FMI contract a non-null FMUstate came from fmi2GetFMUstate or
     // fmi2DeSerializeFMUstate of this library; the tag catches freed or foreign pointers.
     if p.is_null() || unsafe { (*p).tag } != SNAPSHOT_TAG {
@@ -164,7 +159,12 @@ fn snapshot<'a>(
 
 /// Stores `snap` into `*slot`: into the state already there if any (it keeps its owner),
 /// else a new one owned by `inst`.
-fn store(inst: &mut Inst, call: Call, slot: *mut fmi2FMUstate, mut snap: Snap) -> fmi2Status {
+fn store<M: FmuModel>(
+    inst: &mut Inst<M>,
+    call: Call,
+    slot: *mut fmi2FMUstate,
+    mut snap: Snap<M>,
+) -> fmi2Status {
     let slot = tri!(non_null(inst, call, slot, "FMUstate*"));
     if slot.is_null() {
         *slot = inst.states.adopt(snap) as fmi2FMUstate;
@@ -176,20 +176,17 @@ fn store(inst: &mut Inst, call: Call, slot: *mut fmi2FMUstate, mut snap: Snap) -
     fmi2Status::fmi2OK
 }
 
-#[unsafe(no_mangle)]
-pub extern "C" fn fmi2GetTypesPlatform() -> *const fmi2Char {
+pub fn fmi2GetTypesPlatform() -> *const fmi2Char {
     c"default".as_ptr()
 }
 
-#[unsafe(no_mangle)]
-pub extern "C" fn fmi2GetVersion() -> *const fmi2Char {
+pub fn fmi2GetVersion() -> *const fmi2Char {
     c"2.0".as_ptr()
 }
 
 /// # Safety
 /// FMI 2.0 contract: strings NUL-terminated or NULL, `functions` valid or NULL.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2Instantiate(
+pub unsafe fn fmi2Instantiate<M: FmuModel>(
     instance_name: fmi2String,
     fmu_type: fmi2Type,
     fmu_guid: fmi2String,
@@ -208,7 +205,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
         let text = |s: fmi2String| {
             (!s.is_null()).then(|| unsafe { CStr::from_ptr(s) }.to_string_lossy().into_owned())
         };
-        let fallback = CString::new(Model::MODEL_IDENTIFIER).unwrap();
+        let fallback = CString::new(M::MODEL_IDENTIFIER).unwrap();
         let error = |name: &CString, msg: &str| {
             logger.emit(name, fmi2Status::fmi2Error, "logStatusError", msg)
         };
@@ -226,7 +223,18 @@ pub unsafe extern "C" fn fmi2Instantiate(
             );
             return ptr::null_mut();
         }
-        let guid = guid();
+        if fmu_type == FMI2_MODEL_EXCHANGE && M::CONTINUOUS_STATES == 0 {
+            error(
+                &name,
+                &format!(
+                    "fmi2Instantiate: {} has no Model Exchange interface (its modelDescription.xml declares Co-Simulation only)",
+                    M::MODEL_IDENTIFIER
+                ),
+            );
+            return ptr::null_mut();
+        }
+        let guid = model_description::guid::<M>();
+        let guid = guid.as_str();
         match text(fmu_guid) {
             Some(g) if g == guid => {}
             Some(other) => {
@@ -246,7 +254,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
                 return ptr::null_mut();
             }
         }
-        let inst = Inst::new(
+        let inst = Inst::<M>::new(
             name,
             logger,
             logging_on != FMI2_FALSE,
@@ -264,33 +272,31 @@ pub unsafe extern "C" fn fmi2Instantiate(
 
 /// # Safety
 /// `c` is NULL or an instance of this library that has not been freed.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
-    let p = c as *mut Inst;
+pub unsafe fn fmi2FreeInstance<M: FmuModel>(c: fmi2Component) {
+    let p = c as *mut Inst<M>;
     // SAFETY: see `guarded`.
     if p.is_null() || unsafe { (*p).tag } != INSTANCE_TAG {
         return;
     }
-    let _ = catch_unwind(|| {
+    let _ = catch_unwind(AssertUnwindSafe(|| {
         // SAFETY: ours and live; the tag is cleared so a second free is ignored as long as
         // the allocator has not reused the memory.
         unsafe {
             (*p).tag = 0;
             drop(Box::from_raw(p));
         }
-    });
+    }));
 }
 
 /// # Safety
 /// FMI 2.0 contract.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2SetDebugLogging(
+pub unsafe fn fmi2SetDebugLogging<M: FmuModel>(
     c: fmi2Component,
     logging_on: fmi2Boolean,
     n: usize,
     categories: *const fmi2String,
 ) -> fmi2Status {
-    guarded(c, |inst| {
+    guarded::<M>(c, |inst| {
         let cats =
             tri!(unsafe { slice_in(inst, Call::SetDebugLogging, categories, n, "categories[]") });
         let mut names = Vec::with_capacity(cats.len());
@@ -309,8 +315,7 @@ pub unsafe extern "C" fn fmi2SetDebugLogging(
 
 /// # Safety
 /// FMI 2.0 contract.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2SetupExperiment(
+pub unsafe fn fmi2SetupExperiment<M: FmuModel>(
     c: fmi2Component,
     tolerance_defined: fmi2Boolean,
     tolerance: fmi2Real,
@@ -318,7 +323,7 @@ pub unsafe extern "C" fn fmi2SetupExperiment(
     stop_time_defined: fmi2Boolean,
     stop_time: fmi2Real,
 ) -> fmi2Status {
-    guarded(c, |inst| {
+    guarded::<M>(c, |inst| {
         let tol = (tolerance_defined != FMI2_FALSE).then_some(tolerance);
         let stop = (stop_time_defined != FMI2_FALSE).then_some(stop_time);
         inst.setup_experiment(tol, start_time, stop)
@@ -327,44 +332,39 @@ pub unsafe extern "C" fn fmi2SetupExperiment(
 
 /// # Safety
 /// FMI 2.0 contract.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
-    guarded(c, |inst| inst.enter_initialization_mode())
+pub unsafe fn fmi2EnterInitializationMode<M: FmuModel>(c: fmi2Component) -> fmi2Status {
+    guarded::<M>(c, |inst| inst.enter_initialization_mode())
 }
 
 /// # Safety
 /// FMI 2.0 contract.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
-    guarded(c, |inst| inst.exit_initialization_mode())
+pub unsafe fn fmi2ExitInitializationMode<M: FmuModel>(c: fmi2Component) -> fmi2Status {
+    guarded::<M>(c, |inst| inst.exit_initialization_mode())
 }
 
 /// # Safety
 /// FMI 2.0 contract.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
-    guarded(c, |inst| inst.terminate())
+pub unsafe fn fmi2Terminate<M: FmuModel>(c: fmi2Component) -> fmi2Status {
+    guarded::<M>(c, |inst| inst.terminate())
 }
 
 /// # Safety
 /// FMI 2.0 contract.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
-    guarded(c, |inst| inst.reset())
+pub unsafe fn fmi2Reset<M: FmuModel>(c: fmi2Component) -> fmi2Status {
+    guarded::<M>(c, |inst| inst.reset())
 }
 
 macro_rules! getter {
     ($fn:ident, $t:ty, $call:expr, $method:ident) => {
         /// # Safety
         /// FMI 2.0 contract: `vr` and `value` hold `nvr` elements.
-        #[unsafe(no_mangle)]
-        pub unsafe extern "C" fn $fn(
+        pub unsafe fn $fn<M: FmuModel>(
             c: fmi2Component,
             vr: *const fmi2ValueReference,
             nvr: usize,
             value: *mut $t,
         ) -> fmi2Status {
-            guarded(c, |inst| {
+            guarded::<M>(c, |inst| {
                 let vrs = tri!(unsafe { slice_in(inst, $call, vr, nvr, "vr[]") });
                 let out = tri!(unsafe { slice_out(inst, $call, value, nvr, "value[]") });
                 inst.$method(vrs, out)
@@ -377,14 +377,13 @@ macro_rules! setter {
     ($fn:ident, $t:ty, $call:expr, $method:ident) => {
         /// # Safety
         /// FMI 2.0 contract: `vr` and `value` hold `nvr` elements.
-        #[unsafe(no_mangle)]
-        pub unsafe extern "C" fn $fn(
+        pub unsafe fn $fn<M: FmuModel>(
             c: fmi2Component,
             vr: *const fmi2ValueReference,
             nvr: usize,
             value: *const $t,
         ) -> fmi2Status {
-            guarded(c, |inst| {
+            guarded::<M>(c, |inst| {
                 let vrs = tri!(unsafe { slice_in(inst, $call, vr, nvr, "vr[]") });
                 let vals = tri!(unsafe { slice_in(inst, $call, value, nvr, "value[]") });
                 inst.$method(vrs, vals)
@@ -402,14 +401,13 @@ setter!(fmi2SetBoolean, fmi2Boolean, Call::SetBoolean, set_boolean);
 
 /// # Safety
 /// FMI 2.0 contract.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2GetString(
+pub unsafe fn fmi2GetString<M: FmuModel>(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
     nvr: usize,
     value: *mut fmi2String,
 ) -> fmi2Status {
-    guarded(c, |inst| {
+    guarded::<M>(c, |inst| {
         let vrs = tri!(unsafe { slice_in(inst, Call::GetString, vr, nvr, "vr[]") });
         tri!(unsafe { slice_out(inst, Call::GetString, value, nvr, "value[]") });
         inst.get_or_set_string(Call::GetString, vrs)
@@ -418,14 +416,13 @@ pub unsafe extern "C" fn fmi2GetString(
 
 /// # Safety
 /// FMI 2.0 contract.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2SetString(
+pub unsafe fn fmi2SetString<M: FmuModel>(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
     nvr: usize,
     value: *const fmi2String,
 ) -> fmi2Status {
-    guarded(c, |inst| {
+    guarded::<M>(c, |inst| {
         let vrs = tri!(unsafe { slice_in(inst, Call::SetString, vr, nvr, "vr[]") });
         tri!(unsafe { slice_in(inst, Call::SetString, value, nvr, "value[]") });
         inst.get_or_set_string(Call::SetString, vrs)
@@ -434,9 +431,11 @@ pub unsafe extern "C" fn fmi2SetString(
 
 /// # Safety
 /// FMI 2.0 contract: `*state` is NULL or a state of this FMU.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
-    guarded(c, |inst| {
+pub unsafe fn fmi2GetFMUstate<M: FmuModel>(
+    c: fmi2Component,
+    state: *mut fmi2FMUstate,
+) -> fmi2Status {
+    guarded::<M>(c, |inst| {
         tri!(inst.check(Call::GetFMUstate));
         let snap = inst.snapshot();
         store(inst, Call::GetFMUstate, state, snap)
@@ -445,9 +444,8 @@ pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUst
 
 /// # Safety
 /// FMI 2.0 contract.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
-    guarded(c, |inst| {
+pub unsafe fn fmi2SetFMUstate<M: FmuModel>(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
+    guarded::<M>(c, |inst| {
         tri!(inst.check(Call::SetFMUstate));
         let snap = tri!(snapshot(inst, Call::SetFMUstate, state));
         inst.restore(snap)
@@ -456,12 +454,11 @@ pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, state: fmi2FMUstate) 
 
 /// # Safety
 /// FMI 2.0 contract.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2FreeFMUstate(
+pub unsafe fn fmi2FreeFMUstate<M: FmuModel>(
     c: fmi2Component,
     state: *mut fmi2FMUstate,
 ) -> fmi2Status {
-    guarded(c, |inst| {
+    guarded::<M>(c, |inst| {
         tri!(inst.check(Call::FreeFMUstate));
         let slot = tri!(non_null(inst, Call::FreeFMUstate, state, "FMUstate*"));
         if slot.is_null() {
@@ -469,7 +466,7 @@ pub unsafe extern "C" fn fmi2FreeFMUstate(
         }
         let snap = tri!(snapshot(inst, Call::FreeFMUstate, *slot));
         // SAFETY: checked to be a live snapshot allocated by `store`.
-        unsafe { Registry::release(snap as *mut Snap) };
+        unsafe { Registry::release(snap as *mut Snap<M>) };
         *slot = ptr::null_mut();
         fmi2Status::fmi2OK
     })
@@ -477,13 +474,12 @@ pub unsafe extern "C" fn fmi2FreeFMUstate(
 
 /// # Safety
 /// FMI 2.0 contract.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
+pub unsafe fn fmi2SerializedFMUstateSize<M: FmuModel>(
     c: fmi2Component,
     state: fmi2FMUstate,
     size: *mut usize,
 ) -> fmi2Status {
-    guarded(c, |inst| {
+    guarded::<M>(c, |inst| {
         tri!(inst.check(Call::SerializedFMUstateSize));
         let snap = tri!(snapshot(inst, Call::SerializedFMUstateSize, state)).clone();
         let bytes = tri!(inst.serialize(Call::SerializedFMUstateSize, &snap));
@@ -494,14 +490,13 @@ pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
 
 /// # Safety
 /// FMI 2.0 contract: `bytes` holds `size` bytes.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2SerializeFMUstate(
+pub unsafe fn fmi2SerializeFMUstate<M: FmuModel>(
     c: fmi2Component,
     state: fmi2FMUstate,
     bytes: *mut fmi2Byte,
     size: usize,
 ) -> fmi2Status {
-    guarded(c, |inst| {
+    guarded::<M>(c, |inst| {
         tri!(inst.check(Call::SerializeFMUstate));
         let snap = tri!(snapshot(inst, Call::SerializeFMUstate, state)).clone();
         let data = tri!(inst.serialize(Call::SerializeFMUstate, &snap));
@@ -528,14 +523,13 @@ pub unsafe extern "C" fn fmi2SerializeFMUstate(
 
 /// # Safety
 /// FMI 2.0 contract: `bytes` holds `size` bytes; `*state` is NULL or a state of this FMU.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
+pub unsafe fn fmi2DeSerializeFMUstate<M: FmuModel>(
     c: fmi2Component,
     bytes: *const fmi2Byte,
     size: usize,
     state: *mut fmi2FMUstate,
 ) -> fmi2Status {
-    guarded(c, |inst| {
+    guarded::<M>(c, |inst| {
         tri!(inst.check(Call::DeSerializeFMUstate));
         let data = tri!(unsafe {
             slice_in(
@@ -553,8 +547,7 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
 
 /// # Safety
 /// FMI 2.0 contract.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
+pub unsafe fn fmi2GetDirectionalDerivative<M: FmuModel>(
     c: fmi2Component,
     _unknown: *const fmi2ValueReference,
     _n_unknown: usize,
@@ -563,7 +556,7 @@ pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
     _dv_known: *const fmi2Real,
     _dv_unknown: *mut fmi2Real,
 ) -> fmi2Status {
-    guarded(c, |inst| {
+    guarded::<M>(c, |inst| {
         inst.unsupported(
             Call::GetDirectionalDerivative,
             "providesDirectionalDerivative=\"false\"",
@@ -573,15 +566,14 @@ pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
 
 /// # Safety
 /// FMI 2.0 contract.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
+pub unsafe fn fmi2SetRealInputDerivatives<M: FmuModel>(
     c: fmi2Component,
     _vr: *const fmi2ValueReference,
     _nvr: usize,
     _order: *const fmi2Integer,
     _value: *const fmi2Real,
 ) -> fmi2Status {
-    guarded(c, |inst| {
+    guarded::<M>(c, |inst| {
         inst.unsupported(
             Call::SetRealInputDerivatives,
             "canInterpolateInputs=\"false\": inputs are held over a step",
@@ -591,15 +583,14 @@ pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
 
 /// # Safety
 /// FMI 2.0 contract.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
+pub unsafe fn fmi2GetRealOutputDerivatives<M: FmuModel>(
     c: fmi2Component,
     _vr: *const fmi2ValueReference,
     _nvr: usize,
     _order: *const fmi2Integer,
     _value: *mut fmi2Real,
 ) -> fmi2Status {
-    guarded(c, |inst| {
+    guarded::<M>(c, |inst| {
         inst.unsupported(
             Call::GetRealOutputDerivatives,
             "maxOutputDerivativeOrder=\"0\"",
@@ -609,31 +600,29 @@ pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
 
 /// # Safety
 /// FMI 2.0 contract.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2DoStep(
+pub unsafe fn fmi2DoStep<M: FmuModel>(
     c: fmi2Component,
     t: fmi2Real,
     h: fmi2Real,
     _no_set_prior: fmi2Boolean,
 ) -> fmi2Status {
-    guarded(c, |inst| inst.do_step(t, h))
+    guarded::<M>(c, |inst| inst.do_step(t, h))
 }
 
 /// # Safety
 /// FMI 2.0 contract.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
+pub unsafe fn fmi2CancelStep<M: FmuModel>(c: fmi2Component) -> fmi2Status {
     // fmi2DoStep never returns fmi2Pending, so there is never a step to cancel: the state
     // check refuses every call.
-    guarded(c, |inst| {
+    guarded::<M>(c, |inst| {
         inst.check(Call::CancelStep)
             .err()
             .unwrap_or(fmi2Status::fmi2OK)
     })
 }
 
-fn status_into<T>(
-    inst: &mut Inst,
+fn status_into<M: FmuModel, T>(
+    inst: &mut Inst<M>,
     call: Call,
     kind: fmi2StatusKind,
     value: *mut T,
@@ -649,26 +638,24 @@ fn status_into<T>(
 
 /// # Safety
 /// FMI 2.0 contract.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2GetStatus(
+pub unsafe fn fmi2GetStatus<M: FmuModel>(
     c: fmi2Component,
     kind: fmi2StatusKind,
     value: *mut fmi2Status,
 ) -> fmi2Status {
-    guarded(c, |inst| {
+    guarded::<M>(c, |inst| {
         status_into(inst, Call::GetStatus, kind, value, |_| None)
     })
 }
 
 /// # Safety
 /// FMI 2.0 contract.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2GetRealStatus(
+pub unsafe fn fmi2GetRealStatus<M: FmuModel>(
     c: fmi2Component,
     kind: fmi2StatusKind,
     value: *mut fmi2Real,
 ) -> fmi2Status {
-    guarded(c, |inst| {
+    guarded::<M>(c, |inst| {
         status_into(inst, Call::GetRealStatus, kind, value, |a| match a {
             StatusAnswer::Real(x) => Some(x),
             StatusAnswer::Boolean(_) => None,
@@ -678,26 +665,24 @@ pub unsafe extern "C" fn fmi2GetRealStatus(
 
 /// # Safety
 /// FMI 2.0 contract.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2GetIntegerStatus(
+pub unsafe fn fmi2GetIntegerStatus<M: FmuModel>(
     c: fmi2Component,
     kind: fmi2StatusKind,
     value: *mut fmi2Integer,
 ) -> fmi2Status {
-    guarded(c, |inst| {
+    guarded::<M>(c, |inst| {
         status_into(inst, Call::GetIntegerStatus, kind, value, |_| None)
     })
 }
 
 /// # Safety
 /// FMI 2.0 contract.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2GetBooleanStatus(
+pub unsafe fn fmi2GetBooleanStatus<M: FmuModel>(
     c: fmi2Component,
     kind: fmi2StatusKind,
     value: *mut fmi2Boolean,
 ) -> fmi2Status {
-    guarded(c, |inst| {
+    guarded::<M>(c, |inst| {
         status_into(inst, Call::GetBooleanStatus, kind, value, |a| match a {
             StatusAnswer::Boolean(b) => Some(b as fmi2Boolean),
             StatusAnswer::Real(_) => None,
@@ -707,13 +692,12 @@ pub unsafe extern "C" fn fmi2GetBooleanStatus(
 
 /// # Safety
 /// FMI 2.0 contract.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2GetStringStatus(
+pub unsafe fn fmi2GetStringStatus<M: FmuModel>(
     c: fmi2Component,
     kind: fmi2StatusKind,
     value: *mut fmi2String,
 ) -> fmi2Status {
-    guarded(c, |inst| {
+    guarded::<M>(c, |inst| {
         status_into(inst, Call::GetStringStatus, kind, value, |_| None)
     })
 }
@@ -722,19 +706,17 @@ pub unsafe extern "C" fn fmi2GetStringStatus(
 
 /// # Safety
 /// FMI 2.0 contract.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2EnterEventMode(c: fmi2Component) -> fmi2Status {
-    guarded(c, |inst| inst.enter_event_mode())
+pub unsafe fn fmi2EnterEventMode<M: FmuModel>(c: fmi2Component) -> fmi2Status {
+    guarded::<M>(c, |inst| inst.enter_event_mode())
 }
 
 /// # Safety
 /// FMI 2.0 contract: `info` points to an fmi2EventInfo.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2NewDiscreteStates(
+pub unsafe fn fmi2NewDiscreteStates<M: FmuModel>(
     c: fmi2Component,
     info: *mut fmi2EventInfo,
 ) -> fmi2Status {
-    guarded(c, |inst| {
+    guarded::<M>(c, |inst| {
         let info = tri!(non_null(
             inst,
             Call::NewDiscreteStates,
@@ -747,21 +729,19 @@ pub unsafe extern "C" fn fmi2NewDiscreteStates(
 
 /// # Safety
 /// FMI 2.0 contract.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2EnterContinuousTimeMode(c: fmi2Component) -> fmi2Status {
-    guarded(c, |inst| inst.enter_continuous_time_mode())
+pub unsafe fn fmi2EnterContinuousTimeMode<M: FmuModel>(c: fmi2Component) -> fmi2Status {
+    guarded::<M>(c, |inst| inst.enter_continuous_time_mode())
 }
 
 /// # Safety
 /// FMI 2.0 contract.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2CompletedIntegratorStep(
+pub unsafe fn fmi2CompletedIntegratorStep<M: FmuModel>(
     c: fmi2Component,
     _no_set_prior: fmi2Boolean,
     enter_event_mode: *mut fmi2Boolean,
     terminate: *mut fmi2Boolean,
 ) -> fmi2Status {
-    guarded(c, |inst| {
+    guarded::<M>(c, |inst| {
         let enter = tri!(non_null(
             inst,
             Call::CompletedIntegratorStep,
@@ -780,20 +760,18 @@ pub unsafe extern "C" fn fmi2CompletedIntegratorStep(
 
 /// # Safety
 /// FMI 2.0 contract.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2SetTime(c: fmi2Component, time: fmi2Real) -> fmi2Status {
-    guarded(c, |inst| inst.set_time(time))
+pub unsafe fn fmi2SetTime<M: FmuModel>(c: fmi2Component, time: fmi2Real) -> fmi2Status {
+    guarded::<M>(c, |inst| inst.set_time(time))
 }
 
 /// # Safety
 /// FMI 2.0 contract: `x` holds `nx` values.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2SetContinuousStates(
+pub unsafe fn fmi2SetContinuousStates<M: FmuModel>(
     c: fmi2Component,
     x: *const fmi2Real,
     nx: usize,
 ) -> fmi2Status {
-    guarded(c, |inst| {
+    guarded::<M>(c, |inst| {
         let x = tri!(unsafe { slice_in(inst, Call::SetContinuousStates, x, nx, "x[]") });
         inst.set_continuous_states(x)
     })
@@ -801,24 +779,22 @@ pub unsafe extern "C" fn fmi2SetContinuousStates(
 
 /// # Safety
 /// FMI 2.0 contract: `indicators` holds `ni` values.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2GetEventIndicators(
+pub unsafe fn fmi2GetEventIndicators<M: FmuModel>(
     c: fmi2Component,
     _indicators: *mut fmi2Real,
     ni: usize,
 ) -> fmi2Status {
-    guarded(c, |inst| inst.get_event_indicators(ni))
+    guarded::<M>(c, |inst| inst.get_event_indicators(ni))
 }
 
 /// # Safety
 /// FMI 2.0 contract: `x` holds `nx` values.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2GetContinuousStates(
+pub unsafe fn fmi2GetContinuousStates<M: FmuModel>(
     c: fmi2Component,
     x: *mut fmi2Real,
     nx: usize,
 ) -> fmi2Status {
-    guarded(c, |inst| {
+    guarded::<M>(c, |inst| {
         let x = tri!(unsafe { slice_out(inst, Call::GetContinuousStates, x, nx, "x[]") });
         inst.get_continuous_states(x)
     })
@@ -826,13 +802,12 @@ pub unsafe extern "C" fn fmi2GetContinuousStates(
 
 /// # Safety
 /// FMI 2.0 contract: `dx` holds `nx` values.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2GetDerivatives(
+pub unsafe fn fmi2GetDerivatives<M: FmuModel>(
     c: fmi2Component,
     dx: *mut fmi2Real,
     nx: usize,
 ) -> fmi2Status {
-    guarded(c, |inst| {
+    guarded::<M>(c, |inst| {
         let dx = tri!(unsafe { slice_out(inst, Call::GetDerivatives, dx, nx, "derivatives[]") });
         inst.get_derivatives(dx)
     })
@@ -840,13 +815,12 @@ pub unsafe extern "C" fn fmi2GetDerivatives(
 
 /// # Safety
 /// FMI 2.0 contract: `x` holds `nx` values.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2GetNominalsOfContinuousStates(
+pub unsafe fn fmi2GetNominalsOfContinuousStates<M: FmuModel>(
     c: fmi2Component,
     x: *mut fmi2Real,
     nx: usize,
 ) -> fmi2Status {
-    guarded(c, |inst| {
+    guarded::<M>(c, |inst| {
         let x = tri!(unsafe {
             slice_out(
                 inst,

@@ -1,8 +1,10 @@
-//! # fmi-abi: the FMI 2.0 C ABI of hpfc.fmu
+//! # fmi-abi: the FMI 2.0 C ABI of the FMUs of this workspace
 //!
-//! A `cdylib` exporting the 34 fmi2* functions of co-simulation and the 10 that Model
-//! Exchange adds ([`model_exchange`]). It is generic glue over
-//! [`model_description::FmuModel`]: pointer and length checks, the call-sequence state
+//! The 34 fmi2* functions of co-simulation and the 10 that Model Exchange adds
+//! ([`model_exchange`]), as generic functions over [`model_description::FmuModel`]
+//! ([`exports`]), and the [`export_fmi2!`] macro that emits them as the unmangled C symbols
+//! of one model. Each FMU is a thin `cdylib` crate that invokes the macro for its model
+//! (`fmus/hpfc`, `fmus/twobus`). It is generic glue: pointer and length checks, the call-sequence state
 //! machine ([`state`]), logging through the master's callback only, panic containment,
 //! and FMU-state snapshots with a versioned byte format ([`snapshot`]). It holds no physics
 //! (that is fmu-core) and no variable list (that is model-description). There is no global
@@ -10,9 +12,11 @@
 //!
 //! Not provided, answered with fmi2Error and a log line: directional derivatives, input
 //! and output derivatives, asynchronous stepping (fmi2CancelStep), event indicators (the
-//! model has none). In Model Exchange, DFT-C and the communication delay are refused at
-//! fmi2ExitInitializationMode with the reason.
+//! models have none). Model Exchange is declared only by a model with continuous states
+//! ([`model_description::FmuModel::CONTINUOUS_STATES`] > 0); a model refuses parameter sets
+//! it has no Model Exchange form for at fmi2ExitInitializationMode with the reason.
 
+mod export_macro;
 pub mod exports;
 pub mod ffi;
 pub mod instance;

@@ -1,7 +1,7 @@
 //! Saved FMU states (fmi2GetFMUstate) and their serialised form.
 //!
 //! Byte format, version 3 (little endian; 2 added the error-controlled solver's state, 3
-//! the interface type): `"hpfcSTAT"` | u16 format version | u16 GUID length | GUID | u64
+//! the interface type): magic (the model's [`magic`]: `"hpfcSTAT"` for hpfc) | u16 format version | u16 GUID length | GUID | u64
 //! payload length | payload (CBOR, self-describing: FMI state, interface type, start time,
 //! the model) | u64 FNV-1a of all preceding bytes. A blob of another model, another
 //! version of the variable table, a truncated or corrupted one is refused with a message
@@ -16,7 +16,19 @@ use serde::{Deserialize, Serialize};
 use std::collections::HashSet;
 use std::sync::{Arc, Mutex, MutexGuard};
 
-const MAGIC: &[u8; 8] = b"hpfcSTAT";
+/// The first 8 bytes of a serialised state of model `M`: the first four bytes of its
+/// MODEL_IDENTIFIER (padded with `_`) and `STAT`, so that a blob of another FMU of this
+/// workspace is refused by its magic already (the GUID check would refuse it too).
+pub fn magic<M: FmuModel>() -> [u8; 8] {
+    let mut m = *b"____STAT";
+    for (slot, &b) in m
+        .iter_mut()
+        .zip(M::MODEL_IDENTIFIER.as_bytes().iter().take(4))
+    {
+        *slot = b;
+    }
+    m
+}
 const FORMAT_VERSION: u16 = 3;
 /// Marks a live [`Snapshot`] so that a foreign or freed pointer is likely to be caught.
 pub const SNAPSHOT_TAG: u64 = 0x6870_6663_5354_4154;
@@ -131,7 +143,7 @@ pub fn to_bytes<M: FmuModel>(snap: &Snapshot<M>, guid: &str) -> Result<Vec<u8>, 
     ciborium::into_writer(snap, &mut payload)
         .map_err(|e| format!("cannot encode the FMU state: {e}"))?;
     let mut out = Vec::with_capacity(payload.len() + 64);
-    out.extend_from_slice(MAGIC);
+    out.extend_from_slice(&magic::<M>());
     out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
     out.extend_from_slice(&(guid.len() as u16).to_le_bytes());
     out.extend_from_slice(guid.as_bytes());
@@ -164,8 +176,11 @@ impl<'a> Reader<'a> {
 /// Parses and checks a blob written by [`to_bytes`] for the same GUID.
 pub fn from_bytes<M: FmuModel>(bytes: &[u8], guid: &str) -> Result<Snapshot<M>, String> {
     let mut r = Reader { bytes, at: 0 };
-    if r.take(8, "header")? != MAGIC {
-        return Err("not a serialized hpfc FMU state (bad magic)".into());
+    if r.take(8, "header")? != magic::<M>() {
+        return Err(format!(
+            "not a serialized {} FMU state (bad magic)",
+            M::MODEL_IDENTIFIER
+        ));
     }
     let version = u16::from_le_bytes(r.take(2, "header")?.try_into().unwrap());
     if version != FORMAT_VERSION {

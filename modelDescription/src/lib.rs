@@ -14,7 +14,9 @@ pub mod structure;
 pub mod table;
 pub mod xml;
 
-pub use table::{Access, BaseType, Causality, Feedthrough, FmuModel, Variability, Variable};
+pub use table::{
+    Access, BaseType, Causality, Feedthrough, FmuModel, ModelDocs, Variability, Variable,
+};
 
 /// A GUID derived from everything the table declares and the model version: it changes
 /// when a variable, its reference, type, causality, variability, unit or start value

@@ -156,6 +156,18 @@ impl<M: FmuModel> Variable<M> {
     }
 }
 
+/// The model's prose in documentation/index.html; the generic part (the heading, the
+/// description, the variable table) comes from the table (`crate::docs`).
+pub struct ModelDocs {
+    /// The heading after the model name, e.g. "hybrid power flow controller (FMI 2.0
+    /// co-simulation)".
+    pub title: &'static str,
+    /// HTML between the description and the variable table.
+    pub body: &'static str,
+    /// HTML after the variable table (what the FMU does not provide).
+    pub tail: &'static str,
+}
+
 /// What the FMI plumbing needs of a model, and nothing more. The plumbing holds no physics;
 /// the model knows nothing of C.
 pub trait FmuModel: Clone + Send + Serialize + DeserializeOwned + Sized + 'static {
@@ -165,6 +177,15 @@ pub trait FmuModel: Clone + Send + Serialize + DeserializeOwned + Sized + 'stati
     const DESCRIPTION: &'static str;
     /// The model's version; part of the GUID.
     const VERSION: &'static str;
+    /// The DefaultExperiment of modelDescription.xml: (start, stop, step) in s.
+    const DEFAULT_EXPERIMENT: (f64, f64, f64);
+    /// The model's own part of documentation/index.html.
+    const DOCS: ModelDocs;
+
+    /// Files the FMU carries under `resources/`: (path below resources/, content).
+    fn resources() -> Vec<(&'static str, Vec<u8>)> {
+        Vec::new()
+    }
 
     /// A new instance holding the start values.
     fn with_start_values() -> Self;

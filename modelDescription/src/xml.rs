@@ -230,8 +230,9 @@ pub fn real_text(x: f64) -> String {
     format!("{x:?}")
 }
 
-/// The units the table uses; each table unit must be listed here.
-fn units() -> Vec<Unit> {
+/// The catalogue of units a table may use (each table unit must be listed here); the XML
+/// declares those the model's table uses, in this order.
+fn unit_catalogue() -> Vec<Unit> {
     let plain = |name| Unit {
         name,
         base: None,
@@ -295,14 +296,14 @@ pub const LOG_CATEGORIES: [(&str, &str); 5] = [
     ),
 ];
 
-/// Scenario 1 of MODEL.md section 8 at the communication step the tests use.
-pub const DEFAULT_EXPERIMENT: (f64, f64, f64) = (0.0, 0.7, 1e-4);
-
 /// The complete modelDescription.xml of model `M`.
 pub fn model_description_xml<M: FmuModel>() -> String {
     let start = M::with_start_values();
     let vars = M::variables();
-    let table_units = units();
+    let table_units: Vec<Unit> = unit_catalogue()
+        .into_iter()
+        .filter(|u| vars.iter().any(|v| v.unit() == u.name))
+        .collect();
     let index_of = |name: &str| {
         vars.iter()
             .position(|v| v.name == name)
@@ -446,9 +447,9 @@ pub fn model_description_xml<M: FmuModel>() -> String {
                 .collect(),
         },
         default_experiment: DefaultExperiment {
-            start: real_text(DEFAULT_EXPERIMENT.0),
-            stop: real_text(DEFAULT_EXPERIMENT.1),
-            step: real_text(DEFAULT_EXPERIMENT.2),
+            start: real_text(M::DEFAULT_EXPERIMENT.0),
+            stop: real_text(M::DEFAULT_EXPERIMENT.1),
+            step: real_text(M::DEFAULT_EXPERIMENT.2),
         },
         variables: ModelVariables { variables: scalar },
         structure: ModelStructure {

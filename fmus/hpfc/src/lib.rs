@@ -1,0 +1,14 @@
+//! # hpfc: the shared library of hpfc.fmu
+//!
+//! The 44 fmi2* symbols of [`fmi_abi`] for [`fmu_core::Hpfc`] (its variable table is
+//! `model_description::hpfc`). The FMI layer is re-exported under its usual module names
+//! for in-process callers (the fuzz targets).
+
+pub use fmi_abi::{ffi, instance, model_exchange, snapshot, state};
+
+/// The exported functions of this library.
+pub mod exports {
+    /// The model this library exports: the only line that names it.
+    pub type Model = fmu_core::Hpfc;
+    fmi_abi::export_fmi2!(Model);
+}

@@ -1,0 +1,10 @@
+//! # twobus_fmu: the shared library of twobus.fmu
+//!
+//! The 44 fmi2* symbols of [`fmi_abi`] for [`twobus::TwoBus`].
+
+/// The exported functions of this library.
+pub mod exports {
+    /// The model this library exports: the only line that names it.
+    pub type Model = twobus::TwoBus;
+    fmi_abi::export_fmi2!(Model);
+}

@@ -1,0 +1,299 @@
+//! # twobus: the two-bus test network of scenario 2 as an FMI model
+//!
+//! The network of MODEL.md 10.6 and examples/scenario2/network.py ([`network`]): sources
+//! E_s, E_r behind X_s, X_r, the HPFC branch between bus s and bus r (its P_s + j Q_s drawn
+//! at s and P_r + j Q_r delivered at r are this model's inputs), a plain line 2 in two
+//! halves, and a fault R_f from the middle of line 2 to ground on
+//! [`fault_start`, `fault_start + fault_duration`). Its outputs are the bus voltages the
+//! HPFC takes as inputs, in the HPFC's conventions (peak phase pu, angles in rad in the
+//! frame of the pre-fault v_s), plus the fault point's voltage and the flows.
+//!
+//! The network is algebraic; this model makes it a sampled element of a co-simulation, so
+//! that a fixed-step master needs no iteration: each fmi2DoStep(t, h) solves the network
+//! at t + h (the fault status at t + h) with the injections the inputs hold, and the outputs
+//! hold that solution until the next step. The outputs therefore do not depend directly
+//! on the inputs (no feedthrough): the one step of delay is where the algebraic loop
+//! HPFC -> network -> HPFC is cut. With `injection = 1` (current, the default) the HPFC
+//! enters as the currents conj(S / V) it carried at the voltages V it held while it
+//! produced S: with `input_lag = 1` (a Jacobi master: libcosim, Ecos) those are this
+//! model's outputs of one step earlier, with `input_lag = 0` (a Gauss-Seidel master that
+//! steps the HPFC first) its current outputs. With `injection = 2` the HPFC is a constant
+//! power (Newton), which has no solution at the first step of scenario 2's faults.
+//!
+//! Before the first step the outputs are the constant-power solution for the injections
+//! `P_s0` .. `Q_r0` (the HPFC's steady state at scenario 2's design point), independent of
+//! the inputs, so that every master starts from the same point however it initialises.
+
+pub mod network;
+mod table;
+
+use network::{C, Data, Solution, c};
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// Why the model refused a value or a step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Error(pub String);
+
+impl fmt::Display for Error {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for Error {}
+
+/// A fault status change within this of a communication point counts as at it (network.py's
+/// `Fault.active` eps): the fault is on at `fault_start`, off at its end.
+pub const FAULT_EPS: f64 = 1e-9;
+
+/// The parameters (network pu; angles rad; times s).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Params {
+    pub e_s_mag: f64,
+    pub e_s_angle: f64,
+    pub e_r_mag: f64,
+    pub e_r_angle: f64,
+    pub x_s: f64,
+    pub x_r: f64,
+    pub r_line: f64,
+    pub x_line: f64,
+    pub r_f: f64,
+    pub fault_start: f64,
+    pub fault_duration: f64,
+    pub p_s0: f64,
+    pub q_s0: f64,
+    pub p_r0: f64,
+    pub q_r0: f64,
+    /// 1: current injection, 2: constant power.
+    pub injection: i32,
+    /// 1: the inputs were produced at the outputs of one step before the latest (Jacobi);
+    /// 0: at the latest outputs (Gauss-Seidel, the HPFC stepped first).
+    pub input_lag: i32,
+}
+
+impl Default for Params {
+    /// Scenario 2's network and its paper fault (0.5 pu retained), as
+    /// examples/scenario2/network.py derives them (`scenario_data`, `paper_fault`):
+    /// sources designed for v_s = 1 /_ 0, v_r = 1 /_ -5 deg with the HPFC's initial
+    /// injections 1.06 and 1.0 pu, X_s = X_r = 0.25, line 2 the HPFC's plant line / 1.5.
+    fn default() -> Self {
+        Params {
+            e_s_mag: 1.05318400972195,
+            e_s_angle: 0.3694174658203443,
+            e_r_mag: 1.090154808454675,
+            e_r_angle: -0.4270010247249307,
+            x_s: 0.25,
+            x_r: 0.25,
+            r_line: 0.055 / 1.5,
+            x_line: 0.275 / 1.5,
+            r_f: 0.073830906458534,
+            fault_start: 0.2,
+            fault_duration: 0.1,
+            p_s0: 1.06,
+            q_s0: 0.0,
+            p_r0: 1.0,
+            q_r0: 0.0,
+            injection: 1,
+            input_lag: 1,
+        }
+    }
+}
+
+impl Params {
+    pub fn data(&self) -> Data {
+        Data {
+            e_s: C::polar(self.e_s_mag, self.e_s_angle),
+            e_r: C::polar(self.e_r_mag, self.e_r_angle),
+            x_s: self.x_s,
+            x_r: self.x_r,
+            z_line: c(self.r_line, self.x_line),
+        }
+    }
+
+    /// The fault resistance at communication point t, none outside the fault.
+    pub fn fault_at(&self, t: f64) -> Option<f64> {
+        let on = self.fault_start - FAULT_EPS <= t
+            && t < self.fault_start + self.fault_duration - FAULT_EPS;
+        on.then_some(self.r_f)
+    }
+}
+
+/// The injections: S_s drawn at bus s, S_r delivered at bus r (network pu = the HPFC's pu on
+/// 100 MVA).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Inputs {
+    pub p_s: f64,
+    pub q_s: f64,
+    pub p_r: f64,
+    pub q_r: f64,
+}
+
+/// The network model as an FMU sees it.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct TwoBus {
+    params: Params,
+    inputs: Inputs,
+    time: f64,
+    initialized: bool,
+    /// The solution the outputs show (of the last step, or the initial one).
+    current: Solution,
+    /// The solution of one step earlier (`input_lag = 1`).
+    previous: Solution,
+    /// The fault status at `time`.
+    fault_on: bool,
+    /// The injections the current solution was computed with.
+    used: (C, C),
+}
+
+impl Default for TwoBus {
+    fn default() -> Self {
+        let params = Params::default();
+        let inputs = Inputs {
+            p_s: params.p_s0,
+            q_s: params.q_s0,
+            p_r: params.p_r0,
+            q_r: params.q_r0,
+        };
+        TwoBus {
+            params,
+            inputs,
+            time: 0.0,
+            initialized: false,
+            current: Solution::default(),
+            previous: Solution::default(),
+            fault_on: false,
+            used: (C::default(), C::default()),
+        }
+    }
+}
+
+impl TwoBus {
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// The constant-power solution for `P_s0` .. `Q_r0` at time `t`.
+    fn initial_solution(&self, t: f64) -> Result<(Solution, (C, C)), Error> {
+        let p = &self.params;
+        let (s_s, s_r) = (c(p.p_s0, p.q_s0), c(p.p_r0, p.q_r0));
+        network::solve_powers(&p.data(), s_s, s_r, p.fault_at(t), None)
+            .map(|sol| (sol, (s_s, s_r)))
+            .map_err(|e| Error(format!("initial network solution: {e}")))
+    }
+
+    /// Solves the network at `t_start` from the initial injections.
+    pub fn initialize(&mut self, t_start: f64) -> Result<(), Error> {
+        let (sol, used) = self.initial_solution(t_start)?;
+        self.time = t_start;
+        self.current = sol;
+        self.previous = sol;
+        self.used = used;
+        self.fault_on = self.params.fault_at(t_start).is_some();
+        self.initialized = true;
+        Ok(())
+    }
+
+    /// One communication step: the network at `t_end` with the injections of the inputs.
+    pub fn advance_to(&mut self, t_end: f64) -> Result<(), Error> {
+        let p = &self.params;
+        let u = self.inputs;
+        let (s_s, s_r) = (c(u.p_s, u.q_s), c(u.p_r, u.q_r));
+        let r_f = p.fault_at(t_end);
+        let sol = match p.injection {
+            1 => {
+                let held = if p.input_lag == 1 {
+                    self.previous
+                } else {
+                    self.current
+                };
+                let i_s = (s_s / held.v_s).conj();
+                let i_r = (s_r / held.v_r).conj();
+                network::solve_currents(&p.data(), i_s, i_r, r_f)
+            }
+            _ => network::solve_powers(
+                &p.data(),
+                s_s,
+                s_r,
+                r_f,
+                Some([self.current.v_s, self.current.v_r]),
+            ),
+        }
+        .map_err(|e| Error(format!("at t = {t_end} s: {e}")))?;
+        self.previous = self.current;
+        self.current = sol;
+        self.used = (s_s, s_r);
+        self.fault_on = r_f.is_some();
+        self.time = t_end;
+        Ok(())
+    }
+
+    /// Before initialisation the outputs show the initial solution of the parameters as
+    /// they are now.
+    pub fn refresh_outputs(&mut self) -> Result<(), Error> {
+        if !self.initialized {
+            let (sol, used) = self.initial_solution(self.time)?;
+            self.current = sol;
+            self.previous = sol;
+            self.used = used;
+            self.fault_on = self.params.fault_at(self.time).is_some();
+        }
+        Ok(())
+    }
+
+    fn solution(&self) -> &Solution {
+        &self.current
+    }
+
+    // The derived quantities of the outputs (network pu).
+
+    /// Power of line 2 leaving bus s (towards m).
+    fn line2_at_s(&self) -> C {
+        let s = self.solution();
+        let z = c(self.params.r_line, self.params.x_line) * 0.5;
+        s.v_s * ((s.v_s - s.v_m) / z).conj()
+    }
+
+    /// Power of line 2 arriving at bus r (from m).
+    fn line2_at_r(&self) -> C {
+        let s = self.solution();
+        let z = c(self.params.r_line, self.params.x_line) * 0.5;
+        s.v_r * ((s.v_m - s.v_r) / z).conj()
+    }
+
+    /// Power delivered by E_s into bus s.
+    fn source_s(&self) -> C {
+        let p = &self.params;
+        let e = C::polar(p.e_s_mag, p.e_s_angle);
+        e * ((e - self.solution().v_s) / c(0.0, p.x_s)).conj()
+    }
+
+    /// Power delivered by E_r into bus r.
+    fn source_r(&self) -> C {
+        let p = &self.params;
+        let e = C::polar(p.e_r_mag, p.e_r_angle);
+        e * ((e - self.solution().v_r) / c(0.0, p.x_r)).conj()
+    }
+
+    fn fault_power(&self) -> f64 {
+        if self.fault_on {
+            self.solution().v_m.abs().powi(2) / self.params.r_f
+        } else {
+            0.0
+        }
+    }
+}
+
+/// A refusal naming the variable and its range, in the HPFC's wording.
+fn out_of_range(name: &str, value: f64, (min, max): (f64, f64), input: bool) -> Error {
+    let what = if input { "input" } else { "parameter" };
+    Error(format!(
+        "{what} {name} = {value:e} rejected: must be finite and lie in [{min:e}, {max:e}]"
+    ))
+}
+
+pub use table::domain;

@@ -1,0 +1,518 @@
+//! The variable table of twobus.fmu and its `FmuModel` implementation.
+
+use crate::{Error, TwoBus, out_of_range};
+use model_description::{
+    Access, Causality, Feedthrough, FmuModel, ModelDocs, Variability, Variable,
+};
+use std::f64::consts::PI;
+
+/// The domain of every settable Real: (name, min, max).
+const DOMAINS: &[(&str, f64, f64)] = &[
+    ("P_s", -100.0, 100.0),
+    ("Q_s", -100.0, 100.0),
+    ("P_r", -100.0, 100.0),
+    ("Q_r", -100.0, 100.0),
+    ("E_s_mag", 1e-3, 10.0),
+    ("E_s_angle", -PI, PI),
+    ("E_r_mag", 1e-3, 10.0),
+    ("E_r_angle", -PI, PI),
+    ("X_s", 1e-4, 10.0),
+    ("X_r", 1e-4, 10.0),
+    ("R_line", 0.0, 10.0),
+    ("X_line", 1e-4, 10.0),
+    ("R_f", 1e-6, 1e6),
+    ("fault_start", 0.0, 1e6),
+    ("fault_duration", 0.0, 1e6),
+    ("P_s0", -100.0, 100.0),
+    ("Q_s0", -100.0, 100.0),
+    ("P_r0", -100.0, 100.0),
+    ("Q_r0", -100.0, 100.0),
+];
+
+/// The declared domain of a settable Real variable.
+pub fn domain(name: &str) -> Option<(f64, f64)> {
+    DOMAINS
+        .iter()
+        .find(|(n, _, _)| *n == name)
+        .map(|&(_, a, b)| (a, b))
+}
+
+fn checked(name: &'static str, x: f64, input: bool) -> Result<f64, Error> {
+    let d = domain(name).expect("every settable Real has a domain");
+    if x.is_finite() && (d.0..=d.1).contains(&x) {
+        Ok(x)
+    } else {
+        Err(out_of_range(name, x, d, input))
+    }
+}
+
+/// Angles show in degrees.
+const fn display_unit(unit: &str) -> Option<&'static str> {
+    match unit.as_bytes() {
+        b"rad" => Some("deg"),
+        _ => None,
+    }
+}
+
+macro_rules! input {
+    ($name:literal, $desc:literal, $field:ident) => {
+        Variable {
+            name: $name,
+            causality: Causality::Input,
+            variability: Variability::Continuous,
+            description: $desc,
+            access: Access::Real {
+                unit: "pu",
+                display_unit: None,
+                get: |m| m.inputs.$field,
+                set: Some(|m, v| {
+                    m.inputs.$field = checked($name, v, true)?;
+                    Ok(())
+                }),
+            },
+            feedthrough: Feedthrough::None,
+            derivative_of: None,
+        }
+    };
+}
+
+macro_rules! param {
+    ($name:literal, $unit:literal, $desc:literal, $field:ident) => {
+        Variable {
+            name: $name,
+            causality: Causality::Parameter,
+            variability: Variability::Fixed,
+            description: $desc,
+            access: Access::Real {
+                unit: $unit,
+                display_unit: display_unit($unit),
+                get: |m| m.params.$field,
+                set: Some(|m, v| {
+                    m.params.$field = checked($name, v, false)?;
+                    Ok(())
+                }),
+            },
+            feedthrough: Feedthrough::None,
+            derivative_of: None,
+        }
+    };
+}
+
+macro_rules! output {
+    ($name:literal, $unit:literal, $desc:literal, $get:expr) => {
+        Variable {
+            name: $name,
+            causality: Causality::Output,
+            variability: Variability::Continuous,
+            description: $desc,
+            access: Access::Real {
+                unit: $unit,
+                display_unit: display_unit($unit),
+                get: $get,
+                set: None,
+            },
+            feedthrough: Feedthrough::None,
+            derivative_of: None,
+        }
+    };
+}
+
+fn choice(name: &str, v: i32, min: i32, max: i32) -> Result<i32, Error> {
+    if (min..=max).contains(&v) {
+        Ok(v)
+    } else {
+        Err(Error(format!(
+            "parameter {name} = {v} rejected: must lie in [{min}, {max}]"
+        )))
+    }
+}
+
+static VARIABLES: &[Variable<TwoBus>] = &[
+    input!(
+        "P_s",
+        "Active power the HPFC draws from bus s (its output P_s), pu on 100 MVA",
+        p_s
+    ),
+    input!(
+        "Q_s",
+        "Reactive power the HPFC draws from bus s (its output Q_s), pu on 100 MVA",
+        q_s
+    ),
+    input!(
+        "P_r",
+        "Active power the HPFC delivers into bus r (its output P_r), pu on 100 MVA",
+        p_r
+    ),
+    input!(
+        "Q_r",
+        "Reactive power the HPFC delivers into bus r (its output Q_r), pu on 100 MVA",
+        q_r
+    ),
+    output!(
+        "Vs_mag",
+        "pu",
+        "|v_s|: bus s voltage magnitude, peak phase pu (the HPFC's input Vs_mag)",
+        |m| m.current.v_s.abs()
+    ),
+    output!(
+        "Vs_angle",
+        "rad",
+        "angle of v_s in the frame of the pre-fault v_s (the HPFC's input Vs_angle)",
+        |m| m.current.v_s.arg()
+    ),
+    output!(
+        "Vr_mag",
+        "pu",
+        "|v_r|: bus r voltage magnitude, peak phase pu (the HPFC's input Vr_mag)",
+        |m| m.current.v_r.abs()
+    ),
+    output!(
+        "Vr_angle",
+        "rad",
+        "angle of v_r in the frame of the pre-fault v_s (the HPFC's input Vr_angle)",
+        |m| m.current.v_r.arg()
+    ),
+    output!(
+        "Vm_mag",
+        "pu",
+        "|v_m|: voltage magnitude at the middle of line 2 (the fault point)",
+        |m| m.current.v_m.abs()
+    ),
+    output!("Vm_angle", "rad", "angle of v_m", |m| m.current.v_m.arg()),
+    output!(
+        "P_line2_s",
+        "pu",
+        "active power of line 2 leaving bus s",
+        |m| m.line2_at_s().re
+    ),
+    output!(
+        "Q_line2_s",
+        "pu",
+        "reactive power of line 2 leaving bus s",
+        |m| m.line2_at_s().im
+    ),
+    output!(
+        "P_line2_r",
+        "pu",
+        "active power of line 2 arriving at bus r",
+        |m| m.line2_at_r().re
+    ),
+    output!(
+        "Q_line2_r",
+        "pu",
+        "reactive power of line 2 arriving at bus r",
+        |m| m.line2_at_r().im
+    ),
+    output!(
+        "P_Es",
+        "pu",
+        "active power source E_s delivers into bus s",
+        |m| m.source_s().re
+    ),
+    output!(
+        "Q_Es",
+        "pu",
+        "reactive power source E_s delivers into bus s",
+        |m| m.source_s().im
+    ),
+    output!(
+        "P_Er",
+        "pu",
+        "active power source E_r delivers into bus r",
+        |m| m.source_r().re
+    ),
+    output!(
+        "Q_Er",
+        "pu",
+        "reactive power source E_r delivers into bus r",
+        |m| m.source_r().im
+    ),
+    output!(
+        "P_fault",
+        "pu",
+        "active power taken by the fault resistance (0 outside the fault)",
+        |m| m.fault_power()
+    ),
+    Variable {
+        name: "fault_on",
+        causality: Causality::Output,
+        variability: Variability::Continuous,
+        description: "whether the fault is applied in the network solution the outputs show",
+        access: Access::Boolean {
+            get: |m| m.fault_on,
+            set: None,
+        },
+        feedthrough: Feedthrough::None,
+        derivative_of: None,
+    },
+    param!(
+        "E_s_mag",
+        "pu",
+        "|E_s|: magnitude of the source behind X_s at bus s",
+        e_s_mag
+    ),
+    param!("E_s_angle", "rad", "angle of E_s", e_s_angle),
+    param!(
+        "E_r_mag",
+        "pu",
+        "|E_r|: magnitude of the source behind X_r at bus r",
+        e_r_mag
+    ),
+    param!("E_r_angle", "rad", "angle of E_r", e_r_angle),
+    param!(
+        "X_s",
+        "pu",
+        "reactance between E_s and bus s (network pu)",
+        x_s
+    ),
+    param!(
+        "X_r",
+        "pu",
+        "reactance between E_r and bus r (network pu)",
+        x_r
+    ),
+    param!(
+        "R_line",
+        "pu",
+        "resistance of line 2, both halves (network pu: the HPFC's plant.R_line / 1.5)",
+        r_line
+    ),
+    param!(
+        "X_line",
+        "pu",
+        "reactance of line 2, both halves (network pu: the HPFC's plant.X_line / 1.5)",
+        x_line
+    ),
+    param!(
+        "R_f",
+        "pu",
+        "fault resistance from the middle of line 2 to ground",
+        r_f
+    ),
+    param!("fault_start", "s", "time the fault is applied", fault_start),
+    param!(
+        "fault_duration",
+        "s",
+        "how long the fault stays (0: no fault)",
+        fault_duration
+    ),
+    param!(
+        "P_s0",
+        "pu",
+        "active power drawn at bus s in the initial network solution (the HPFC's initial steady state)",
+        p_s0
+    ),
+    param!(
+        "Q_s0",
+        "pu",
+        "reactive power drawn at bus s in the initial network solution",
+        q_s0
+    ),
+    param!(
+        "P_r0",
+        "pu",
+        "active power delivered at bus r in the initial network solution",
+        p_r0
+    ),
+    param!(
+        "Q_r0",
+        "pu",
+        "reactive power delivered at bus r in the initial network solution",
+        q_r0
+    ),
+    Variable {
+        name: "injection",
+        causality: Causality::Parameter,
+        variability: Variability::Fixed,
+        description: "how the inputs enter a step's solve: 1 the currents conj(S / V) at the voltages they were produced at (linear), 2 constant powers (Newton)",
+        access: Access::Integer {
+            get: |m| m.params.injection,
+            set: Some(|m, v| {
+                m.params.injection = choice("injection", v, 1, 2)?;
+                Ok(())
+            }),
+            min: 1,
+            max: 2,
+        },
+        feedthrough: Feedthrough::None,
+        derivative_of: None,
+    },
+    Variable {
+        name: "input_lag",
+        causality: Causality::Parameter,
+        variability: Variability::Fixed,
+        description: "at which of this FMU's outputs the HPFC produced the inputs of a step: 1 those of one step before the latest (a Jacobi master: libcosim, Ecos), 0 the latest (a Gauss-Seidel master stepping the HPFC first)",
+        access: Access::Integer {
+            get: |m| m.params.input_lag,
+            set: Some(|m, v| {
+                m.params.input_lag = choice("input_lag", v, 0, 1)?;
+                Ok(())
+            }),
+            min: 0,
+            max: 1,
+        },
+        feedthrough: Feedthrough::None,
+        derivative_of: None,
+    },
+];
+
+const DOCS: ModelDocs = ModelDocs {
+    title: "the two-bus test network of scenario 2 (FMI 2.0 co-simulation)",
+    body: r#"<h2>The network</h2>
+<pre>
+E_s --jX_s-- bus s ==== HPFC branch (hpfc.fmu) ==== bus r --jX_r-- E_r
+                 \                                 /
+                  `--- Z/2 --- m --- Z/2 ---------'     line 2, fault R_f at m
+</pre>
+<p>A phasor network per unit on 100 MVA, voltages in peak phase pu, S = V conj(I): the HPFC's
+P = 1.5 v.i is the same power, so its P_s, Q_s, P_r, Q_r connect directly. Impedances are the
+network's (the HPFC's per unit divides them by 1.5). The fault is a shunt resistance R_f at the
+middle m of line 2, on from <code>fault_start</code> for <code>fault_duration</code> (a status change
+within 1e-9 s of a communication point counts as at it). The defaults are scenario 2's data and the
+paper's fault (0.5 pu retained), as <code>examples/scenario2/network.py</code> derives them.</p>
+<h2>Stepping</h2>
+<p>fmi2DoStep(t, h) solves the network at t + h (fault status at t + h) with the HPFC's injections
+held in the inputs; the outputs show that solution until the next step, so they do not depend
+directly on the inputs: the algebraic loop with the HPFC is cut by one communication step.
+<code>injection = 1</code>: the HPFC enters as the currents conj(S / V) at the voltages V it held
+while producing S, which are this FMU's outputs of one step before the latest for a Jacobi master
+(<code>input_lag = 1</code>, libcosim, Ecos) or its latest outputs for a Gauss-Seidel master
+stepping the HPFC first (<code>input_lag = 0</code>). <code>injection = 2</code>: constant powers,
+Newton's method (no solution at the first step of scenario 2's faults). Before the first step the
+outputs are the constant-power solution for <code>P_s0</code> .. <code>Q_r0</code>. One fmi2DoStep is
+one communication step of the coupling: call it once per macro step.</p>
+"#,
+    tail: r#"<h2>Not provided</h2>
+<p>Model Exchange (not declared; fmi2Instantiate refuses it), directional derivatives, input
+interpolation and output derivatives: these calls return fmi2Error with a log message.</p>
+"#,
+};
+
+impl FmuModel for TwoBus {
+    type Error = Error;
+    const MODEL_NAME: &'static str = "twobus";
+    const MODEL_IDENTIFIER: &'static str = "twobus";
+    const DESCRIPTION: &'static str = "Two-bus test network of scenario 2 (MODEL.md 10.6): sources behind reactances, the HPFC's injections, a parallel line with a fault at its middle";
+    const VERSION: &'static str = env!("CARGO_PKG_VERSION");
+    /// Scenario 2: 0 to 0.4 s (the fault 0.2 to 0.3 s) at the HPFC's macro step.
+    const DEFAULT_EXPERIMENT: (f64, f64, f64) = (0.0, 0.4, 1e-4);
+    const DOCS: ModelDocs = DOCS;
+
+    fn with_start_values() -> Self {
+        TwoBus::default()
+    }
+
+    fn variables() -> &'static [Variable<Self>] {
+        VARIABLES
+    }
+
+    fn domain(name: &str) -> Option<(f64, f64)> {
+        domain(name)
+    }
+
+    fn initialize(&mut self, t_start: f64) -> Result<(), Error> {
+        TwoBus::initialize(self, t_start)
+    }
+
+    fn advance_to(&mut self, t_end: f64) -> Result<(), Error> {
+        TwoBus::advance_to(self, t_end)
+    }
+
+    fn time(&self) -> f64 {
+        self.time
+    }
+
+    fn refresh_outputs(&mut self) -> Result<(), Error> {
+        TwoBus::refresh_outputs(self)
+    }
+
+    fn refresh_derivatives(&mut self) -> Result<(), Error> {
+        TwoBus::refresh_outputs(self)
+    }
+
+    const CONTINUOUS_STATES: usize = 0;
+
+    fn model_exchange_support(&self) -> Result<(), Error> {
+        Err(Error(
+            "twobus has no Model Exchange interface (an algebraic network sampled at communication points)".into(),
+        ))
+    }
+
+    // No continuous states: the empty vectors of the generic code (the structure probe
+    // reads outputs through `derivatives`); Model Exchange itself is refused at
+    // fmi2Instantiate.
+    fn continuous_states(&mut self, _x: &mut [f64]) -> Result<(), Error> {
+        Ok(())
+    }
+
+    fn set_continuous_states(&mut self, _x: &[f64]) -> Result<(), Error> {
+        Ok(())
+    }
+
+    fn derivatives(&mut self, _dx: &mut [f64]) -> Result<(), Error> {
+        TwoBus::refresh_outputs(self)
+    }
+
+    fn nominals(_x: &mut [f64]) {}
+
+    fn set_time(&mut self, t: f64) {
+        self.time = t;
+    }
+
+    fn next_time_event(&self) -> Option<f64> {
+        None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use model_description::xml::model_description_xml;
+
+    #[test]
+    fn every_variable_has_a_unit_or_type_and_a_description_and_settables_a_domain() {
+        for v in TwoBus::variables() {
+            assert!(!v.description.is_empty(), "{}", v.name);
+            if let Access::Real { unit, set, .. } = &v.access {
+                assert!(!unit.is_empty(), "{}", v.name);
+                if set.is_some() {
+                    let (a, b) = v.domain().unwrap_or_else(|| panic!("{}", v.name));
+                    assert!(a < b);
+                }
+            }
+        }
+        let xml = model_description_xml::<TwoBus>();
+        assert!(xml.contains(r#"modelIdentifier="twobus""#));
+        assert!(!xml.contains("<ModelExchange"));
+        assert!(xml.contains(r#"stopTime="0.4""#));
+    }
+
+    #[test]
+    fn settable_reals_refuse_values_beyond_their_domain_and_keep_the_old_one() {
+        for v in TwoBus::variables() {
+            let Access::Real {
+                get,
+                set: Some(set),
+                ..
+            } = &v.access
+            else {
+                continue;
+            };
+            let (min, max) = v.domain().unwrap();
+            let start = get(&TwoBus::default());
+            assert!((min..=max).contains(&start), "{}: {start}", v.name);
+            for x in [min - 1e-3 * (1.0 + min.abs()), max * 1.001 + 1e-3, f64::NAN] {
+                let mut m = TwoBus::default();
+                let e = set(&mut m, x).expect_err(v.name).to_string();
+                assert!(
+                    e.contains(v.name) && e.contains(&format!("[{min:e}, {max:e}]")),
+                    "{e}"
+                );
+                assert_eq!(get(&m).to_bits(), start.to_bits());
+            }
+            let mut m = TwoBus::default();
+            set(&mut m, max).unwrap();
+            assert_eq!(get(&m), max);
+        }
+    }
+}
