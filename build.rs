@@ -184,9 +184,14 @@ fn connectors(out: &mut String, inputs: &[&str], outputs: &[&str], params: &[Val
     out.push_str("        </ssd:Connectors>\n");
 }
 
-fn bindings(out: &mut String, set_name: &str, params: &[Value]) {
+/// The name of both components' parameter sets: Ecos applies the sets of that name when
+/// `init(parameter_set = "scenario2")` asks for it (and none otherwise); libcosim applies
+/// every component's bindings.
+const SSP_PARAMETER_SET: &str = "scenario2";
+
+fn bindings(out: &mut String, params: &[Value]) {
     out.push_str(&format!(
-        "        <ssd:ParameterBindings>\n          <ssd:ParameterBinding>\n            <ssd:ParameterValues>\n              <ssv:ParameterSet version=\"1.0\" name=\"{set_name}\">\n                <ssv:Parameters>\n"
+        "        <ssd:ParameterBindings>\n          <ssd:ParameterBinding>\n            <ssd:ParameterValues>\n              <ssv:ParameterSet version=\"1.0\" name=\"{SSP_PARAMETER_SET}\">\n                <ssv:Parameters>\n"
     ));
     for (n, ty, v) in params {
         out.push_str(&format!(
@@ -208,10 +213,10 @@ fn scenario2_ssd() -> String {
 "#,
     );
     connectors(&mut s, &VOLTAGES, &POWERS, &hp);
-    bindings(&mut s, "scenario2-hpfc", &hp);
+    bindings(&mut s, &hp);
     s.push_str("      </ssd:Component>\n      <ssd:Component name=\"twobus\" type=\"application/x-fmu-sharedlibrary\" source=\"resources/twobus.fmu\">\n");
     connectors(&mut s, &POWERS, &VOLTAGES, &tb);
-    bindings(&mut s, "scenario2-twobus", &tb);
+    bindings(&mut s, &tb);
     s.push_str("      </ssd:Component>\n    </ssd:Elements>\n    <ssd:Connections>\n");
     for (from, to, names) in [("twobus", "hpfc", VOLTAGES), ("hpfc", "twobus", POWERS)] {
         for n in names {

@@ -338,6 +338,63 @@ def run(converter_model=1, observer=True, controller=1, fault=None, stop=0.4, ma
     return Run(table, settings, error, time.perf_counter() - started, steps, iters, phase_source)
 
 
+def run_jacobi(observer=False, controller=1, fault=None, stop=0.4, macro_step=1e-4,
+               injection="current", data=None, fmu_path=FMU_PATH, start_values=None,
+               record=()):
+    """The coupled run under the scheme of a Jacobi fixed-step master (libcosim, Ecos: every
+    FMU steps from t_k with the others' outputs at t_k, then outputs are passed on), as
+    scenario2.ssp runs with twobus.fmu in the place of the network:
+
+        V_0    = the network with the HPFC's design injections (constant power), at t = 0
+        over [t_k, t_k+1] the HPFC holds V_k;  y(t_k+1) = its outputs after the step
+        V_k+1  = coupling_step(net, fault, t_k+1, y(t_k), held = V_k-1)   (V_-1 = V_0)
+
+    i.e. the network's solution at t_k+1 (fault status at t_k+1) from the HPFC's outputs
+    at t_k, which it produced while holding V_k-1: the HPFC reacts to a network change two
+    macro steps late instead of one (`run`, Gauss-Seidel). Returns (table, error): one row
+    per communication point t_k with the network's V_k (the phasors Vs_mag .. Vr_angle
+    held over [t_k, t_k+1]), the HPFC's outputs y(t_k) as the coupling uses them (computed
+    with V_k-1, what libcosim's observers record) and as "<name>_fed" the same outputs
+    read once V_k is set (what Ecos reports, reading after it has passed values on);
+    error is None or the message that ended the run early."""
+    data = data or nw.scenario_data()
+    fault = nw.paper_fault(data) if fault is None else fault
+    n = _grid(stop, macro_step)
+    net = nw.TwoBusNetwork(data)
+    values = {"controller": controller, "observer": observer, "P_ref": P_REF, "Q_ref": Q_REF,
+              "Qsh1_ref": 0.0}
+    values.update(start_values or {})
+    names = ["P_s", "Q_s", "P_r", "Q_r"] + [x for x in record if x not in ("P_s", "Q_s", "P_r", "Q_r")]
+    rows, error = [], None
+    with Hpfc(fmu_path, instance="hpfc-scenario2-jacobi") as fmu:
+        fmu.set(values)
+        read = fmu.real_reader(names)
+        S_s0, S_r0 = nw.HPFC_DESIGN_INJECTIONS
+        v_cur = net.solve_powers(S_s0, S_r0, fault.R_f if fault.active(0.0) else None).phasors()
+        v_prev = v_cur
+        fmu.set_voltages(v_cur)
+        fmu.exit_initialization()
+        y = dict(zip(names, read()))
+        try:
+            for k in range(n + 1):
+                t = k * macro_step
+                fmu.set_voltages(v_cur)
+                # The same outputs read again with V_k set: the HPFC's P, Q depend directly
+                # on its voltages, and a master that reads after passing values on (Ecos)
+                # shows these.
+                fed = {f"{x}_fed": v for x, v in zip(names, read())}
+                rows.append({"time": t, **dict(zip(INPUTS, v_cur)), **y, **fed})
+                if k == n:
+                    break
+                fmu.do_step(t, macro_step)
+                sol = coupling_step(net, fault, (k + 1) * macro_step, y, v_prev, injection)
+                y = dict(zip(names, read()))
+                v_prev, v_cur = v_cur, sol.phasors()
+        except (FmuError, nw.NetworkDidNotConverge) as exc:
+            error = str(exc)
+    return pd.DataFrame(rows), error
+
+
 def _progress(n, progress, settings):
     if not progress:
         return None

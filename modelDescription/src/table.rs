@@ -32,6 +32,8 @@ pub enum Variability {
     Fixed,
     /// A parameter that may also change between communication steps.
     Tunable,
+    /// A computed Integer or Boolean that changes only at communication points or events.
+    Discrete,
     Continuous,
 }
 
@@ -40,6 +42,7 @@ impl Variability {
         match self {
             Variability::Fixed => "fixed",
             Variability::Tunable => "tunable",
+            Variability::Discrete => "discrete",
             Variability::Continuous => "continuous",
         }
     }

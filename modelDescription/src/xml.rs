@@ -191,14 +191,16 @@ struct IntegerAttributes {
     min: i32,
     #[serde(rename = "@max")]
     max: i32,
-    #[serde(rename = "@start")]
-    start: i32,
+    /// None for a computed (output) variable: FMI 2.0 allows no start with
+    /// initial="calculated".
+    #[serde(rename = "@start", skip_serializing_if = "Option::is_none")]
+    start: Option<i32>,
 }
 
 #[derive(Serialize)]
 struct BooleanAttributes {
-    #[serde(rename = "@start")]
-    start: bool,
+    #[serde(rename = "@start", skip_serializing_if = "Option::is_none")]
+    start: Option<bool>,
 }
 
 #[derive(Serialize)]
@@ -335,11 +337,11 @@ pub fn model_description_xml<M: FmuModel>() -> String {
             Access::Integer { get, min, max, .. } => TypeElement::Integer(IntegerAttributes {
                 min: *min,
                 max: *max,
-                start: get(&start),
+                start: (!v.is_computed()).then(|| get(&start)),
             }),
-            Access::Boolean { get, .. } => {
-                TypeElement::Boolean(BooleanAttributes { start: get(&start) })
-            }
+            Access::Boolean { get, .. } => TypeElement::Boolean(BooleanAttributes {
+                start: (!v.is_computed()).then(|| get(&start)),
+            }),
         };
         scalar.push(ScalarVariable {
             name: v.name,

@@ -236,7 +236,7 @@ static VARIABLES: &[Variable<TwoBus>] = &[
     Variable {
         name: "fault_on",
         causality: Causality::Output,
-        variability: Variability::Continuous,
+        variability: Variability::Discrete,
         description: "whether the fault is applied in the network solution the outputs show",
         access: Access::Boolean {
             get: |m| m.fault_on,
