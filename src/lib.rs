@@ -1,11 +1,16 @@
 //! # hpfc-fmu
 //!
-//! The workspace's root package. Its build script packages `target/fmu/hpfc.fmu` (see
-//! `build.rs`); its `tests/` drive that FMU's shared library through the C ABI exactly as a
-//! master would. The physics lives in `fmu-core`, the variable table in
-//! `modelDescription`, the C ABI in `fmi-abi`.
+//! The workspace's root package. Its build script packages `target/fmu/hpfc.fmu`,
+//! `target/fmu/twobus.fmu` and `target/fmu/scenario2.ssp` (see `build.rs`); its `tests/`
+//! drive the FMUs' shared libraries through the C ABI exactly as a master would. The
+//! physics lives in `fmu-core` and `twobus`, the variable tables in `modelDescription` and
+//! `twobus`, the generic C ABI in `fmi-abi`, the two libraries in `fmus/`.
 
 /// Where `cargo build` left the FMU.
 pub const FMU_PATH: &str = env!("HPFC_FMU_PATH");
+/// Where `cargo build` left the two-bus network FMU of scenario 2.
+pub const TWOBUS_FMU_PATH: &str = env!("TWOBUS_FMU_PATH");
+/// Where `cargo build` left scenario 2's system of both FMUs.
+pub const SCENARIO2_SSP_PATH: &str = env!("SCENARIO2_SSP_PATH");
 
 pub mod master;

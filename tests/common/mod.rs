@@ -1,5 +1,7 @@
-//! Loads hpfc.so out of target/fmu/hpfc.fmu and drives it through its C ABI the way a
+//! Loads an FMU's shared library out of its .fmu (target/fmu/hpfc.fmu unless the test
+//! binary selects another with [`select_fmu`]) and drives it through its C ABI the way a
 //! master does: value references and the GUID come from the FMU's modelDescription.xml.
+//! [`generic`] holds the tests of the FMI layer that every FMU of the workspace must pass.
 
 #![allow(dead_code)]
 
@@ -8,6 +10,8 @@ use std::collections::HashMap;
 use std::ffi::{CStr, CString, c_char, c_int, c_void};
 use std::io::Read;
 use std::sync::{Mutex, OnceLock};
+
+pub mod generic;
 
 // Each test binary uses its own part of these.
 #[allow(unused_imports)]
@@ -50,7 +54,7 @@ macro_rules! api {
 
         impl Api {
             fn load(so: &std::path::Path, xml: String) -> Api {
-                let lib = unsafe { Library::new(so) }.expect("load hpfc.so");
+                let lib = unsafe { Library::new(so) }.unwrap_or_else(|e| panic!("load {}: {e}", so.display()));
                 $(let $field: $ty = *unsafe { lib.get::<$ty>($name) }.unwrap_or_else(|e| panic!("{}: {e}", stringify!($field)));)*
                 let guid = attr(&xml, "guid").expect("guid in modelDescription.xml");
                 let vrs = value_references(&xml);
@@ -140,13 +144,23 @@ fn value_references(xml: &str) -> HashMap<String, Vr> {
         .collect()
 }
 
+/// The .fmu this test binary drives: hpfc.fmu unless [`select_fmu`] chose another first.
+static SELECTED: OnceLock<&'static str> = OnceLock::new();
+
+/// Makes this test binary drive the FMU at `path` (call it before anything else touches
+/// the FMU; every test of the binary must select the same one).
+pub fn select_fmu(path: &'static str) {
+    let chosen = *SELECTED.get_or_init(|| path);
+    assert_eq!(chosen, path, "this test binary already drives {chosen}");
+}
+
 /// The FMU's API, loaded once per test binary from the packaged .fmu.
 pub fn api() -> &'static Api {
     static API: OnceLock<Api> = OnceLock::new();
     API.get_or_init(|| {
-        let fmu = hpfc_fmu::FMU_PATH;
+        let fmu = *SELECTED.get_or_init(|| hpfc_fmu::FMU_PATH);
         let mut zip =
-            zip::ZipArchive::new(std::fs::File::open(fmu).expect("target/fmu/hpfc.fmu exists"))
+            zip::ZipArchive::new(std::fs::File::open(fmu).unwrap_or_else(|e| panic!("{fmu}: {e}")))
                 .unwrap();
         let mut read = |name: &str| {
             let mut bytes = Vec::new();
@@ -157,10 +171,11 @@ pub fn api() -> &'static Api {
             bytes
         };
         let xml = String::from_utf8(read("modelDescription.xml")).unwrap();
-        let so = read("binaries/linux64/hpfc.so");
-        let dir = std::env::temp_dir().join(format!("hpfc-abi-test-{}", std::process::id()));
+        let id = attr(&xml, "modelIdentifier").expect("modelIdentifier in modelDescription.xml");
+        let so = read(&format!("binaries/linux64/{id}.so"));
+        let dir = std::env::temp_dir().join(format!("{id}-abi-test-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join("hpfc.so");
+        let path = dir.join(format!("{id}.so"));
         std::fs::write(&path, so).unwrap();
         Api::load(&path, xml)
     })

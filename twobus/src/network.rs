@@ -69,7 +69,11 @@ impl Mul<f64> for C {
 impl Div for C {
     type Output = C;
     fn div(self, o: C) -> C {
-        self * o.inv()
+        let d = o.re * o.re + o.im * o.im;
+        c(
+            (self.re * o.re + self.im * o.im) / d,
+            (self.im * o.re - self.re * o.im) / d,
+        )
     }
 }
 impl Neg for C {
@@ -203,10 +207,11 @@ fn solve4(mut m: [[f64; 4]; 4], mut b: [f64; 4]) -> Option<[f64; 4]> {
         }
         m.swap(col, p);
         b.swap(col, p);
+        let pivot = m[col];
         for row in col + 1..4 {
-            let f = m[row][col] / m[col][col];
-            for k in col..4 {
-                m[row][k] -= f * m[col][k];
+            let f = m[row][col] / pivot[col];
+            for (x, &y) in m[row].iter_mut().zip(&pivot).skip(col) {
+                *x -= f * y;
             }
             b[row] -= f * b[col];
         }

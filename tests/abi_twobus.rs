@@ -1,0 +1,130 @@
+//! twobus.so driven through its C ABI by the generic tests of the FMI layer
+//! (tests/common/generic.rs, the same ones tests/abi.rs runs on hpfc.so), and what is
+//! particular to it: Model Exchange is refused at instantiation.
+
+mod common;
+
+use common::generic::{self, Probe};
+use common::*;
+
+/// twobus.fmu's variables for the generic tests; selects twobus.fmu for this binary.
+const TWOBUS: Probe = Probe {
+    output: "Vs_mag",
+    input: "P_s",
+    input_value: 1.0,
+    integer: "injection",
+    integer_bad: 7,
+    boolean: "fault_on",
+    fixed: "R_line",
+    fixed_value: 0.05,
+    drive: |s, from, to, h| {
+        let n = ((to - from) / h).round() as usize;
+        (0..n)
+            .map(|k| {
+                let t = from + k as f64 * h;
+                let w = (2.0 * std::f64::consts::PI * 50.0 * t).sin();
+                let inputs = [
+                    ("P_s", 1.06 + 0.1 * w),
+                    ("Q_s", 0.05 * w),
+                    ("P_r", 1.0 + 0.1 * w),
+                ];
+                assert_eq!(s.set_reals(&inputs), OK);
+                assert_eq!(s.step(t, h), OK, "step at {t}: {}", s.last_message());
+                s.reals(&["Vs_mag", "Vs_angle", "Vr_mag", "Vr_angle", "P_Es"])
+            })
+            .collect()
+    },
+    // Across the fault (0.2-0.3 s).
+    span: (0.0, 0.25, 0.32),
+    summary: "Vm_mag",
+};
+
+fn setup() -> &'static Probe {
+    select_fmu(hpfc_fmu::TWOBUS_FMU_PATH);
+    &TWOBUS
+}
+
+#[test]
+fn every_illegal_call_sequence_is_refused_with_a_log_line() {
+    generic::every_illegal_call_sequence_is_refused_with_a_log_line(setup());
+}
+
+#[test]
+fn an_error_leaves_only_reading_reset_and_free() {
+    generic::an_error_leaves_only_reading_reset_and_free(setup());
+}
+
+#[test]
+fn bad_value_references_and_null_pointers_are_errors_naming_them() {
+    generic::bad_value_references_and_null_pointers_are_errors_naming_them(setup());
+}
+
+#[test]
+fn non_finite_and_out_of_range_values_are_discarded_and_kept_out() {
+    generic::non_finite_and_out_of_range_values_are_discarded_and_kept_out(setup());
+}
+
+#[test]
+fn do_step_checks_its_time_arguments() {
+    generic::do_step_checks_its_time_arguments(setup());
+}
+
+#[test]
+fn a_mismatching_guid_or_an_unknown_fmu_type_is_refused_at_instantiation() {
+    generic::a_mismatching_guid_or_an_unknown_fmu_type_is_refused_at_instantiation(setup());
+}
+
+#[test]
+fn debug_logging_follows_set_debug_logging() {
+    generic::debug_logging_follows_set_debug_logging(setup());
+}
+
+#[test]
+fn saved_states_continue_bit_identically_here_and_in_another_instance() {
+    generic::saved_states_continue_bit_identically_here_and_in_another_instance(setup());
+}
+
+#[test]
+fn states_are_freed_once_with_their_instance_or_before_through_any() {
+    generic::states_are_freed_once_with_their_instance_or_before_through_any(setup());
+}
+
+#[test]
+fn reset_returns_to_start_values() {
+    generic::reset_returns_to_start_values(setup());
+}
+
+#[test]
+fn model_exchange_is_refused_at_instantiation_with_a_log_line() {
+    setup();
+    let (c, log, _cb) = Slave::instantiate_with(&api().guid, 0, false);
+    assert!(c.is_null());
+    let msgs = log.lock().unwrap().clone();
+    assert!(
+        msgs.iter()
+            .any(|m| m.0 == ERROR && m.2.contains("no Model Exchange interface")),
+        "{msgs:?}"
+    );
+}
+
+#[test]
+fn the_serialized_state_is_tagged_as_twobus_and_refused_by_hpfc_layout() {
+    setup();
+    let s = Slave::new();
+    s.initialize();
+    let mut st: *mut std::ffi::c_void = std::ptr::null_mut();
+    assert_eq!(unsafe { (api().get_fmu_state)(s.c, &mut st) }, OK);
+    let bytes = serialize(&s, st).unwrap();
+    assert_eq!(&bytes[..8], b"twobSTAT");
+    let mut hpfc_magic = bytes.clone();
+    hpfc_magic[..8].copy_from_slice(b"hpfcSTAT");
+    let (status, out) = deserialize(&s, &hpfc_magic);
+    assert_eq!(status, ERROR);
+    assert!(out.is_null());
+    assert!(
+        s.last_message().contains("bad magic"),
+        "{}",
+        s.last_message()
+    );
+    assert_eq!(unsafe { (api().free_fmu_state)(s.c, &mut st) }, OK);
+}

@@ -1,0 +1,530 @@
+//! The tests of the FMI layer (fmi-abi) that every FMU of the workspace passes: the call
+//! sequences of the FMI 2.0 state table, bad arguments, time arguments, instantiation
+//! checks, debug logging, saved states (continuation, serialisation, corruption) and their
+//! ownership. Each takes a [`Probe`]: which of the FMU's variables play which role, and how
+//! to drive it over time. `tests/abi.rs` runs them on hpfc.fmu, `tests/abi_twobus.rs` on
+//! twobus.fmu.
+
+use super::*;
+use std::ffi::{c_char, c_int, c_void};
+use std::ptr;
+
+/// The variables of one FMU that the generic tests use, and how to drive it.
+pub struct Probe {
+    /// A Real output.
+    pub output: &'static str,
+    /// A Real input and a legal value for it.
+    pub input: &'static str,
+    pub input_value: f64,
+    /// An Integer parameter and a value outside its range.
+    pub integer: &'static str,
+    pub integer_bad: c_int,
+    /// A Boolean variable.
+    pub boolean: &'static str,
+    /// A fixed Real parameter and a legal value other than its start value.
+    pub fixed: &'static str,
+    pub fixed_value: f64,
+    /// Steps the instance from `from` to `to` by `h` with inputs that vary in time and
+    /// returns the outputs after each step.
+    pub drive: fn(&Slave, f64, f64, f64) -> Vec<Vec<f64>>,
+    /// (start, split, end) of the save/restore test's run.
+    pub span: (f64, f64, f64),
+    /// An output that sums the whole history (bit-compared after a restore).
+    pub summary: &'static str,
+}
+
+pub const INSTANTIATED: &str = "Instantiated";
+pub const INIT: &str = "InitializationMode";
+pub const STEP_COMPLETE: &str = "StepComplete";
+pub const TERMINATED: &str = "Terminated";
+pub const ERROR_STATE: &str = "Error";
+pub const STATES: [&str; 5] = [INSTANTIATED, INIT, STEP_COMPLETE, TERMINATED, ERROR_STATE];
+
+/// A fresh instance brought into `state` by legal calls.
+pub fn in_state(state: &str) -> Slave {
+    let s = Slave::new();
+    match state {
+        INSTANTIATED => {}
+        INIT => {
+            assert_eq!(s.setup(0.0), OK);
+            assert_eq!(s.enter(), OK);
+        }
+        STEP_COMPLETE => s.initialize(),
+        TERMINATED => {
+            s.initialize();
+            assert_eq!(unsafe { (api().terminate)(s.c) }, OK);
+        }
+        ERROR_STATE => {
+            s.initialize();
+            assert_eq!(s.step(0.0, -1.0), ERROR);
+        }
+        _ => unreachable!(),
+    }
+    s
+}
+
+/// A saved state of a separate instance, for the calls that need one.
+pub fn foreign_state() -> (Slave, *mut c_void) {
+    let s = in_state(STEP_COMPLETE);
+    let mut st: *mut c_void = ptr::null_mut();
+    assert_eq!(unsafe { (api().get_fmu_state)(s.c, &mut st) }, OK);
+    (s, st)
+}
+
+/// The FMI 2.0.x co-simulation state table (section 4.2.4), written out from the standard
+/// independently of the FMU's own masks: the states among ours where `f` may be called.
+pub fn standard_allows(f: &str) -> &'static [&'static str] {
+    const ALL: &[&str] = &STATES;
+    const READ: &[&str] = &[INIT, STEP_COMPLETE, TERMINATED, ERROR_STATE];
+    const SET: &[&str] = &[INSTANTIATED, INIT, STEP_COMPLETE];
+    match f {
+        "fmi2SetDebugLogging" | "fmi2Reset" => ALL,
+        "fmi2SetupExperiment" | "fmi2EnterInitializationMode" => &[INSTANTIATED],
+        "fmi2ExitInitializationMode" => &[INIT],
+        "fmi2Terminate" | "fmi2DoStep" => &[STEP_COMPLETE],
+        "fmi2GetReal"
+        | "fmi2GetInteger"
+        | "fmi2GetBoolean"
+        | "fmi2GetString"
+        | "fmi2GetDirectionalDerivative" => READ,
+        "fmi2SetReal"
+        | "fmi2SetInteger"
+        | "fmi2SetBoolean"
+        | "fmi2SetString"
+        | "fmi2SetRealInputDerivatives" => SET,
+        "fmi2GetFMUstate"
+        | "fmi2SetFMUstate"
+        | "fmi2FreeFMUstate"
+        | "fmi2SerializedFMUstateSize"
+        | "fmi2SerializeFMUstate"
+        | "fmi2DeSerializeFMUstate" => ALL,
+        "fmi2GetRealOutputDerivatives" => &[STEP_COMPLETE, TERMINATED, ERROR_STATE],
+        "fmi2CancelStep" => &[],
+        "fmi2GetStatus"
+        | "fmi2GetRealStatus"
+        | "fmi2GetIntegerStatus"
+        | "fmi2GetBooleanStatus"
+        | "fmi2GetStringStatus" => &[STEP_COMPLETE, TERMINATED],
+        _ => panic!("unknown function {f}"),
+    }
+}
+
+/// Calls `f` on `s` with valid arguments and returns its status.
+pub fn call(p: &Probe, f: &str, s: &Slave, saved: *mut c_void) -> Status {
+    let a = api();
+    let c = s.c;
+    let p_r = vr(p.output);
+    let p_ref = vr(p.input);
+    let mut x = 0.0f64;
+    let mut i: c_int = 0;
+    let mut st: Status = 0;
+    let mut text: *const c_char = ptr::null();
+    unsafe {
+        match f {
+            "fmi2SetDebugLogging" => (a.set_debug_logging)(c, 0, 0, ptr::null()),
+            "fmi2SetupExperiment" => (a.setup_experiment)(c, 0, 0.0, 0.0, 0, 0.0),
+            "fmi2EnterInitializationMode" => (a.enter_initialization_mode)(c),
+            "fmi2ExitInitializationMode" => (a.exit_initialization_mode)(c),
+            "fmi2Terminate" => (a.terminate)(c),
+            "fmi2Reset" => (a.reset)(c),
+            "fmi2GetReal" => (a.get_real)(c, &p_r, 1, &mut x),
+            "fmi2GetInteger" => (a.get_integer)(c, &vr(p.integer), 1, &mut i),
+            "fmi2GetBoolean" => (a.get_boolean)(c, &vr(p.boolean), 1, &mut i),
+            "fmi2GetString" => (a.get_string)(c, ptr::null(), 0, ptr::null_mut()),
+            "fmi2SetReal" => (a.set_real)(c, &p_ref, 1, &p.input_value),
+            "fmi2SetInteger" => (a.set_integer)(c, ptr::null(), 0, ptr::null()),
+            "fmi2SetBoolean" => (a.set_boolean)(c, ptr::null(), 0, ptr::null()),
+            "fmi2SetString" => (a.set_string)(c, ptr::null(), 0, ptr::null()),
+            "fmi2GetFMUstate" => {
+                let mut mine: *mut c_void = ptr::null_mut();
+                let r = (a.get_fmu_state)(c, &mut mine);
+                if !mine.is_null() {
+                    (a.free_fmu_state)(c, &mut mine);
+                }
+                r
+            }
+            "fmi2SetFMUstate" => (a.set_fmu_state)(c, saved),
+            "fmi2FreeFMUstate" => {
+                let mut none: *mut c_void = ptr::null_mut();
+                (a.free_fmu_state)(c, &mut none)
+            }
+            "fmi2SerializedFMUstateSize" => {
+                let mut n = 0usize;
+                (a.serialized_fmu_state_size)(c, saved, &mut n)
+            }
+            "fmi2SerializeFMUstate" => {
+                let mut buf = vec![0 as c_char; 1 << 16];
+                (a.serialize_fmu_state)(c, saved, buf.as_mut_ptr(), buf.len())
+            }
+            "fmi2DeSerializeFMUstate" => {
+                let bytes = serialize(s, saved).unwrap_or_default();
+                let mut out: *mut c_void = ptr::null_mut();
+                let r = (a.deserialize_fmu_state)(
+                    c,
+                    bytes.as_ptr() as *const c_char,
+                    bytes.len(),
+                    &mut out,
+                );
+                if !out.is_null() {
+                    (a.free_fmu_state)(c, &mut out);
+                }
+                r
+            }
+            "fmi2GetDirectionalDerivative" => {
+                (a.get_directional_derivative)(c, &p_r, 1, &p_ref, 1, &1.0, &mut x)
+            }
+            "fmi2SetRealInputDerivatives" => (a.set_real_input_derivatives)(c, &p_ref, 1, &1, &0.0),
+            "fmi2GetRealOutputDerivatives" => {
+                (a.get_real_output_derivatives)(c, &p_r, 1, &1, &mut x)
+            }
+            "fmi2DoStep" => (a.do_step)(c, 0.0, 1e-4, 1),
+            "fmi2CancelStep" => (a.cancel_step)(c),
+            "fmi2GetStatus" => (a.get_status)(c, 0, &mut st),
+            "fmi2GetRealStatus" => (a.get_real_status)(c, 2, &mut x),
+            "fmi2GetIntegerStatus" => (a.get_integer_status)(c, 0, &mut i),
+            "fmi2GetBooleanStatus" => (a.get_boolean_status)(c, 3, &mut i),
+            "fmi2GetStringStatus" => (a.get_string_status)(c, 1, &mut text),
+            _ => panic!("unknown function {f}"),
+        }
+    }
+}
+
+pub const INSTANCE_FUNCTIONS: [&str; 30] = [
+    "fmi2SetDebugLogging",
+    "fmi2SetupExperiment",
+    "fmi2EnterInitializationMode",
+    "fmi2ExitInitializationMode",
+    "fmi2Terminate",
+    "fmi2Reset",
+    "fmi2GetReal",
+    "fmi2GetInteger",
+    "fmi2GetBoolean",
+    "fmi2GetString",
+    "fmi2SetReal",
+    "fmi2SetInteger",
+    "fmi2SetBoolean",
+    "fmi2SetString",
+    "fmi2GetFMUstate",
+    "fmi2SetFMUstate",
+    "fmi2FreeFMUstate",
+    "fmi2SerializedFMUstateSize",
+    "fmi2SerializeFMUstate",
+    "fmi2DeSerializeFMUstate",
+    "fmi2GetDirectionalDerivative",
+    "fmi2SetRealInputDerivatives",
+    "fmi2GetRealOutputDerivatives",
+    "fmi2DoStep",
+    "fmi2CancelStep",
+    "fmi2GetStatus",
+    "fmi2GetRealStatus",
+    "fmi2GetIntegerStatus",
+    "fmi2GetBooleanStatus",
+    "fmi2GetStringStatus",
+];
+
+pub fn every_illegal_call_sequence_is_refused_with_a_log_line(p: &Probe) {
+    let (keeper, saved) = foreign_state();
+    let mut checked = 0;
+    for state in STATES {
+        for f in INSTANCE_FUNCTIONS {
+            let s = in_state(state);
+            let before = s.messages().len();
+            let status = call(p, f, &s, saved);
+            let new: Vec<_> = s.messages()[before..].to_vec();
+            let illegal = new.iter().any(|m| m.2.contains("illegal call sequence"));
+            if standard_allows(f).contains(&state) {
+                assert!(!illegal, "{f} in {state} is legal but was refused: {new:?}");
+            } else {
+                assert_eq!(status, ERROR, "{f} in {state} must be refused");
+                let want = format!("illegal call sequence: {f} in state {state}");
+                assert!(
+                    new.iter().any(|m| m.0 == ERROR && m.2 == want),
+                    "{f} in {state}: expected log '{want}', got {new:?}"
+                );
+            }
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, 150);
+    let mut saved = saved;
+    assert_eq!(unsafe { (api().free_fmu_state)(keeper.c, &mut saved) }, OK);
+}
+
+pub fn an_error_leaves_only_reading_reset_and_free(p: &Probe) {
+    let s = in_state(ERROR_STATE);
+    assert_eq!(s.step(0.0, 1e-4), ERROR);
+    assert!(
+        s.last_message()
+            .contains("illegal call sequence: fmi2DoStep in state Error")
+    );
+    assert!(s.real(p.output).is_finite());
+    assert_eq!(unsafe { (api().reset)(s.c) }, OK);
+    s.initialize();
+    assert_eq!(s.step(0.0, 1e-4), OK);
+}
+
+pub fn bad_value_references_and_null_pointers_are_errors_naming_them(p: &Probe) {
+    let a = api();
+    let s = in_state(STEP_COMPLETE);
+    let mut x = 0.0;
+    assert_eq!(unsafe { (a.get_real)(s.c, &9999, 1, &mut x) }, ERROR);
+    assert!(s.last_message().contains("9999"), "{}", s.last_message());
+
+    let s = in_state(STEP_COMPLETE);
+    assert_eq!(
+        unsafe { (a.get_real)(s.c, &vr(p.integer), 1, &mut x) },
+        ERROR
+    );
+    assert!(
+        s.last_message().contains(p.integer) && s.last_message().contains("Integer"),
+        "{}",
+        s.last_message()
+    );
+
+    let s = in_state(STEP_COMPLETE);
+    assert_eq!(unsafe { (a.get_real)(s.c, ptr::null(), 1, &mut x) }, ERROR);
+    assert!(s.last_message().contains("NULL"), "{}", s.last_message());
+
+    let s = in_state(STEP_COMPLETE);
+    assert_eq!(
+        unsafe { (a.set_real)(s.c, &vr(p.input), 1, ptr::null()) },
+        ERROR
+    );
+
+    let s = in_state(STEP_COMPLETE);
+    assert_eq!(s.set_reals(&[(p.output, 1.0)]), ERROR);
+    assert!(s.last_message().contains("output"), "{}", s.last_message());
+
+    let s = in_state(STEP_COMPLETE);
+    assert_eq!(s.set_reals(&[(p.fixed, p.fixed_value)]), ERROR);
+    assert!(
+        s.last_message().contains(p.fixed) && s.last_message().contains("fixed"),
+        "{}",
+        s.last_message()
+    );
+
+    // NULL instance pointers are refused without a crash.
+    assert_eq!(unsafe { (a.do_step)(ptr::null_mut(), 0.0, 1e-4, 1) }, ERROR);
+    unsafe { (a.free_instance)(ptr::null_mut()) };
+}
+
+pub fn do_step_checks_its_time_arguments(_p: &Probe) {
+    let s = in_state(STEP_COMPLETE);
+    assert_eq!(s.step(0.0, 0.0), ERROR);
+    assert!(s.last_message().contains("communicationStepSize"));
+    let s = in_state(STEP_COMPLETE);
+    assert_eq!(s.step(0.0, f64::NAN), ERROR);
+    let s = in_state(STEP_COMPLETE);
+    assert_eq!(s.step(0.5, 1e-4), ERROR);
+    assert!(
+        s.last_message().contains("currentCommunicationPoint"),
+        "{}",
+        s.last_message()
+    );
+    // Rounding in the master's clock is accepted, and any step length works.
+    let s = in_state(STEP_COMPLETE);
+    let mut t = 0.0;
+    for h in [1e-4, 3.3e-5, 1e-3, 7e-6] {
+        assert_eq!(s.step(t, h), OK);
+        t += h;
+    }
+    assert_eq!(s.step(t + 1e-15, 1e-4), OK);
+    let mut now = 0.0;
+    assert_eq!(unsafe { (api().get_real_status)(s.c, 2, &mut now) }, OK);
+    assert!((now - (t + 1e-4)).abs() < 1e-12, "{now} vs {}", t + 1e-4);
+}
+
+pub fn a_mismatching_guid_or_an_unknown_fmu_type_is_refused_at_instantiation(_p: &Probe) {
+    let (c, log, _cb) = Slave::instantiate_with("{00000000-0000-0000-0000-000000000000}", 1, false);
+    assert!(c.is_null());
+    let msgs = log.lock().unwrap().clone();
+    assert!(
+        msgs.iter().any(|m| m.0 == ERROR && m.2.contains("GUID")),
+        "{msgs:?}"
+    );
+
+    let (c, log, _cb) = Slave::instantiate_with(&api().guid, 5, false);
+    assert!(c.is_null());
+    assert!(
+        log.lock()
+            .unwrap()
+            .iter()
+            .any(|m| m.2.contains("fmuType 5"))
+    );
+}
+
+pub fn debug_logging_follows_set_debug_logging(_p: &Probe) {
+    let a = api();
+    let s = in_state(STEP_COMPLETE);
+    assert_eq!(s.step(0.0, 1e-4), OK);
+    assert!(
+        s.messages().is_empty(),
+        "no debug output unless asked: {:?}",
+        s.messages()
+    );
+    let cat = c"logCalls";
+    assert_eq!(
+        unsafe { (a.set_debug_logging)(s.c, 1, 1, &cat.as_ptr()) },
+        OK
+    );
+    assert_eq!(s.step(1e-4, 1e-4), OK);
+    assert!(
+        s.messages()
+            .iter()
+            .any(|m| m.1 == "logCalls" && m.2.contains("fmi2DoStep")),
+        "{:?}",
+        s.messages()
+    );
+    assert_eq!(unsafe { (a.set_debug_logging)(s.c, 0, 0, ptr::null()) }, OK);
+    let n = s.messages().len();
+    assert_eq!(s.step(2e-4, 1e-4), OK);
+    assert_eq!(s.messages().len(), n);
+    let bogus = c"noSuchCategory";
+    assert_eq!(
+        unsafe { (a.set_debug_logging)(s.c, 1, 1, &bogus.as_ptr()) },
+        WARNING
+    );
+}
+
+pub fn saved_states_continue_bit_identically_here_and_in_another_instance(p: &Probe) {
+    let a = api();
+    let s = Slave::new();
+    s.initialize();
+    let (start, split, end) = p.span;
+    (p.drive)(&s, start, split, 1e-4);
+    let mut saved: *mut c_void = ptr::null_mut();
+    assert_eq!(unsafe { (a.get_fmu_state)(s.c, &mut saved) }, OK);
+    let first = (p.drive)(&s, split, end, 1e-4);
+    let first_mise = s.real(p.summary);
+
+    assert_eq!(unsafe { (a.set_fmu_state)(s.c, saved) }, OK);
+    let again = (p.drive)(&s, split, end, 1e-4);
+    assert_eq!(first, again);
+    assert_eq!(s.real(p.summary).to_bits(), first_mise.to_bits());
+
+    let bytes = serialize(&s, saved).expect("serialize");
+    let other = Slave::new();
+    let mut restored: *mut c_void = ptr::null_mut();
+    assert_eq!(
+        unsafe {
+            (a.deserialize_fmu_state)(
+                other.c,
+                bytes.as_ptr() as *const c_char,
+                bytes.len(),
+                &mut restored,
+            )
+        },
+        OK
+    );
+    assert_eq!(unsafe { (a.set_fmu_state)(other.c, restored) }, OK);
+    let elsewhere = (p.drive)(&other, split, end, 1e-4);
+    assert_eq!(first, elsewhere);
+
+    for k in [0, 9, bytes.len() / 2, bytes.len() - 1] {
+        let mut bad = bytes.clone();
+        bad[k] ^= 0x20;
+        let victim = Slave::new();
+        let mut out: *mut c_void = ptr::null_mut();
+        assert_eq!(
+            unsafe {
+                (a.deserialize_fmu_state)(
+                    victim.c,
+                    bad.as_ptr() as *const c_char,
+                    bad.len(),
+                    &mut out,
+                )
+            },
+            ERROR
+        );
+        assert!(out.is_null());
+        assert!(
+            victim.last_message().contains("fmi2DeSerializeFMUstate"),
+            "{}",
+            victim.last_message()
+        );
+    }
+    let victim = Slave::new();
+    let mut out: *mut c_void = ptr::null_mut();
+    assert_eq!(
+        unsafe {
+            (a.deserialize_fmu_state)(
+                victim.c,
+                bytes.as_ptr() as *const c_char,
+                bytes.len() - 3,
+                &mut out,
+            )
+        },
+        ERROR
+    );
+    assert!(
+        victim.last_message().contains("truncated"),
+        "{}",
+        victim.last_message()
+    );
+
+    for (inst, st) in [(&s, saved), (&other, restored)] {
+        let mut st = st;
+        assert_eq!(unsafe { (a.free_fmu_state)(inst.c, &mut st) }, OK);
+        assert!(st.is_null());
+    }
+}
+
+/// A state belongs to the instance that made it and is freed with it, unless the master
+/// freed it before, through that instance or another: nothing is freed twice.
+pub fn states_are_freed_once_with_their_instance_or_before_through_any(_p: &Probe) {
+    let a = api();
+    let maker = Slave::new();
+    maker.initialize();
+    assert_eq!(maker.step(0.0, 1e-4), OK);
+    let mut states = [ptr::null_mut::<c_void>(); 3];
+    for st in &mut states {
+        assert_eq!(unsafe { (a.get_fmu_state)(maker.c, st) }, OK);
+    }
+    let user = Slave::new();
+    user.initialize();
+    assert_eq!(unsafe { (a.set_fmu_state)(user.c, states[0]) }, OK);
+    assert_eq!(unsafe { (a.free_fmu_state)(user.c, &mut states[0]) }, OK);
+    assert!(states[0].is_null());
+    assert_eq!(unsafe { (a.free_fmu_state)(maker.c, &mut states[1]) }, OK);
+    // states[2] is left to fmi2FreeInstance; the two freed above must not be freed again.
+    drop(maker);
+    assert_eq!(user.step(1e-4, 1e-4), OK, "{}", user.last_message());
+}
+
+/// A non-finite value for an input and an out-of-range Integer are discarded with a message
+/// naming them, and the old value is kept.
+pub fn non_finite_and_out_of_range_values_are_discarded_and_kept_out(p: &Probe) {
+    let s = in_state(STEP_COMPLETE);
+    let before = s.real(p.input);
+    assert_eq!(s.set_reals(&[(p.input, f64::NAN)]), DISCARD);
+    let msg = s.last_message();
+    assert!(msg.contains(p.input) && msg.contains("NaN"), "{msg}");
+    assert_eq!(s.real(p.input), before);
+    // A discard leaves the instance usable.
+    assert_eq!(s.step(0.0, 1e-4), OK);
+    assert!(s.real(p.output).is_finite());
+
+    let s = Slave::new();
+    assert_eq!(s.set_integer(p.integer, p.integer_bad), DISCARD);
+    assert!(s.last_message().contains(p.integer));
+}
+
+/// fmi2Reset brings back the start values.
+pub fn reset_returns_to_start_values(p: &Probe) {
+    let fresh = Slave::new();
+    assert_eq!(fresh.setup(0.0), OK);
+    assert_eq!(fresh.enter(), OK);
+    let start = fresh.real(p.fixed);
+    assert_ne!(start, p.fixed_value);
+    let s = Slave::new();
+    assert_eq!(s.set_reals(&[(p.fixed, p.fixed_value)]), OK);
+    s.initialize();
+    (p.drive)(&s, 0.0, 0.01, 1e-4);
+    assert_eq!(unsafe { (api().reset)(s.c) }, OK);
+    assert_eq!(s.enter(), OK);
+    assert_eq!(s.real(p.fixed), start);
+    assert_eq!(s.exit(), OK);
+    let mut now = -1.0;
+    assert_eq!(unsafe { (api().get_real_status)(s.c, 2, &mut now) }, OK);
+    assert_eq!(now, 0.0);
+}
