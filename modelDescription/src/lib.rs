@@ -1,12 +1,15 @@
-//! # model-description: the variable table of hpfc.fmu
+//! # model-description: variable tables and what is generated from them
 //!
-//! One table ([`hpfc::VARIABLES`]) lists every variable the FMU exposes: name, value
-//! reference (its position), causality, variability, unit, description, getter and setter.
-//! From it come the modelDescription.xml ([`xml`]), the GUID ([`guid`]) and every
-//! fmi2Get/fmi2Set in `fmi-abi`. Nothing about a variable is written down twice.
-//!
-//! [`table::FmuModel`] is the narrow interface the FMI plumbing sees; fmu-core's `Hpfc`
-//! implements it here. This crate holds no physics and no C.
+//! [`table::FmuModel`] is the narrow interface the FMI plumbing (`fmi-abi`) sees of a model:
+//! its variable table (name, value reference = position, causality, variability, unit,
+//! description, getter and setter), its identity, default experiment, documentation prose
+//! and resources. From a table come the modelDescription.xml ([`xml`]), the GUID
+//! ([`guid`]), the probed ModelStructure ([`structure`]), the HTML documentation
+//! ([`docs`]) and every fmi2Get/fmi2Set in `fmi-abi`. Nothing about a variable is written
+//! down twice. This crate holds no physics and no C; it holds one table besides the
+//! machinery, the HPFC's ([`hpfc::VARIABLES`], `fmu_core::Hpfc`), because the orphan rule
+//! puts `impl FmuModel for Hpfc` here or in fmu-core. Other models implement the trait in
+//! their own crate (`twobus`).
 
 pub mod docs;
 pub mod hpfc;
