@@ -9,10 +9,11 @@
 the converter models, modes, controllers and faults given is one co-simulation
 (master.py; the network is network.py). Writes
 
-- DIR/scenario2.csv: one row per recorded point and run (long format): the run's
-  settings (converter_model, observer, controller, fault), time, the fault status, the
-  FMU's voltage inputs, its outputs;
-- DIR/scenario2_fig8_voltage.png ... fig11_current.png and scenario2_power.png: the
+- DIR/scenario2.csv: one row per recorded point and run (long format, 8 significant
+  digits): the run's settings (converter_model, observer, controller, fault_name), time,
+  the fault status and the FMU's voltage inputs held over the step that ends there,
+  Vm_mag (the fault point), the FMU's outputs;
+- DIR/scenario2_fig8_voltage.png ... scenario2_fig11_i_sh2.png and scenario2_power.png: the
   paper's Figs. 8-11 (terminal voltage, DC link, VSC2 leg voltages over one cycle of the
   fault, VSC2 phase currents) and P_r, Q_r;
 
@@ -60,7 +61,8 @@ def simulate_all(models, modes, controllers, faults, args, log=print):
                               macro_step=args.macro_step, injection=args.injection,
                               fmu_path=args.fmu, fine_windows=FINE_WINDOWS,
                               fine_interval=args.fine_interval, progress=not args.no_progress,
-                              start_values=args.start_values)
+                              start_values=args.start_values,
+                              protections=not args.no_protections)
                     r.extra["fault_key"] = fault_key
                     status = "ok" if r.ok else f"ERROR: {r.error}"
                     log(f"scenario2: {r.label()}: {r.runtime_s:.2f} s, {r.steps} FMU steps, {status}")
@@ -78,7 +80,8 @@ def write_csv(path, runs):
         f.insert(0, "observer", int(s["observer"]))
         f.insert(0, "converter_model", s["converter_model"])
         frames.append(f)
-    pd.concat(frames, ignore_index=True).to_csv(path, index=False)
+    # 8 significant digits: the runs are tens of thousands of rows of some 70 signals
+    pd.concat(frames, ignore_index=True).to_csv(path, index=False, float_format="%.8g")
 
 
 def thd_figures(r):
@@ -138,6 +141,9 @@ def main(argv=None):
     ap.add_argument("--stop", type=float, default=0.4, help="stop time, s (default 0.4)")
     ap.add_argument("--injection", choices=("current", "power"), default="current",
                     help="how the network sees the HPFC (network.py); default current")
+    ap.add_argument("--no-protections", action="store_true",
+                    help="run at the FMU's defaults, without scenario 2's ride-through protections "
+                         "(master.PROTECTIONS: i_max, u_max, v_dc_min, v_chopper)")
     ap.add_argument("--set", metavar="NAME=VALUE", action="append", default=[],
                     help="an FMU start value for every run, e.g. --set i_max=1.2 (repeatable)")
     ap.add_argument("--fmu", type=Path, default=m.FMU_PATH)

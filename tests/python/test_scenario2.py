@@ -105,6 +105,20 @@ def test_fault_retains_the_designed_voltage(data, design_currents, fault, target
     assert 0.5 * (abs(bolted.V_s) + abs(bolted.V_r)) < mean
 
 
+@pytest.mark.parametrize("S_s, S_r, X_s, X_r, delta_deg, V", [
+    (complex(1.06, 0.0), complex(1.0, 0.0), 0.25, 0.25, 5.0, 1.0),
+    (complex(0.5, -0.2), complex(0.45, 0.3), 0.1, 0.4, -8.0, 1.03),
+    (complex(1.7, 0.4), complex(1.6, -0.3), 0.15, 0.15, 12.0, 0.98)])
+def test_designed_sources_put_the_buses_where_asked(S_s, S_r, X_s, X_r, delta_deg, V):
+    """design_sources is exact: solving the network it returns (Newton, from the network
+    without the HPFC) gives the requested bus voltages back."""
+    d = nw.design_sources(S_s, S_r, X_s, X_r, math.radians(delta_deg), V)
+    sol = nw.TwoBusNetwork(d).solve_powers(S_s, S_r, start=np.array([1.0, 1.0], dtype=complex))
+    assert abs(sol.V_s - V) < 1e-9
+    assert abs(sol.V_r - V * cmath.exp(-1j * math.radians(delta_deg))) < 1e-9
+    assert kcl_residual(sol, S_s, S_r) < 1e-9
+
+
 def test_constant_power_beyond_the_transfer_limit_names_the_cause(data):
     net = nw.TwoBusNetwork(data)
     with pytest.raises(nw.NetworkDidNotConverge, match=r"Newton did not converge.*S_s = 3\.0000"):
@@ -181,17 +195,19 @@ def needs_model(fmu_path, model):
                     "(converter_model = 2) is missing from this build", pytrace=False)
 
 
-# Measured on main 197765c (issue 13's Rust side so far): no case meets the criteria yet. The
-# marker is strict: the day the FMU rides through, the XPASS fails the suite and the marker
-# goes. It is not a skip: each case runs and its assertions are evaluated.
+# The runs use scenario 2's protections (master.PROTECTIONS). Measured on main 86491c0: the
+# three-level model's DC link dips to 0.786 (centralised) and 0.782 (decentralised) in the
+# deep fault, 2 % below the band. The marker is strict: the day the FMU meets the criterion
+# the XPASS fails the suite and the marker goes. It is not a skip: the case runs and every
+# assertion is evaluated.
 NOT_YET = pytest.mark.xfail(strict=True, reason=(
-    "issue 13 ride-through not met by the FMU yet: the average model's DC link collapses "
-    "(fmi2Error 'DC-link voltage collapsed') within 1.1 ms of the fault in both modes and "
-    "both faults, i_max or not; the NPC model runs through except decentralised in the deep "
-    "fault, but v_dc leaves +-20 % (0.09-0.30 pu .. 1.69-1.83 pu) and Q_r takes 98 ms"))
+    "issue 13: in the network's deep fault (0.3 pu, phase jump -13/-24 deg) the three-level "
+    "model's v_dc dips to 0.78-0.79 pu with the protections, below the 0.8 pu of the "
+    "criterion; everything else is met"))
 CASES = [pytest.param(model, obs, fault, id=f"{'npc' if model == 2 else 'average'}-"
                       f"{'dec' if obs else 'cen'}-{fault}",
-                      marks=([pytest.mark.converter_model_2] if model == 2 else []) + [NOT_YET])
+                      marks=([pytest.mark.converter_model_2] if model == 2 else [])
+                      + ([NOT_YET] if (model, fault) == (2, "deep") else []))
          for model in (1, 2) for obs in (False, True) for fault in ("paper", "deep")]
 
 
@@ -210,6 +226,26 @@ def test_ft_c_rides_through(fmu_path, ride, model, observer, fault):
     assert rt["t_restore_Q"] <= CYCLE, f"Q_r restored {rt['t_restore_Q']} s after clearance"
 
 
+def test_without_the_protections_the_run_ends_with_the_fmus_message(fmu_path):
+    """The FMU's defaults (no protection): the average model's centralised DC link
+    collapses in the paper's fault (docs/model.md section 5). The run stops at the failed
+    step and carries the FMU's own log message."""
+    r = m.run(converter_model=1, observer=False, fault=nw.paper_fault(t_on=T_ON, duration=DURATION),
+              stop=STOP, fmu_path=fmu_path, protections=False)
+    assert not r.ok and "DC-link voltage collapsed" in r.error, r.error
+    assert T_ON < r.table.time.iloc[-1] < T_ON + DURATION
+
+
+def test_constant_power_coupling_stops_at_the_fault_with_the_networks_message(fmu_path):
+    """With the HPFC as constant powers the network has no solution at the fault's first
+    step (bus s cannot deliver the pre-fault 1.06 pu at that sag): the run ends there and
+    says so."""
+    r = m.run(converter_model=1, observer=False, fault=nw.paper_fault(t_on=T_ON, duration=DURATION),
+              stop=STOP, fmu_path=fmu_path, injection="power")
+    assert not r.ok and "Newton did not converge" in r.error and "R_f = 0.07" in r.error, r.error
+    assert r.table.time.iloc[-1] == pytest.approx(T_ON)
+
+
 @pytest.mark.parametrize("observer", [False, True], ids=["cen", "dec"])
 def test_pre_fault_state_is_the_networks_steady_state(fmu_path, ride, observer):
     """Before the fault the network stays at its design point with the FMU in the loop."""
@@ -217,3 +253,26 @@ def test_pre_fault_state_is_the_networks_steady_state(fmu_path, ride, observer):
     pre = r.table[r.table.time < T_ON - 1e-9]
     assert np.all(np.abs(pre.Vs_mag - 1) < 0.02) and np.all(np.abs(pre.Vr_mag - 1) < 0.02)
     assert rt["P_pre"] == pytest.approx(m.P_REF, rel=0.01)
+
+
+@pytest.mark.converter_model_2
+def test_the_run_is_the_coupling_function_step_by_step(fmu_path, ride, data):
+    """Replaying coupling_step on the recorded outputs reproduces, step by step, the inputs
+    the master gave the FMU: the loop is the one-step-lag scheme and nothing else (what
+    another master is compared against)."""
+    needs_model(fmu_path, 2)
+    r, _ = ride(2, False, "paper")
+    fault = nw.paper_fault(data, t_on=T_ON, duration=DURATION)
+    tab = r.table
+    assert len(tab) > 1000
+    net = nw.TwoBusNetwork(data)
+    t, flag = tab.time.to_numpy(), tab.fault.to_numpy()
+    inputs = tab[list(m.INPUTS)].to_numpy()
+    powers = tab[["P_s", "Q_s", "P_r", "Q_r"]].to_numpy()
+    worst = 0.0
+    for k in range(len(tab) - 1):
+        y = dict(zip(("P_s", "Q_s", "P_r", "Q_r"), powers[k]))
+        sol = m.coupling_step(net, fault, t[k], y, tuple(inputs[k]), "current")
+        worst = max(worst, float(np.max(np.abs(np.subtract(sol.phasors(), inputs[k + 1])))))
+        assert (sol.R_f is not None) == bool(flag[k + 1]), t[k]
+    assert worst < 1e-12, worst
