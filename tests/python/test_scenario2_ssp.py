@@ -117,6 +117,18 @@ def test_the_ssp_agrees_with_the_python_master_at_every_step(ssp_runs, reference
     assert not bad, f"{master} departs from the Python master by more than {TOL} pu: {bad}"
 
 
+def test_the_comparison_tells_the_coupling_schemes_apart(ssp_runs):
+    """The Gauss-Seidel master (`master.run`, the HPFC one step late instead of two) is a
+    different coupling: the same comparison must reject it, or the 1e-6 above proves
+    little."""
+    table = _table(ssp_runs, "libcosim")
+    gs = s2.run(converter_model=1, observer=False, controller=1, stop=STOP, macro_step=H,
+                start_values=RIDE_THROUGH, fmu_path=_need(lib.FMU_PATH))
+    assert gs.ok, gs.error
+    diff = np.abs(table["hpfc.P_r"].to_numpy() - gs.table["P_r"].to_numpy())
+    assert diff.max() > 1e-3, diff.max()
+
+
 def test_the_compared_run_goes_through_the_fault_and_back(reference):
     t = reference["time"].to_numpy()
     vs, vr = reference["Vs_mag"].to_numpy(), reference["Vr_mag"].to_numpy()
