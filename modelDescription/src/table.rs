@@ -207,21 +207,35 @@ pub trait FmuModel: Clone + Send + Serialize + DeserializeOwned + Sized + 'stati
     /// what this computed.
     fn refresh_outputs(&mut self) -> Result<(), Self::Error>;
     /// As [`FmuModel::refresh_outputs`], and the state derivatives as well.
-    fn refresh_derivatives(&mut self) -> Result<(), Self::Error>;
+    fn refresh_derivatives(&mut self) -> Result<(), Self::Error> {
+        self.refresh_outputs()
+    }
+    fn set_time(&mut self, t: f64);
 
-    // Model Exchange.
+    // Model Exchange. The defaults are those of a model without continuous states, which
+    // declares no Model Exchange interface (fmi2Instantiate refuses it); the structure
+    // probe still reads its outputs through `derivatives`.
 
     /// Number of continuous states (0: no Model Exchange).
-    const CONTINUOUS_STATES: usize;
+    const CONTINUOUS_STATES: usize = 0;
     /// Why the current parameters have no Model Exchange form, if they have none.
-    fn model_exchange_support(&self) -> Result<(), Self::Error>;
+    fn model_exchange_support(&self) -> Result<(), Self::Error> {
+        Ok(())
+    }
     /// The continuous states (before initialisation: those it would start from).
-    fn continuous_states(&mut self, x: &mut [f64]) -> Result<(), Self::Error>;
-    fn set_continuous_states(&mut self, x: &[f64]) -> Result<(), Self::Error>;
+    fn continuous_states(&mut self, _x: &mut [f64]) -> Result<(), Self::Error> {
+        Ok(())
+    }
+    fn set_continuous_states(&mut self, _x: &[f64]) -> Result<(), Self::Error> {
+        Ok(())
+    }
     /// The state derivatives at the current time, states and inputs.
-    fn derivatives(&mut self, dx: &mut [f64]) -> Result<(), Self::Error>;
-    fn nominals(x: &mut [f64]);
-    fn set_time(&mut self, t: f64);
+    fn derivatives(&mut self, _dx: &mut [f64]) -> Result<(), Self::Error> {
+        self.refresh_outputs()
+    }
+    fn nominals(_x: &mut [f64]) {}
     /// The next time at which the right-hand side jumps, if any.
-    fn next_time_event(&self) -> Option<f64>;
+    fn next_time_event(&self) -> Option<f64> {
+        None
+    }
 }

@@ -426,42 +426,11 @@ impl FmuModel for TwoBus {
         TwoBus::refresh_outputs(self)
     }
 
-    fn refresh_derivatives(&mut self) -> Result<(), Error> {
-        TwoBus::refresh_outputs(self)
-    }
-
-    const CONTINUOUS_STATES: usize = 0;
-
-    fn model_exchange_support(&self) -> Result<(), Error> {
-        Err(Error(
-            "twobus has no Model Exchange interface (an algebraic network sampled at communication points)".into(),
-        ))
-    }
-
-    // No continuous states: the empty vectors of the generic code (the structure probe
-    // reads outputs through `derivatives`); Model Exchange itself is refused at
-    // fmi2Instantiate.
-    fn continuous_states(&mut self, _x: &mut [f64]) -> Result<(), Error> {
-        Ok(())
-    }
-
-    fn set_continuous_states(&mut self, _x: &[f64]) -> Result<(), Error> {
-        Ok(())
-    }
-
-    fn derivatives(&mut self, _dx: &mut [f64]) -> Result<(), Error> {
-        TwoBus::refresh_outputs(self)
-    }
-
-    fn nominals(_x: &mut [f64]) {}
-
     fn set_time(&mut self, t: f64) {
         self.time = t;
     }
-
-    fn next_time_event(&self) -> Option<f64> {
-        None
-    }
+    // No continuous states: Model Exchange keeps the trait's defaults (not declared,
+    // refused at fmi2Instantiate).
 }
 
 #[cfg(test)]
