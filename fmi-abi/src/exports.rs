@@ -1,7 +1,7 @@
-//! The exported fmi2* functions: the 34 of FMI 2.0 co-simulation and the 10 that Model
-//! Exchange adds. Each one converts its C
-//! arguments (checking every pointer and length), catches panics so that none crosses into
-//! the master, and delegates to [`Instance`].
+//! The fmi2* functions, generic over the model: the 34 of FMI 2.0 co-simulation and the 10
+//! that Model Exchange adds. [`crate::export_fmi2!`] exports them as C symbols for one
+//! model. Each one converts its C arguments (checking every pointer and length), catches
+//! panics so that none crosses into the master, and delegates to [`Instance`].
 
 #![allow(non_snake_case)]
 
