@@ -32,6 +32,8 @@ pub enum Variability {
     Fixed,
     /// A parameter that may also change between communication steps.
     Tunable,
+    /// A computed Integer or Boolean that changes only at communication points or events.
+    Discrete,
     Continuous,
 }
 
@@ -40,6 +42,7 @@ impl Variability {
         match self {
             Variability::Fixed => "fixed",
             Variability::Tunable => "tunable",
+            Variability::Discrete => "discrete",
             Variability::Continuous => "continuous",
         }
     }
@@ -156,6 +159,18 @@ impl<M: FmuModel> Variable<M> {
     }
 }
 
+/// The model's prose in documentation/index.html; the generic part (the heading, the
+/// description, the variable table) comes from the table (`crate::docs`).
+pub struct ModelDocs {
+    /// The heading after the model name, e.g. "hybrid power flow controller (FMI 2.0
+    /// co-simulation)".
+    pub title: &'static str,
+    /// HTML between the description and the variable table.
+    pub body: &'static str,
+    /// HTML after the variable table (what the FMU does not provide).
+    pub tail: &'static str,
+}
+
 /// What the FMI plumbing needs of a model, and nothing more. The plumbing holds no physics;
 /// the model knows nothing of C.
 pub trait FmuModel: Clone + Send + Serialize + DeserializeOwned + Sized + 'static {
@@ -165,6 +180,15 @@ pub trait FmuModel: Clone + Send + Serialize + DeserializeOwned + Sized + 'stati
     const DESCRIPTION: &'static str;
     /// The model's version; part of the GUID.
     const VERSION: &'static str;
+    /// The DefaultExperiment of modelDescription.xml: (start, stop, step) in s.
+    const DEFAULT_EXPERIMENT: (f64, f64, f64);
+    /// The model's own part of documentation/index.html.
+    const DOCS: ModelDocs;
+
+    /// Files the FMU carries under `resources/`: (path below resources/, content).
+    fn resources() -> Vec<(&'static str, Vec<u8>)> {
+        Vec::new()
+    }
 
     /// A new instance holding the start values.
     fn with_start_values() -> Self;
@@ -183,21 +207,35 @@ pub trait FmuModel: Clone + Send + Serialize + DeserializeOwned + Sized + 'stati
     /// what this computed.
     fn refresh_outputs(&mut self) -> Result<(), Self::Error>;
     /// As [`FmuModel::refresh_outputs`], and the state derivatives as well.
-    fn refresh_derivatives(&mut self) -> Result<(), Self::Error>;
+    fn refresh_derivatives(&mut self) -> Result<(), Self::Error> {
+        self.refresh_outputs()
+    }
+    fn set_time(&mut self, t: f64);
 
-    // Model Exchange.
+    // Model Exchange. The defaults are those of a model without continuous states, which
+    // declares no Model Exchange interface (fmi2Instantiate refuses it); the structure
+    // probe still reads its outputs through `derivatives`.
 
     /// Number of continuous states (0: no Model Exchange).
-    const CONTINUOUS_STATES: usize;
+    const CONTINUOUS_STATES: usize = 0;
     /// Why the current parameters have no Model Exchange form, if they have none.
-    fn model_exchange_support(&self) -> Result<(), Self::Error>;
+    fn model_exchange_support(&self) -> Result<(), Self::Error> {
+        Ok(())
+    }
     /// The continuous states (before initialisation: those it would start from).
-    fn continuous_states(&mut self, x: &mut [f64]) -> Result<(), Self::Error>;
-    fn set_continuous_states(&mut self, x: &[f64]) -> Result<(), Self::Error>;
+    fn continuous_states(&mut self, _x: &mut [f64]) -> Result<(), Self::Error> {
+        Ok(())
+    }
+    fn set_continuous_states(&mut self, _x: &[f64]) -> Result<(), Self::Error> {
+        Ok(())
+    }
     /// The state derivatives at the current time, states and inputs.
-    fn derivatives(&mut self, dx: &mut [f64]) -> Result<(), Self::Error>;
-    fn nominals(x: &mut [f64]);
-    fn set_time(&mut self, t: f64);
+    fn derivatives(&mut self, _dx: &mut [f64]) -> Result<(), Self::Error> {
+        self.refresh_outputs()
+    }
+    fn nominals(_x: &mut [f64]) {}
     /// The next time at which the right-hand side jumps, if any.
-    fn next_time_event(&self) -> Option<f64>;
+    fn next_time_event(&self) -> Option<f64> {
+        None
+    }
 }

@@ -191,14 +191,16 @@ struct IntegerAttributes {
     min: i32,
     #[serde(rename = "@max")]
     max: i32,
-    #[serde(rename = "@start")]
-    start: i32,
+    /// None for a computed (output) variable: FMI 2.0 allows no start with
+    /// initial="calculated".
+    #[serde(rename = "@start", skip_serializing_if = "Option::is_none")]
+    start: Option<i32>,
 }
 
 #[derive(Serialize)]
 struct BooleanAttributes {
-    #[serde(rename = "@start")]
-    start: bool,
+    #[serde(rename = "@start", skip_serializing_if = "Option::is_none")]
+    start: Option<bool>,
 }
 
 #[derive(Serialize)]
@@ -230,8 +232,9 @@ pub fn real_text(x: f64) -> String {
     format!("{x:?}")
 }
 
-/// The units the table uses; each table unit must be listed here.
-fn units() -> Vec<Unit> {
+/// The catalogue of units a table may use (each table unit must be listed here); the XML
+/// declares those the model's table uses, in this order.
+fn unit_catalogue() -> Vec<Unit> {
     let plain = |name| Unit {
         name,
         base: None,
@@ -295,14 +298,14 @@ pub const LOG_CATEGORIES: [(&str, &str); 5] = [
     ),
 ];
 
-/// Scenario 1 of MODEL.md section 8 at the communication step the tests use.
-pub const DEFAULT_EXPERIMENT: (f64, f64, f64) = (0.0, 0.7, 1e-4);
-
 /// The complete modelDescription.xml of model `M`.
 pub fn model_description_xml<M: FmuModel>() -> String {
     let start = M::with_start_values();
     let vars = M::variables();
-    let table_units = units();
+    let table_units: Vec<Unit> = unit_catalogue()
+        .into_iter()
+        .filter(|u| vars.iter().any(|v| v.unit() == u.name))
+        .collect();
     let index_of = |name: &str| {
         vars.iter()
             .position(|v| v.name == name)
@@ -334,11 +337,11 @@ pub fn model_description_xml<M: FmuModel>() -> String {
             Access::Integer { get, min, max, .. } => TypeElement::Integer(IntegerAttributes {
                 min: *min,
                 max: *max,
-                start: get(&start),
+                start: (!v.is_computed()).then(|| get(&start)),
             }),
-            Access::Boolean { get, .. } => {
-                TypeElement::Boolean(BooleanAttributes { start: get(&start) })
-            }
+            Access::Boolean { get, .. } => TypeElement::Boolean(BooleanAttributes {
+                start: (!v.is_computed()).then(|| get(&start)),
+            }),
         };
         scalar.push(ScalarVariable {
             name: v.name,
@@ -446,9 +449,9 @@ pub fn model_description_xml<M: FmuModel>() -> String {
                 .collect(),
         },
         default_experiment: DefaultExperiment {
-            start: real_text(DEFAULT_EXPERIMENT.0),
-            stop: real_text(DEFAULT_EXPERIMENT.1),
-            step: real_text(DEFAULT_EXPERIMENT.2),
+            start: real_text(M::DEFAULT_EXPERIMENT.0),
+            stop: real_text(M::DEFAULT_EXPERIMENT.1),
+            step: real_text(M::DEFAULT_EXPERIMENT.2),
         },
         variables: ModelVariables { variables: scalar },
         structure: ModelStructure {
