@@ -519,3 +519,32 @@ fn average_model_phase_outputs_are_its_dq_vectors_at_the_frame_angle() {
         (o.p_r, o.q_r, o.p_s, o.q_s)
     );
 }
+
+/// Decentralised FT-C through scenario 1 with communication steps of 1e-3 and 1e-5 s: P_r
+/// within 1e-6 at every millisecond. This pins the error control's weight of the observer
+/// coupling (docs/model.md section 8): without it the two differ by more.
+#[test]
+fn decentralised_results_do_not_depend_on_the_communication_step() {
+    let run = |h: f64| {
+        let mut m = with(ControllerKind::FiniteTime, true);
+        let mut p = Vec::new();
+        let every = (1e-3 / h).round() as usize;
+        let mut k = 0;
+        run_scenario1(&mut m, h, |m| {
+            if k % every == 0 {
+                p.push(m.outputs().p_r);
+            }
+            k += 1;
+        })
+        .unwrap();
+        p
+    };
+    let (coarse, fine) = (run(1e-3), run(1e-5));
+    assert_eq!(coarse.len(), fine.len());
+    let worst = coarse
+        .iter()
+        .zip(&fine)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-6, "max |dP_r| {worst:e}");
+}

@@ -544,6 +544,17 @@ fn every_output_of_both_models_is_filled_in() {
                 "{converter_model:?}: {name} = {v}"
             );
         }
+        // V = sum over the four channels of L_hat |i - i*| (paper Eq. 15), from the outputs.
+        let l_hat = 0.15 / (2.0 * std::f64::consts::PI * 50.0);
+        let v: f64 = (0..2)
+            .map(|k| (o.i_sh1[k] - o.i_sh1_ref[k]).abs() + (o.i_sh2[k] - o.i_sh2_ref[k]).abs())
+            .sum::<f64>()
+            * l_hat;
+        assert!(
+            (o.lyapunov - v).abs() <= 1e-12 * v,
+            "{converter_model:?}: V = {} against {v}",
+            o.lyapunov
+        );
         match converter_model {
             ConverterModel::Average => assert_eq!(o.v_np, 0.0),
             ConverterModel::ThreeLevel => assert!(o.v_np != 0.0 && o.v_np.abs() < 0.01),
