@@ -126,7 +126,16 @@ P* = 0.8, 1.2 from 0.1 s, 1.0 from 0.3 s; Q* = -0.5, -0.8 from 0.1 s, 0 from 0.3
 <code>resources/scenario1_input.csv</code> (fmpy input format). The performance measures MISE, MIAE and
 MITAE cover 0.3 to 0.7 s.</p>
 <p><b>Scenario 2</b> (paper 4.2): a fault on a parallel line appears as a sag of <code>Vs_mag</code> and
-<code>Vr_mag</code> for five cycles from 0.2 s, driven by the master.</p>
+<code>Vr_mag</code> for five cycles from 0.2 s, driven by the master (the repository's two-bus master,
+or <code>twobus.fmu</code> in <code>scenario2.ssp</code>). It runs with the ride-through protections
+<code>i_max</code> = 1.5, <code>u_max</code> = 1.15, <code>v_dc_min</code> = 0.75, <code>v_chopper</code> = 1.1
+and <code>solver_tolerance</code> = 1e-6, all off by default.</p>
+<h2>Converter models</h2>
+<p><code>converter_model</code> = 1 (default) is the average dq model; 2 models both VSCs as three-level
+NPC converters with phase-disposition PWM at <code>f_carrier</code> (default 10 kHz), a split DC link
+(<code>v_C1</code>, <code>v_C2</code>, <code>v_np</code>) and a controller sampled at the carrier's peaks and
+valleys; its <code>P_r</code> ... <code>Q_s</code> are carrier-period means, <code>P_r_inst</code> ... are
+instantaneous, and <code>u1_a</code> ... <code>u2_c</code> are the leg voltages. Co-Simulation only.</p>
 <h2>Coupling to a grid master</h2>
 <p>Each macro step: set <code>Vs_mag</code>, <code>Vs_angle</code>, <code>Vr_mag</code>, <code>Vr_angle</code>
 from the last load-flow solution (angles relative to the dq frame's reference, bus s), call fmi2DoStep,
@@ -134,8 +143,10 @@ then inject <code>P_s</code>, <code>Q_s</code> as a load at bus s and <code>P_r<
 generation at bus r, and solve the load flow again. The HPFC replaces the branch between the two buses.</p>
 "#,
     tail: r#"<h2>Not provided</h2>
-<p>Model Exchange, directional derivatives, input interpolation and output derivatives: these calls
-return fmi2Error with a log message.</p>
+<p>Directional derivatives, input interpolation and output derivatives: these calls return fmi2Error
+with a log message. Model Exchange is provided for the average model; DFT-C, a communication delay
+and the three-level model have no ODE form and are refused at fmi2ExitInitializationMode with the
+reason.</p>
 "#,
 };
 
