@@ -142,28 +142,7 @@ impl Hpfc {
             Some((d0, d1)) => Hold::hermite(&w0, &w1, &meas_rate(d0), &meas_rate(d1), h),
             None => Hold::linear(&w0, &w1, h),
         };
-        let o = &mut self.observer;
-        let advanced = o
-            .advance(&self.obs_gains, h, t1, self.params.solver_step, &hold)
-            .map_err(|stiffness| CoreError::ObserverTooStiff {
-                stiffness,
-                time: t1,
-            });
-        let healthy = || {
-            o.theta_hat
-                .iter()
-                .chain(o.v_ru.iter())
-                .chain(o.z_hat.iter())
-                .all(|v| v.is_finite() && v.abs() < DIVERGENCE_LIMIT)
-        };
-        advanced.and_then(|()| match healthy() {
-            true => Ok(()),
-            false => Err(CoreError::Diverged {
-                variable: "vr_hat",
-                value: o.theta_hat.norm(),
-                time: t1,
-            }),
-        })
+        self.advance_observer_with(h, t1, &hold)
     }
 
     /// One attempt of an error-controlled step towards `stop` (the next communication point

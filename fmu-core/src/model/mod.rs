@@ -566,6 +566,32 @@ impl Hpfc {
         d
     }
 
+    /// Advances the observer by `h` to `t1` with the measurements following `hold`, for
+    /// either converter model; an observer too stiff to integrate or an estimate that left
+    /// the physical range is an error (the observer may then be left part-way).
+    fn advance_observer_with(&mut self, h: f64, t1: f64, hold: &Hold) -> Result<(), CoreError> {
+        let o = &mut self.observer;
+        o.advance(&self.obs_gains, h, t1, self.params.solver_step, hold)
+            .map_err(|stiffness| CoreError::ObserverTooStiff {
+                stiffness,
+                time: t1,
+            })?;
+        let healthy = o
+            .theta_hat
+            .iter()
+            .chain(o.v_ru.iter())
+            .chain(o.z_hat.iter())
+            .all(|v| v.is_finite() && v.abs() < DIVERGENCE_LIMIT);
+        match healthy {
+            true => Ok(()),
+            false => Err(CoreError::Diverged {
+                variable: "vr_hat",
+                value: o.theta_hat.norm(),
+                time: t1,
+            }),
+        }
+    }
+
     /// The receiving voltage the controller uses at the current time.
     fn v_ru_now(&self, f: &Frame) -> Vector2<f64> {
         if self.params.observer {

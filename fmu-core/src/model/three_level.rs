@@ -157,7 +157,10 @@ impl Hpfc {
             let mid = self.plant_c.w * (t - 0.5 * dt);
             put(&mut self.y, ix::VC, &npc::rotate(&mean, -mid));
         }
-        Self::check_circuit(&y, t)?;
+        // Every step already checked the circuit; the start has had no step yet.
+        if first {
+            Self::check_circuit(&y, t)?;
+        }
         let v_dc = 0.5 * (y[nx::C1] + y[nx::C2]);
         self.y[ix::W] = self.plant_c.dc_energy(v_dc);
         self.time = t;
@@ -165,29 +168,12 @@ impl Hpfc {
         let meas = [self.y[ix::LINE], self.y[ix::LINE + 1], v_2.x, v_2.y];
         // The observer runs in both modes (in the centralised one as a monitor of v_r).
         if !first && dt > 0.0 {
-            {
-                let hold = Hold::linear(
-                    &SVector::<f64, 4>::from(held.meas),
-                    &SVector::<f64, 4>::from(meas),
-                    dt,
-                );
-                self.observer
-                    .advance(&self.obs_gains, dt, t, self.params.solver_step, &hold)
-                    .map_err(|stiffness| CoreError::ObserverTooStiff { stiffness, time: t })?;
-                let o = &self.observer;
-                let healthy = o
-                    .theta_hat
-                    .iter()
-                    .chain(o.v_ru.iter())
-                    .all(|v| v.is_finite() && v.abs() < DIVERGENCE_LIMIT);
-                if !healthy {
-                    return Err(CoreError::Diverged {
-                        variable: "vr_hat",
-                        value: o.theta_hat.norm(),
-                        time: t,
-                    });
-                }
-            }
+            let hold = Hold::linear(
+                &SVector::<f64, 4>::from(held.meas),
+                &SVector::<f64, 4>::from(meas),
+                dt,
+            );
+            self.advance_observer_with(dt, t, &hold)?;
             if !self.params.observer {
                 self.delay.record(held.time, t, &f.v_r);
             }
