@@ -1,7 +1,7 @@
 //! Saved FMU states (fmi2GetFMUstate) and their serialised form.
 //!
-//! Byte format, version 3 (little endian; 2 added the error-controlled solver's state, 3
-//! the interface type): magic (the model's [`magic`]: `"hpfcSTAT"` for hpfc) | u16 format version | u16 GUID length | GUID | u64
+//! Byte format, version 4 (little endian; 2 added the error-controlled solver's state, 3
+//! the interface type, 4 the stiff solver's step in flight and Jacobian): magic (the model's [`magic`]: `"hpfcSTAT"` for hpfc) | u16 format version | u16 GUID length | GUID | u64
 //! payload length | payload (CBOR, self-describing: FMI state, interface type, start time,
 //! the model) | u64 FNV-1a of all preceding bytes. A blob of another model, another
 //! version of the variable table, a truncated or corrupted one is refused with a message
@@ -29,7 +29,7 @@ pub fn magic<M: FmuModel>() -> [u8; 8] {
     }
     m
 }
-const FORMAT_VERSION: u16 = 3;
+const FORMAT_VERSION: u16 = 4;
 /// Marks a live [`Snapshot`] so that a foreign or freed pointer is likely to be caught.
 pub const SNAPSHOT_TAG: u64 = 0x6870_6663_5354_4154;
 

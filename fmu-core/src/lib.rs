@@ -61,4 +61,4 @@ pub mod solver;
 
 pub use error::CoreError;
 pub use model::{Hpfc, Inputs, Outputs, Phase};
-pub use params::{BranchParams, ControllerKind, ConverterModel, Parameters};
+pub use params::{BranchParams, ControllerKind, ConverterModel, Parameters, SolverKind};

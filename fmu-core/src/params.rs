@@ -262,6 +262,27 @@ impl ConverterModel {
     }
 }
 
+/// The error-controlled integrator of the average model (with `solver_tolerance > 0`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum SolverKind {
+    /// Explicit Dormand-Prince 5(4): cheap steps, but held to 40-100 us by the stability of
+    /// the converter loops (eigenvalues near -5.2e4 1/s) even in a steady state.
+    DormandPrince = 1,
+    /// The linearly implicit Rosenbrock-W method ROS2 with the exact Jacobian: L-stable,
+    /// so its steps are set by the tolerance, and they may pass communication points while
+    /// the inputs stay unchanged.
+    Rosenbrock = 2,
+}
+
+impl SolverKind {
+    /// The FMU's Integer code.
+    pub fn from_code(code: i32) -> Option<SolverKind> {
+        [SolverKind::DormandPrince, SolverKind::Rosenbrock]
+            .into_iter()
+            .find(|k| *k as i32 == code)
+    }
+}
+
 /// Every parameter of the model. Defaults are MODEL.md's.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Parameters {
@@ -328,6 +349,8 @@ pub struct Parameters {
     /// Local error tolerance of the error-controlled solver (relative to each state's
     /// scale); 0 selects classical RK4 on the fixed grid `solver_step`.
     pub solver_tolerance: f64,
+    /// Which error-controlled integrator runs when `solver_tolerance > 0`.
+    pub solver: SolverKind,
 }
 
 impl Default for Parameters {
@@ -369,6 +392,7 @@ impl Default for Parameters {
             metric_t_end: 0.7,
             solver_step: 5e-6,
             solver_tolerance: 1e-7,
+            solver: SolverKind::DormandPrince,
         }
     }
 }

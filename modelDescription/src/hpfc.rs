@@ -3,7 +3,7 @@
 
 use crate::table::{Access, Causality, Feedthrough, FmuModel, ModelDocs, Variability, Variable};
 use fmu_core::model::N_CONTINUOUS;
-use fmu_core::{ControllerKind, ConverterModel, CoreError, Hpfc};
+use fmu_core::{ControllerKind, ConverterModel, CoreError, Hpfc, SolverKind};
 
 impl FmuModel for Hpfc {
     type Error = CoreError;
@@ -624,9 +624,30 @@ table! {[
         "solver_tolerance",
         Fixed,
         "1",
-        "local error tolerance of the error-controlled Dormand-Prince 5(4) solver, relative to each state's scale (1e-8 to 1e-3); 0 selects classical RK4 on the fixed grid solver_step (DFT-C and a communication delay always use that grid)",
+        "local error tolerance of the error-controlled solver (see solver), relative to each state's scale (1e-8 to 1e-3); 0 selects classical RK4 on the fixed grid solver_step (DFT-C and a communication delay always use that grid)",
         solver_tolerance
     ),
+    Variable {
+        name: "solver",
+        causality: Causality::Parameter,
+        variability: Variability::Fixed,
+        description: "error-controlled integrator of the average model in Co-Simulation: 1 explicit Dormand-Prince 5(4), 2 linearly implicit Rosenbrock-W ROS2 with the exact Jacobian (L-stable; its steps may pass communication points while the inputs are unchanged)",
+        access: Access::Integer {
+            get: |m| m.params().solver as i32,
+            set: Some(|m, v| match SolverKind::from_code(v) {
+                Some(kind) => m.set_params(|p| p.solver = kind),
+                None => Err(CoreError::InvalidParameter {
+                    name: "solver",
+                    value: v as f64,
+                    reason: "must be 1 (Dormand-Prince) or 2 (Rosenbrock)",
+                }),
+            }),
+            min: 1,
+            max: 2,
+        },
+        feedthrough: NONE,
+        derivative_of: None,
+    },
     // Inputs.
     input!(
         "Vs_mag",

@@ -210,22 +210,22 @@ mod tests {
     use fmu_core::Hpfc;
 
     /// The probe visits every combination of the discrete parameters: 4 controllers x 2
-    /// modes x 2 converter models, each exactly once.
+    /// modes x 2 converter models x 2 solvers, each exactly once.
     #[test]
     fn the_probe_visits_every_discrete_configuration() {
         let vars = Hpfc::variables();
         let configs = configurations::<Hpfc>();
-        assert_eq!(configs.len(), 4 * 2 * 2);
+        assert_eq!(configs.len(), 4 * 2 * 2 * 2);
         let mut seen: Vec<Vec<(&str, i32)>> = configs
             .iter()
             .map(|c| c.iter().map(|&(k, x)| (vars[k].name, x)).collect())
             .collect();
         seen.sort();
         seen.dedup();
-        assert_eq!(seen.len(), 16);
+        assert_eq!(seen.len(), 32);
         for c in &seen {
             let names: Vec<&str> = c.iter().map(|p| p.0).collect();
-            assert_eq!(names, ["controller", "observer", "converter_model"]);
+            assert_eq!(names, ["controller", "observer", "converter_model", "solver"]);
         }
     }
 }

@@ -19,7 +19,7 @@ const GROW_BELOW: f64 = 0.45 * 0.45 * 0.45 * 0.45 * 0.45;
 /// (within 3.4e-7 of a fine grid, 2e-7 between communication steps of 1e-3 and 1e-5 s;
 /// 3 takes 2 % more steps); before the observer's measurements were a cubic over the step,
 /// 1 left 2.1e-6 between the communication steps and 3 left 7e-8.
-const COUPLING_GAIN: f64 = 3.0;
+pub(super) const COUPLING_GAIN: f64 = 3.0;
 
 /// Scale of the DC-voltage and PI integrator states in the error norm: their effect on a
 /// current reference is Ki times their error, with Ki ~ 10.
@@ -27,7 +27,7 @@ const INTEGRATOR_SCALE: f64 = 0.1;
 
 /// The receiving-end voltage the reference calculator believes in over one step.
 #[derive(Clone, Copy)]
-enum Belief {
+pub(super) enum Belief {
     Held(Vector2<f64>),
     /// `v0 + s rate` at `s` seconds into the step.
     Linear(Vector2<f64>, Vector2<f64>),
@@ -36,7 +36,7 @@ enum Belief {
 }
 
 impl Belief {
-    fn at(&self, s: f64) -> Vector2<f64> {
+    pub(super) fn at(&self, s: f64) -> Vector2<f64> {
         match *self {
             Belief::Held(v) => v,
             Belief::Linear(v0, rate) => v0 + rate * s,
@@ -71,7 +71,9 @@ impl Hpfc {
                     attempts,
                 });
             }
-            let done = if controlled {
+            let done = if controlled && self.params.solver == SolverKind::Rosenbrock {
+                self.step_stiff(&f, t_end)
+            } else if controlled {
                 let stop = grid.next_breakpoint(self.time, t_end, &window);
                 self.step_dp5(&f, stop)
             } else {
@@ -89,7 +91,7 @@ impl Hpfc {
 
     /// The receiving voltage the references believe in over a step from the current time:
     /// the filtered estimate extrapolated to first or, with `second_order`, second order.
-    fn belief(&self, f: &Frame, second_order: bool) -> Belief {
+    pub(super) fn belief(&self, f: &Frame, second_order: bool) -> Belief {
         let p = &self.params;
         if p.observer {
             if p.tau_f > 0.0 {
@@ -111,7 +113,7 @@ impl Hpfc {
     }
 
     /// Whether a step from `t0` to `t1` integrates the performance integrals.
-    fn in_window(&self, t0: f64, t1: f64) -> bool {
+    pub(super) fn in_window(&self, t0: f64, t1: f64) -> bool {
         let mid = t0 + 0.5 * (t1 - t0);
         mid >= self.params.metric_t_start && mid < self.params.metric_t_end
     }
@@ -120,7 +122,7 @@ impl Hpfc {
     /// with the measurements the Hermite cubic of their values and `rates` at both ends, or
     /// linear in between without rates. On failure it may be left part-way: the caller
     /// restores its checkpoint.
-    fn advance_observer(
+    pub(super) fn advance_observer(
         &mut self,
         f: &Frame,
         h: f64,
@@ -149,7 +151,7 @@ impl Hpfc {
     /// or metric bound). Steps are `solver_step 2^rung` long, stretched to reach `stop` when
     /// it is at most half a step further. A step whose error estimate exceeds the tolerance
     /// is undone and the rung lowered; at the lowest rung it is an error.
-    fn step_dp5(&mut self, f: &Frame, stop: f64) -> Result<(), CoreError> {
+    pub(super) fn step_dp5(&mut self, f: &Frame, stop: f64) -> Result<(), CoreError> {
         let grid = Grid {
             h: self.params.solver_step,
         };
@@ -249,7 +251,7 @@ impl Hpfc {
 
     /// The converter current loops' time constant from their linear gains: how fast an
     /// error in the current references reaches the currents.
-    fn current_loop_time_constant(&self) -> f64 {
+    pub(super) fn current_loop_time_constant(&self) -> f64 {
         let (c1, c2) = self.converters();
         let p = &self.params;
         let gain = |c: &Converter| match p.controller {
@@ -263,7 +265,7 @@ impl Hpfc {
     /// The local error estimate against the tolerance: the largest over the plant and
     /// controller states of |error| / (tolerance x scale). The performance integrals are
     /// quadratures of the state and do not steer the step.
-    fn error_norm(&self, y0: &State, y1: &State, err: &State) -> f64 {
+    pub(super) fn error_norm(&self, y0: &State, y1: &State, err: &State) -> f64 {
         let w_ref = self.plant_c.dc_energy(self.params.v_dc_ref);
         // The largest |error| / scale, as a fraction (num, den): a division only when a
         // component beats the current worst.

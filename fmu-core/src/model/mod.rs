@@ -6,15 +6,16 @@ use crate::delay::DelayLine;
 use crate::dq::{current_for_power, from_polar, j, port_power};
 use crate::error::CoreError;
 use crate::observer::{AdaptiveObserver, Hold, N_OBSERVER, ObserverGains, PACKED_NAMES, Packed};
-use crate::params::{ControllerKind, ConverterModel, Parameters};
+use crate::params::{ControllerKind, ConverterModel, Parameters, SolverKind};
 use crate::plant::{self, Circuit, PlantState};
 use crate::reference::{self, References, Setpoints};
 use crate::solver::{Grid, dp5_step_t, rk4_step_t};
-use nalgebra::{SVector, Vector2};
+use nalgebra::{SMatrix, SVector, Vector2};
 use serde::{Deserialize, Serialize};
 
 mod average;
 mod exchange;
+mod stiff;
 mod three_level;
 
 /// Number of states integrated by the plant solver: plant (9), DC PI (1), PI-C integrators
@@ -261,6 +262,17 @@ pub struct Hpfc {
     derivatives_fresh: bool,
     /// The switching model's circuit, modulator and sampled controller (converter_model 2).
     three_level: Option<three_level::ThreeLevel>,
+    /// The stiff solver's step whose end lies beyond the current time (solver 2).
+    flight: Option<stiff::Flight>,
+    /// Whether the stiff solver is in its implicit phase (else Dormand-Prince steps, after
+    /// a change of the inputs), and the explicit steps it took.
+    implicit: bool,
+    explicit_steps: u64,
+    /// The stiff solver's Jacobian and the steps it has served.
+    jacobian: Option<(stiff::Jacobian, u32)>,
+    /// `W^-1 = (I - gamma h J)^-1` for the step `h`: recomputed from the Jacobian.
+    #[serde(skip)]
+    w_inverse: Option<(f64, SMatrix<f64, { stiff::ND }, { stiff::ND }>)>,
 }
 
 fn zero_derivatives() -> SVector<f64, N_CONTINUOUS> {
@@ -322,6 +334,11 @@ impl Hpfc {
             outputs_fresh: false,
             derivatives_fresh: false,
             three_level: None,
+            flight: None,
+            implicit: false,
+            explicit_steps: 0,
+            jacobian: None,
+            w_inverse: None,
             params,
         }
     }
@@ -377,9 +394,11 @@ impl Hpfc {
         {
             return Err(CoreError::NotTunable { name });
         }
-        self.params = p;
-        self.derive_constants();
-        self.changed();
+        if p != self.params {
+            self.params = p;
+            self.derive_constants();
+            self.changed();
+        }
         Ok(())
     }
 
@@ -852,6 +871,11 @@ impl Hpfc {
     fn changed(&mut self) {
         self.invalidate();
         self.rate_now = None;
+        // A step in flight assumed the inputs of its start: restart from the current point.
+        self.flight = None;
+        self.implicit = false;
+        self.jacobian = None;
+        self.w_inverse = None;
     }
 
     /// The outputs as of the last [`Hpfc::refresh_outputs`].
@@ -993,6 +1017,9 @@ fn first_fixed_change(a: &Parameters, b: &Parameters) -> Option<&'static str> {
     }
     if a.f_carrier != b.f_carrier {
         return Some("f_carrier");
+    }
+    if a.solver != b.solver {
+        return Some("solver");
     }
     None
 }
