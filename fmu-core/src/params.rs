@@ -392,7 +392,7 @@ impl Default for Parameters {
             metric_t_end: 0.7,
             solver_step: 5e-6,
             solver_tolerance: 1e-7,
-            solver: SolverKind::DormandPrince,
+            solver: SolverKind::Rosenbrock,
         }
     }
 }

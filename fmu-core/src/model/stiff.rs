@@ -279,12 +279,10 @@ impl Hpfc {
         let f2 = self.rate(f, &(y0 + k1 * h), &belief.at(h), at(h), in_window);
         let k2 = solve(&(f2 - k1 * 2.0));
         let y1 = y0 + (k1 * 1.5 + k2 * 0.5) * h;
-        // The first-order solution's difference, filtered by W^-1 (Shampine's device for
-        // stiff estimates): components the method damps hard do not reject the step.
-        let mut error = self.error_norm(&y0, &y1, &solve(&((k1 + k2) * (0.5 * h))));
-        if std::env::var("ROS_DEBUG").is_ok() {
-            eprintln!("ros t0 {t0:.6} rung {rung} err {error:.3e} fresh {fresh}");
-        }
+        // Against the first-order solution y0 + h k1, unfiltered: Shampine's W^-1 filter
+        // passed steps in the transients after an input change whose dense output then
+        // missed P_r by 2.4e-4 at communication steps of 1e-5 s.
+        let mut error = self.error_norm(&y0, &y1, &((k1 + k2) * (0.5 * h)));
 
         let saved = self.observer.checkpoint();
         let (w0, e0) = (measurements(f, &y0), self.observer.estimates());
