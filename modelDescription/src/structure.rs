@@ -225,7 +225,10 @@ mod tests {
         assert_eq!(seen.len(), 32);
         for c in &seen {
             let names: Vec<&str> = c.iter().map(|p| p.0).collect();
-            assert_eq!(names, ["controller", "observer", "converter_model", "solver"]);
+            assert_eq!(
+                names,
+                ["controller", "observer", "converter_model", "solver"]
+            );
         }
     }
 }

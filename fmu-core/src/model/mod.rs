@@ -1025,6 +1025,8 @@ fn first_fixed_change(a: &Parameters, b: &Parameters) -> Option<&'static str> {
 }
 
 #[cfg(test)]
+mod stiff_tests;
+#[cfg(test)]
 mod tests;
 #[cfg(test)]
 mod three_level_tests;

@@ -249,7 +249,10 @@ impl Hpfc {
             self.jacobian = Some((jac, 0));
             self.w_inverse = None;
         }
-        let jac = self.jacobian.map(|(j, _)| j).unwrap_or_else(Jacobian::zeros);
+        let jac = self
+            .jacobian
+            .map(|(j, _)| j)
+            .unwrap_or_else(Jacobian::zeros);
         let w_inv = match self.w_inverse {
             Some((len, m)) if len == h => m,
             _ => {
