@@ -170,7 +170,7 @@ impl Hpfc {
             return Ok(());
         }
         self.explicit_steps = self.explicit_steps.wrapping_add(1);
-        let due = self.explicit_steps % PROBE_EVERY == 0;
+        let due = self.explicit_steps.is_multiple_of(PROBE_EVERY);
         if !due || !self.observer.is_frozen() {
             return Ok(());
         }
