@@ -110,7 +110,30 @@ impl Default for Inputs {
     }
 }
 
+/// An input change below this, relative to max(|value|, 1), counts as rounding (pu, rad).
+const NEGLIGIBLE_INPUT_CHANGE: f64 = 1e-12;
+
 impl Inputs {
+    fn values(&self) -> [f64; 7] {
+        [
+            self.vs_mag,
+            self.vs_angle,
+            self.vr_mag,
+            self.vr_angle,
+            self.p_ref,
+            self.q_ref,
+            self.qsh1_ref,
+        ]
+    }
+
+    /// Whether every input of `other` lies within rounding of this one's.
+    fn differs_negligibly_from(&self, other: &Inputs) -> bool {
+        self.values()
+            .iter()
+            .zip(other.values())
+            .all(|(a, b)| (a - b).abs() <= NEGLIGIBLE_INPUT_CHANGE * a.abs().max(1.0))
+    }
+
     /// Rejects values outside their domains ([`crate::params::domain`]).
     pub fn validate(&self) -> Result<(), CoreError> {
         use crate::params::domain::{ANGLE, POWER, VOLTAGE};
@@ -408,8 +431,17 @@ impl Hpfc {
         edit(&mut i);
         i.validate()?;
         if i != self.inputs {
+            let negligible = self.inputs.differs_negligibly_from(&i);
             self.inputs = i;
-            self.changed();
+            if negligible {
+                // Masters that interpolate inputs between equal table values wobble them by
+                // an ulp: that starts no transient, so the stiff solver's step in flight
+                // (whose error it would not change measurably) goes on.
+                self.invalidate();
+                self.rate_now = None;
+            } else {
+                self.changed();
+            }
             self.frame = Some(self.resolve_inputs());
         }
         Ok(())

@@ -206,3 +206,16 @@ fn encode(m: &Hpfc) -> Vec<u8> {
 fn decode(bytes: &[u8]) -> Hpfc {
     ciborium::from_reader(bytes).unwrap()
 }
+
+/// fmpy interpolates inputs between equal table values and hands them back an ulp off:
+/// that keeps the step in flight; a change beyond rounding ends it.
+#[test]
+fn an_input_wobble_of_an_ulp_keeps_the_step_in_flight() {
+    let mut m = in_flight(true);
+    let angle = m.inputs().vr_angle;
+    m.set_inputs(|i| i.vr_angle = f64::from_bits(angle.to_bits() + 1))
+        .unwrap();
+    assert!(m.flight.is_some() && m.implicit);
+    m.set_inputs(|i| i.vr_angle = angle * (1.0 + 1e-9)).unwrap();
+    assert!(m.flight.is_none() && !m.implicit);
+}
