@@ -19,7 +19,7 @@ mod alloc;
 
 use abi::{Api, Fmu};
 use fmu_core::scenario::{SCENARIO1_END, run_scenario1, scenario1_inputs, with_ride_through};
-use fmu_core::{ControllerKind, ConverterModel, Hpfc, Inputs, Parameters};
+use fmu_core::{ControllerKind, ConverterModel, Hpfc, Inputs, Parameters, SolverKind};
 use std::fmt::Write as _;
 use std::hint::black_box;
 use std::path::PathBuf;
@@ -281,6 +281,12 @@ fn main() {
         return;
     }
     std::fs::create_dir_all(&cfg.out).unwrap();
+    if args.iter().any(|a| a == "--solvers") {
+        let (mut fig, mut md) = (Figures::default(), String::new());
+        solver_table(&cfg, &mut fig, &mut md);
+        print!("{md}");
+        return;
+    }
     if args.iter().any(|a| a == "--scenario2") {
         let api = Api::load(
             std::path::Path::new(hpfc_fmu::FMU_PATH),
@@ -302,6 +308,11 @@ fn main() {
     scenario_tables(&cfg, &api, &mut fig, &mut md);
     eprintln!(
         "hpfc-bench: scenario runs done ({:.1} s)",
+        run_t0.elapsed().as_secs_f64()
+    );
+    solver_table(&cfg, &mut fig, &mut md);
+    eprintln!(
+        "hpfc-bench: solver comparison done ({:.1} s)",
         run_t0.elapsed().as_secs_f64()
     );
     tolerance_sweep_table(&cfg, &mut fig, &mut md);
@@ -333,6 +344,125 @@ fn main() {
 
     std::fs::write(cfg.out.join("rust.json"), fig.json()).unwrap();
     print!("{md}");
+}
+
+/// Scenario 1 in process with calls of `h`, P_r after each.
+fn scenario_trace(p: &Parameters, h: f64) -> Vec<f64> {
+    let mut m = Hpfc::new(p.clone());
+    let mut tr = Vec::new();
+    run_scenario1(&mut m, h, |m| tr.push(m.outputs().p_r)).expect("scenario 1 runs");
+    tr
+}
+
+/// 10 s of constant inputs (scenario 1's first) in 1000 calls of 10 ms.
+fn at_rest(p: &Parameters) -> Hpfc {
+    let mut m = Hpfc::new(p.clone());
+    m.set_inputs(|i| *i = scenario1_inputs(0.0)).unwrap();
+    m.initialize(0.0).unwrap();
+    for k in 1..=1000 {
+        m.advance_to(k as f64 * 1e-2).expect("the run at rest");
+    }
+    black_box(m.outputs().p_r);
+    m
+}
+
+/// Issue 18: the stiff solver (ROS2, `solver = 2`) against Dormand-Prince (`solver = 1`,
+/// the default before it), FT-C, both at the default tolerance, in the same rounds.
+fn solver_table(cfg: &Config, fig: &mut Figures, md: &mut String) {
+    let mut rows = String::new();
+    let mut verdicts = String::new();
+    for observer in [false, true] {
+        let reference = scenario_trace(
+            &fine(&params(ControllerKind::FiniteTime, observer)),
+            MASTER_STEP,
+        );
+        let mut wall = [f64::INFINITY; 2];
+        let mut rest = [f64::INFINITY; 2];
+        let mut out = Vec::new();
+        for solver in [SolverKind::DormandPrince, SolverKind::Rosenbrock] {
+            let p = Parameters {
+                solver,
+                ..params(ControllerKind::FiniteTime, observer)
+            };
+            let trace = scenario_trace(&p, MASTER_STEP);
+            let coarse = scenario_trace(&p, 1e-3);
+            let finer = scenario_trace(&p, 1e-5);
+            let split = coarse
+                .iter()
+                .enumerate()
+                .map(|(k, c)| (c - trace[10 * k]).abs().max((c - finer[100 * k]).abs()))
+                .fold(0.0, f64::max);
+            out.push((p, max_abs_diff(&trace, &reference), split));
+        }
+        // Rounds: each repetition times every solver once, so a busy spell hits both.
+        let mut counts = [(0, 0, 0, 0); 2];
+        for _ in 0..cfg.reps.max(3) {
+            for (s, (p, ..)) in out.iter().enumerate() {
+                let (d, m) = best(1, || scenario_in_process(p, None));
+                wall[s] = wall[s].min(ms(d));
+                let (d, r) = best(1, || at_rest(p));
+                rest[s] = rest[s].min(ms(d));
+                counts[s] = (m.steps(), m.rejected_steps(), r.steps(), r.rejected_steps());
+            }
+        }
+        for (s, (p, dp, split)) in out.iter().enumerate() {
+            let (st, rj, rst, rrj) = counts[s];
+            writeln!(
+                rows,
+                "| {} | {:?} | {:.2} | {st} | {rj} | {dp:.1e} | {split:.1e} | {:.2} | {rst} | {rrj} | {:.0}x |",
+                mode(observer),
+                p.solver,
+                wall[s],
+                rest[s],
+                10.0 / (rest[s] * 1e-3)
+            )
+            .unwrap();
+            let k = format!(
+                "{}_{}",
+                if observer { "dec" } else { "cen" },
+                p.solver as i32
+            );
+            fig.put(format!("solver_{k}_ms"), wall[s]);
+            fig.put(format!("solver_{k}_rest_ms"), rest[s]);
+            fig.put(format!("solver_{k}_max_dPr"), *dp);
+            fig.put(format!("solver_{k}_split"), *split);
+        }
+        let (_, dp, split) = out[1];
+        let limit = if observer { 5.0 } else { 3.0 };
+        writeln!(
+            verdicts,
+            "| Scenario 1 FT-C {} in process, 7000 calls, < {limit} ms | {:.2} ms (Dormand-Prince {:.2} ms, {:.2}x) | {} |\n\
+             | 10 s at rest in 10 ms calls, FT-C {}, < 2 ms | {:.2} ms (Dormand-Prince {:.1} ms) | {} |\n\
+             | P_r within 1e-4 of the fine RK4 run, FT-C {} | {dp:.1e} | {} |\n\
+             | P_r within 1e-6 between calls of 1e-3, 1e-4, 1e-5 s, FT-C {} | {split:.1e} | {} |",
+            mode(observer),
+            wall[1],
+            wall[0],
+            wall[0] / wall[1],
+            verdict(wall[1] < limit),
+            mode(observer),
+            rest[1],
+            rest[0],
+            verdict(rest[1] < 2.0),
+            mode(observer),
+            verdict(dp <= 1e-4),
+            mode(observer),
+            verdict(split <= 1e-6),
+        )
+        .unwrap();
+    }
+    writeln!(
+        md,
+        "### The stiff solver against Dormand-Prince (issue 18; FT-C, default tolerance 1e-7, best of {} rounds)\n\n\
+         Scenario 1 in process with 7000 calls as above; max |dP_r| against RK4 on the fixed 5e-7 s grid; \
+         split: max |dP_r| at the 1e-3 s points between runs with calls of 1e-3, 1e-4 and 1e-5 s; at rest: \
+         10 s of constant inputs in 1000 calls of 10 ms (real time over wall time in the last column).\n\n\
+         | mode | solver | 7000 calls (ms) | steps | rejected | max abs dP_r | split | 10 s at rest (ms) | steps | rejected | x real time |\n\
+         |---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n{rows}\n\
+         | target | measured | verdict |\n|---|---|---|\n{verdicts}\n",
+        cfg.reps.max(3)
+    )
+    .unwrap();
 }
 
 /// Wall and thread-CPU time of one call of `f`.
