@@ -91,12 +91,24 @@ fn hermite<const M: usize>(
 
 impl Flight {
     fn state_at(&self, t: f64) -> State {
-        hermite(
+        let mut y = hermite(
             t,
             (self.t0, self.t1),
             (&self.y0, &self.y1),
             (&self.d0, &self.d1),
-        )
+        );
+        // The quadratures as increments on the start, within the step's range: the sum of
+        // four rounded terms could fall by an ulp between two points.
+        let h = self.t1 - self.t0;
+        let s = (t - self.t0) / h;
+        let r = 1.0 - s;
+        for k in ix::MET..N {
+            let (q0, q1) = (self.y0[k], self.y1[k]);
+            let rise =
+                s * s * (3.0 - 2.0 * s) * (q1 - q0) + h * s * r * (r * self.d0[k] - s * self.d1[k]);
+            y[k] = (q0 + rise).clamp(q0.min(q1), q0.max(q1));
+        }
+        y
     }
 
     fn estimates_at(&self, t: f64) -> Estimates {
@@ -106,6 +118,25 @@ impl Flight {
             (&self.e0, &self.e1),
             (&self.r0, &self.r1),
         )
+    }
+}
+
+/// End slopes for the Hermite cubic of a quadrature rising by `rise` over `h` that keep
+/// it monotone (Fritsch and Carlson): the performance integrals read at points inside a
+/// step must never fall.
+fn monotone_slopes(rise: f64, h: f64, d0: f64, d1: f64) -> (f64, f64) {
+    let secant = rise / h;
+    if secant == 0.0 || d0 * secant < 0.0 || d1 * secant < 0.0 {
+        // Flat, or slopes against the rise: the line.
+        return (secant, secant);
+    }
+    let (a, b) = (d0 / secant, d1 / secant);
+    let r = a * a + b * b;
+    if r > 9.0 {
+        let tau = 3.0 / r.sqrt();
+        (tau * d0, tau * d1)
+    } else {
+        (d0, d1)
     }
 }
 
@@ -281,7 +312,7 @@ impl Hpfc {
         let k1 = solve(&d0);
         let f2 = self.rate(f, &(y0 + k1 * h), &belief.at(h), at(h), in_window);
         let k2 = solve(&(f2 - k1 * 2.0));
-        let y1 = y0 + (k1 * 1.5 + k2 * 0.5) * h;
+        let mut y1 = y0 + (k1 * 1.5 + k2 * 0.5) * h;
         // Against the first-order solution y0 + h k1, unfiltered: Shampine's W^-1 filter
         // passed steps in the transients after an input change whose dense output then
         // missed P_r by 2.4e-4 at communication steps of 1e-5 s.
@@ -293,6 +324,16 @@ impl Hpfc {
         let mut d1 = State::zeros();
         if error <= 1.0 {
             d1 = self.rate(f, &y1, &belief.at(h), t1, in_window);
+            if in_window {
+                // The performance integrals by Simpson's rule over the step's dense output:
+                // ROS2's own quadrature can fall by a little where the integrands are near
+                // zero, and the measures must never fall.
+                let mid = hermite(t0 + 0.5 * h, (t0, t1), (&y0, &y1), (&d0, &d1));
+                let rate_mid = self.rate(f, &mid, &belief.at(0.5 * h), t0 + 0.5 * h, true);
+                for k in ix::MET..N {
+                    y1[k] = y0[k] + h / 6.0 * (d0[k] + 4.0 * rate_mid[k] + d1[k]);
+                }
+            }
             if let Err(e) = self.advance_observer(f, h, t1, &y0, &y1, Some((&d0, &d1))) {
                 self.observer.restore(&saved);
                 return Err(e);
@@ -345,13 +386,17 @@ impl Hpfc {
             rung
         };
         let w1 = measurements(f, &y1);
+        let (mut s0, mut s1) = (d0, d1);
+        for k in ix::MET..N {
+            (s0[k], s1[k]) = monotone_slopes(y1[k] - y0[k], h, d0[k], d1[k]);
+        }
         Ok(Some(Flight {
             t0,
             t1,
             y0,
             y1,
-            d0,
-            d1,
+            d0: s0,
+            d1: s1,
             e0,
             e1: self.observer.estimates(),
             r0,

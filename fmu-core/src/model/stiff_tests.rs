@@ -219,3 +219,48 @@ fn an_input_wobble_of_an_ulp_keeps_the_step_in_flight() {
     m.set_inputs(|i| i.vr_angle = angle * (1.0 + 1e-9)).unwrap();
     assert!(m.flight.is_none() && !m.implicit);
 }
+
+/// The performance integrals read at points inside steps never fall (fmpy records them
+/// at every communication point).
+#[test]
+fn the_measures_read_inside_steps_never_fall() {
+    for kind in [
+        ControllerKind::FiniteTime,
+        ControllerKind::ProportionalIntegral,
+    ] {
+        let mut m = Hpfc::new(Parameters {
+            controller: kind,
+            observer: false,
+            ..params(SolverKind::Rosenbrock, false)
+        });
+        let mut last = [0.0; 10];
+        crate::scenario::run_scenario1(&mut m, 1e-5, |m| {
+            let o = m.outputs();
+            let now = [
+                o.mise_p,
+                o.miae_p,
+                o.mitae_p,
+                o.mise_q,
+                o.miae_q,
+                o.mitae_q,
+                o.effort[0],
+                o.effort[1],
+                o.effort[2],
+                o.effort[3],
+            ];
+            for k in 0..10 {
+                assert!(
+                    now[k] >= last[k],
+                    "{kind:?} measure {k} fell at t = {}: {} -> {} (implicit {}, in flight {})",
+                    m.time(),
+                    last[k],
+                    now[k],
+                    m.implicit,
+                    m.flight.is_some()
+                );
+            }
+            last = now;
+        })
+        .unwrap();
+    }
+}
