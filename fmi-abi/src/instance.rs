@@ -409,12 +409,29 @@ impl<M: FmuModel> Instance<M> {
         })())
     }
 
-    /// Checks that `v` may be set now: no outputs, fixed parameters only before
-    /// initialisation ends.
-    fn may_set(&mut self, call: Call, v: &Variable<M>) -> Outcome {
+    /// Whether `x` is to be written to `v` now. Outputs are never set, tunable parameters not
+    /// in Continuous-time mode, fixed parameters until initialisation ends. After it, a fixed
+    /// parameter set to the value it holds is accepted with a warning line and nothing is
+    /// written: OpenModelica's FMU import writes every fixed parameter again after
+    /// fmi2ExitInitializationMode (its issue 12893). Any other value is an error.
+    fn may_set<T: SetValue>(
+        &mut self,
+        call: Call,
+        v: &Variable<M>,
+        x: T,
+        read: &impl Fn(&Access<M>, &M) -> T,
+    ) -> Result<bool, fmi2Status> {
         if !v.is_settable() {
             let msg = format!(
                 "{}: '{}' is an output and cannot be set",
+                call.name(),
+                v.name
+            );
+            return Err(self.fail(fmi2Status::fmi2Error, &msg));
+        }
+        if v.variability == Variability::Tunable && self.state == FmiState::ContinuousTimeMode {
+            let msg = format!(
+                "{}: tunable parameter '{}' may change in Event Mode only",
                 call.name(),
                 v.name
             );
@@ -424,41 +441,49 @@ impl<M: FmuModel> Instance<M> {
             self.state,
             FmiState::Instantiated | FmiState::InitializationMode
         );
-        if v.variability == Variability::Tunable && self.state == FmiState::ContinuousTimeMode {
-            let msg = format!(
-                "{}: tunable parameter '{}' may change in Event Mode only",
-                call.name(),
-                v.name
-            );
-            return Err(self.fail(fmi2Status::fmi2Error, &msg));
+        if v.variability != Variability::Fixed || configuring {
+            return Ok(true);
         }
-        if v.variability == Variability::Fixed && !configuring {
+        let held = read(&v.access, &self.model);
+        if x.is(held) {
             let msg = format!(
-                "{}: '{}' is a fixed parameter; set it before fmi2ExitInitializationMode (or call fmi2Reset), not in state {}",
+                "{}: fixed parameter '{}' = {x:?} accepted in state {} because the value is unchanged",
                 call.name(),
                 v.name,
                 self.state.name()
             );
-            return Err(self.fail(fmi2Status::fmi2Error, &msg));
+            self.log(fmi2Status::fmi2Warning, &msg);
+            return Ok(false);
         }
-        Ok(())
+        let msg = format!(
+            "{}: '{}' is a fixed parameter: {x:?} is not the value {held:?} it holds since initialisation; set it before fmi2ExitInitializationMode (or call fmi2Reset), not in state {}",
+            call.name(),
+            v.name,
+            self.state.name()
+        );
+        Err(self.fail(fmi2Status::fmi2Error, &msg))
     }
 
-    fn set<T: Copy + std::fmt::Debug>(
+    /// `read` gives a variable's value in the set's type, `write` sets it.
+    fn set<T: SetValue>(
         &mut self,
         call: Call,
         want: BaseType,
         vrs: &[fmi2ValueReference],
-        values: &[T],
+        values: impl IntoIterator<Item = T>,
+        read: impl Fn(&Access<M>, &M) -> T,
         write: impl Fn(&Access<M>, &mut M, T) -> Result<(), M::Error>,
     ) -> fmi2Status {
         let mut worst = fmi2Status::fmi2OK;
         let r = (|| {
             self.check(call)?;
-            for (&vr, &x) in vrs.iter().zip(values) {
+            for (&vr, x) in vrs.iter().zip(values) {
                 let v = self.lookup(call, vr, want)?;
-                self.may_set(call, v)?;
+                let take = self.may_set(call, v, x, &read)?;
                 self.trace(|| format!("{}: {} = {x:?}", call.name(), v.name));
+                if !take {
+                    continue;
+                }
                 if let Err(e) = write(&v.access, &mut self.model, x) {
                     let msg = format!(
                         "{}: {} = {x:?} rejected, keeping the previous value: {e}",
@@ -478,7 +503,11 @@ impl<M: FmuModel> Instance<M> {
             Call::SetReal,
             BaseType::Real,
             vrs,
-            values,
+            values.iter().copied(),
+            |a, m| match a {
+                Access::Real { get, .. } => get(m),
+                _ => unreachable!("type checked by lookup"),
+            },
             |a, m, x| match a {
                 Access::Real { set: Some(set), .. } => set(m, x),
                 _ => unreachable!("settable reals have setters"),
@@ -495,7 +524,11 @@ impl<M: FmuModel> Instance<M> {
             Call::SetInteger,
             BaseType::Integer,
             vrs,
-            values,
+            values.iter().copied(),
+            |a, m| match a {
+                Access::Integer { get, .. } => get(m),
+                _ => unreachable!("type checked by lookup"),
+            },
             |a, m, x| match a {
                 Access::Integer { set: Some(set), .. } => set(m, x),
                 _ => unreachable!("settable integers have setters"),
@@ -512,9 +545,13 @@ impl<M: FmuModel> Instance<M> {
             Call::SetBoolean,
             BaseType::Boolean,
             vrs,
-            values,
+            values.iter().map(|&x| x != FMI2_FALSE),
+            |a, m| match a {
+                Access::Boolean { get, .. } => get(m),
+                _ => unreachable!("type checked by lookup"),
+            },
             |a, m, x| match a {
-                Access::Boolean { set: Some(set), .. } => set(m, x != FMI2_FALSE),
+                Access::Boolean { set: Some(set), .. } => set(m, x),
                 _ => unreachable!("settable booleans have setters"),
             },
         )
@@ -645,6 +682,30 @@ impl<M: FmuModel> Instance<M> {
             return Err(self.fail(fmi2Status::fmi2Discard, &msg));
         }
         Ok(answer)
+    }
+}
+
+/// A value an fmi2Set call brings, as the model takes it.
+trait SetValue: Copy + std::fmt::Debug {
+    /// Whether it is the value `held`: for a Real bit for bit, and NaN never.
+    fn is(self, held: Self) -> bool;
+}
+
+impl SetValue for f64 {
+    fn is(self, held: f64) -> bool {
+        !self.is_nan() && self.to_bits() == held.to_bits()
+    }
+}
+
+impl SetValue for fmi2Integer {
+    fn is(self, held: fmi2Integer) -> bool {
+        self == held
+    }
+}
+
+impl SetValue for bool {
+    fn is(self, held: bool) -> bool {
+        self == held
     }
 }
 
