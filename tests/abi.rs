@@ -18,6 +18,8 @@ const HPFC: Probe = Probe {
     boolean: "observer",
     fixed: "plant.R_line",
     fixed_value: 0.06,
+    fixed_integer: ("controller", 2),
+    fixed_boolean: Some("observer"),
     drive: |s, from, to, h| {
         run_scenario1(s, from, to, h)
             .into_iter()
@@ -85,6 +87,11 @@ fn scenario1_through_the_abi_matches_the_core_and_tracks() {
         }
     }
     assert!((via_abi[3] - 1.0).abs() < 0.05, "v_dc = {}", via_abi[3]);
+}
+
+#[test]
+fn fixed_parameters_set_again_after_initialisation_are_accepted_unchanged() {
+    generic::fixed_parameters_set_again_after_initialisation_are_accepted_unchanged(&HPFC);
 }
 
 #[test]

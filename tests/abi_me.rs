@@ -67,6 +67,58 @@ fn in_state(state: &str) -> Slave {
     s
 }
 
+/// `s` in Continuous-Time Mode, integrated by one explicit Euler step of `h`.
+fn one_euler_step(s: &Slave, h: f64) {
+    let a = api();
+    let n = n_states();
+    let (mut x, mut dx) = (vec![0.0; n], vec![0.0; n]);
+    unsafe {
+        assert_eq!((a.get_continuous_states)(s.c, x.as_mut_ptr(), n), OK);
+        assert_eq!((a.get_derivatives)(s.c, dx.as_mut_ptr(), n), OK);
+        for (x, dx) in x.iter_mut().zip(&dx) {
+            *x += h * dx;
+        }
+        assert_eq!((a.set_time)(s.c, h), OK);
+        assert_eq!((a.set_continuous_states)(s.c, x.as_ptr(), n), OK);
+        let (mut enter, mut terminate) = (0, 0);
+        let status = (a.completed_integrator_step)(s.c, 1, &mut enter, &mut terminate);
+        assert_eq!(status, OK, "{}", s.last_message());
+    }
+}
+
+/// OpenModelica's Model Exchange import writes the fixed parameters again after
+/// fmi2ExitInitializationMode (its issue 12893): the value they hold is accepted in Event
+/// Mode and, for Reals (the only type the standard lets a master set there), in
+/// Continuous-Time Mode, before and after integrating; any other value is fmi2Error.
+#[test]
+fn fixed_parameters_set_again_in_event_and_continuous_time_mode_are_accepted_unchanged() {
+    use common::generic::{FixedParameters, fixed_parameters_take_only_the_value_they_hold};
+    let every_type = FixedParameters {
+        reals: &[("plant.R_line", 0.06), ("tau_f", 2e-3)],
+        integers: &[("controller", 2)],
+        booleans: &["observer"],
+    };
+    let reals = FixedParameters {
+        integers: &[],
+        booleans: &[],
+        ..every_type
+    };
+    fixed_parameters_take_only_the_value_they_hold(&|| in_state(EVENT), &every_type);
+    fixed_parameters_take_only_the_value_they_hold(&|| in_state(CONTINUOUS), &reals);
+    let integrated = || {
+        let s = in_state(CONTINUOUS);
+        one_euler_step(&s, 1e-6);
+        s
+    };
+    fixed_parameters_take_only_the_value_they_hold(&integrated, &reals);
+    let event_after_integration = || {
+        let s = integrated();
+        assert_eq!(unsafe { (api().enter_event_mode)(s.c) }, OK);
+        s
+    };
+    fixed_parameters_take_only_the_value_they_hold(&event_after_integration, &every_type);
+}
+
 /// FMI 2.0.x Model Exchange state table (section 3.2.3), written out from the standard.
 fn standard_allows(f: &str) -> &'static [&'static str] {
     const ALL: &[&str] = &STATES;

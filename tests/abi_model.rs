@@ -987,6 +987,26 @@ impl Harness {
         (vr(v.name), Some(v))
     }
 
+    /// Whether the FMU holds `val` in `r` as far as the model knows: the last value set, else
+    /// the start value modelDescription.xml declares. Reals bit for bit; NaN never.
+    fn holds(&self, t: Target, r: Vr, val: Val) -> bool {
+        let Target::Live(k) = t else { return false };
+        let held = self.live[k].abs.known.get(&r).copied().or_else(|| {
+            let name = api().vrs.iter().find(|v| *v.1 == r)?.0;
+            let text = start_text(name)?;
+            Some(match val {
+                Val::R(_) => Val::R(text.parse().ok()?),
+                Val::I(_) => Val::I(text.parse().ok()?),
+                Val::B(_) => Val::B(text == "true"),
+            })
+        });
+        match (held, val) {
+            (Some(Val::R(h)), Val::R(x)) => !x.is_nan() && h.to_bits() == x.to_bits(),
+            (Some(h), x) => h == x,
+            (None, _) => false,
+        }
+    }
+
     fn get(
         &mut self,
         t: Target,
@@ -1130,7 +1150,10 @@ impl Harness {
         let mut vrs = Vec::new();
         let mut reals = Vec::new();
         let mut ints: Vec<c_int> = Vec::new();
-        let mut plan: Vec<(Vr, Val, Status, bool)> = Vec::new();
+        // After initialisation a fixed parameter takes only the value it holds: fmi2OK with a
+        // warning line, nothing written (OpenModelica's import does this); else fmi2Error.
+        let late = !matches!(state, Some(St::Instantiated | St::Init));
+        let mut plan: Vec<(Vr, Val, Status, bool, bool)> = Vec::new();
         for &(p, kind, u) in items {
             let (r, val, outcome, risky) = match f {
                 F::SetReal => {
@@ -1152,12 +1175,7 @@ impl Harness {
                     let outcome = match var {
                         None => ERROR,
                         Some(v) if v.kind == Output => ERROR,
-                        Some(v)
-                            if v.kind == Fixed
-                                && !matches!(state, Some(St::Instantiated | St::Init)) =>
-                        {
-                            ERROR
-                        }
+                        Some(v) if v.kind == Fixed && late => ERROR,
                         Some(_) if class == 1 => DISCARD,
                         Some(_) => OK,
                     };
@@ -1173,8 +1191,7 @@ impl Harness {
                         (_, 6) => (vr("controller"), 5, DISCARD),
                         _ => (vr("controller"), i32::MIN, DISCARD),
                     };
-                    let fixed_late = !matches!(state, Some(St::Instantiated | St::Init));
-                    let outcome = if outcome != ERROR && fixed_late {
+                    let outcome = if outcome != ERROR && late {
                         ERROR
                     } else {
                         outcome
@@ -1194,8 +1211,7 @@ impl Harness {
                         2 => 2,
                         _ => -1,
                     };
-                    let fixed_late = !matches!(state, Some(St::Instantiated | St::Init));
-                    let outcome = if outcome != ERROR && fixed_late {
+                    let outcome = if outcome != ERROR && late {
                         ERROR
                     } else {
                         outcome
@@ -1204,8 +1220,19 @@ impl Harness {
                     (r, Val::B(raw != 0), outcome, false)
                 }
             };
+            let fixed = match f {
+                F::SetReal => REALS.iter().any(|v| v.kind == Fixed && vr(v.name) == r),
+                F::SetInteger => r == vr("controller"),
+                _ => r == vr("observer"),
+            };
+            let unchanged = late && fixed && outcome == ERROR && self.holds(t, r, val);
+            let (outcome, risky) = if unchanged {
+                (OK, false)
+            } else {
+                (outcome, risky)
+            };
             vrs.push(r);
-            plan.push((r, val, outcome, risky));
+            plan.push((r, val, outcome, risky, unchanged));
         }
         let n = vrs.len();
         let c = self.comp(t);
@@ -1272,8 +1299,23 @@ impl Harness {
             return Ok(());
         }
         let Target::Live(k) = t else { return Ok(()) };
+        if self.live[k].enabled[0] {
+            let new = self.live[k].log.lock().unwrap()[before..].to_vec();
+            let applied = plan.iter().take_while(|p| p.2 != ERROR);
+            for p in applied.filter(|p| p.4) {
+                let name = api.vrs.iter().find(|v| *v.1 == p.0).unwrap().0;
+                if !new
+                    .iter()
+                    .any(|m| m.0 == WARNING && m.2.contains(&format!("'{name}'")))
+                {
+                    return Err(self.fail(format!(
+                        "{f:?}: {name} set late to the value it holds, without a warning line naming it: {new:?}"
+                    )));
+                }
+            }
+        }
         let abs = &mut self.live[k].abs;
-        for (r, val, outcome, risky) in plan {
+        for (r, val, outcome, risky, _) in plan {
             match outcome {
                 ERROR => break,
                 OK => {

@@ -17,6 +17,8 @@ const TWOBUS: Probe = Probe {
     boolean: "fault_on",
     fixed: "R_line",
     fixed_value: 0.05,
+    fixed_integer: ("input_lag", 0),
+    fixed_boolean: None,
     drive: |s, from, to, h| {
         let n = ((to - from) / h).round() as usize;
         (0..n)
@@ -52,6 +54,11 @@ fn every_illegal_call_sequence_is_refused_with_a_log_line() {
 #[test]
 fn an_error_leaves_only_reading_reset_and_free() {
     generic::an_error_leaves_only_reading_reset_and_free(setup());
+}
+
+#[test]
+fn fixed_parameters_set_again_after_initialisation_are_accepted_unchanged() {
+    generic::fixed_parameters_set_again_after_initialisation_are_accepted_unchanged(setup());
 }
 
 #[test]

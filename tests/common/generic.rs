@@ -24,6 +24,10 @@ pub struct Probe {
     /// A fixed Real parameter and a legal value other than its start value.
     pub fixed: &'static str,
     pub fixed_value: f64,
+    /// A fixed Integer parameter and a legal value other than its start value.
+    pub fixed_integer: (&'static str, c_int),
+    /// A fixed Boolean parameter, if the FMU has one.
+    pub fixed_boolean: Option<&'static str>,
     /// Steps the instance from `from` to `to` by `h` with inputs that vary in time and
     /// returns the outputs after each step.
     pub drive: fn(&Slave, f64, f64, f64) -> Vec<Vec<f64>>,
@@ -527,4 +531,157 @@ pub fn reset_returns_to_start_values(p: &Probe) {
     let mut now = -1.0;
     assert_eq!(unsafe { (api().get_real_status)(s.c, 2, &mut now) }, OK);
     assert_eq!(now, 0.0);
+}
+
+/// A fixed parameter of each type, with a legal value other than its start value (Booleans:
+/// the other one).
+pub struct FixedParameters<'a> {
+    pub reals: &'a [(&'static str, f64)],
+    pub integers: &'a [(&'static str, c_int)],
+    pub booleans: &'a [&'static str],
+}
+
+/// The lines `s` logged since the first `n`.
+fn logged_since(s: &Slave, n: usize) -> Vec<(Status, String, String)> {
+    s.messages()[n..].to_vec()
+}
+
+/// One line, with status fmi2Warning under logStatusWarning (a category modelDescription.xml
+/// declares), that names `name` and says the value was unchanged.
+fn assert_accepted_as_unchanged(lines: &[(Status, String, String)], name: &str) {
+    assert_eq!(lines.len(), 1, "{name}: {lines:?}");
+    let (status, category, msg) = &lines[0];
+    assert_eq!(*status, WARNING, "{msg}");
+    assert_eq!(category, "logStatusWarning", "{msg}");
+    assert!(
+        api()
+            .xml
+            .contains(&format!("<Category name=\"{category}\"")),
+        "{category} is not declared"
+    );
+    assert!(
+        msg.contains(&format!("'{name}'")) && msg.contains("unchanged"),
+        "{msg}"
+    );
+}
+
+/// In every instance `make` returns (one past fmi2ExitInitializationMode, in a state where
+/// the standard lets the master set them): each fixed parameter set to the value it holds
+/// is fmi2OK with one line saying so; any other value, a Real one ulp off, -0.0 for +0.0
+/// and NaN are fmi2Error, and the parameter keeps its value.
+pub fn fixed_parameters_take_only_the_value_they_hold(
+    make: &dyn Fn() -> Slave,
+    fixed: &FixedParameters,
+) {
+    let names = fixed.reals.iter().map(|r| r.0);
+    let names = names.chain(fixed.integers.iter().map(|i| i.0));
+    for name in names.chain(fixed.booleans.iter().copied()) {
+        assert_eq!(variability(name), "fixed", "{name}");
+    }
+    let refused = |s: &Slave, status: Status, name: &str| {
+        assert_eq!(status, ERROR, "{name}: {}", s.last_message());
+        let msg = s.last_message();
+        assert!(msg.contains(name) && msg.contains("fixed"), "{msg}");
+    };
+    for &(name, other) in fixed.reals {
+        let s = make();
+        let held = s.real(name);
+        let n = s.messages().len();
+        for _ in 0..2 {
+            assert_eq!(s.set_reals(&[(name, held)]), OK, "{}", s.last_message());
+        }
+        let lines = logged_since(&s, n);
+        assert_accepted_as_unchanged(&lines[..1], name);
+        assert_accepted_as_unchanged(&lines[1..], name);
+        assert_eq!(s.real(name).to_bits(), held.to_bits());
+        let ulp_off = f64::from_bits(held.to_bits() + 1);
+        let sign_off = if held == 0.0 { -held } else { other };
+        for x in [other, ulp_off, sign_off, f64::NAN] {
+            let s = make();
+            refused(&s, s.set_reals(&[(name, x)]), name);
+            assert_eq!(s.real(name).to_bits(), held.to_bits(), "{name} = {x}");
+        }
+    }
+    for &(name, other) in fixed.integers {
+        let s = make();
+        let held = s.integer(name);
+        assert_ne!(held, other);
+        let n = s.messages().len();
+        assert_eq!(s.set_integer(name, held), OK, "{}", s.last_message());
+        assert_accepted_as_unchanged(&logged_since(&s, n), name);
+        let s = make();
+        refused(&s, s.set_integer(name, other), name);
+        assert_eq!(s.integer(name), held);
+    }
+    for &name in fixed.booleans {
+        let s = make();
+        let held = s.boolean(name);
+        let n = s.messages().len();
+        // fmi2True is any value but fmi2False.
+        let raw: c_int = if held { 2 } else { 0 };
+        assert_eq!(
+            unsafe { (api().set_boolean)(s.c, &vr(name), 1, &raw) },
+            OK,
+            "{}",
+            s.last_message()
+        );
+        assert_accepted_as_unchanged(&logged_since(&s, n), name);
+        let s = make();
+        refused(&s, s.set_boolean(name, !held), name);
+        assert_eq!(s.boolean(name), held);
+    }
+}
+
+/// What OpenModelica's FMU import does (its issue 12893): it writes the fixed parameters
+/// again after fmi2ExitInitializationMode. The value they hold is accepted there and after
+/// steps, changes nothing in what follows, and its line goes with logStatusWarning; a
+/// set in Terminated stays an illegal call.
+pub fn fixed_parameters_set_again_after_initialisation_are_accepted_unchanged(p: &Probe) {
+    let (integer, other) = p.fixed_integer;
+    let fixed = FixedParameters {
+        reals: &[(p.fixed, p.fixed_value)],
+        integers: &[(integer, other)],
+        booleans: p.fixed_boolean.as_slice(),
+    };
+    for steps in [0, 5] {
+        let make = move || {
+            let s = in_state(STEP_COMPLETE);
+            (p.drive)(&s, 0.0, steps as f64 * 1e-4, 1e-4);
+            s
+        };
+        fixed_parameters_take_only_the_value_they_hold(&make, &fixed);
+    }
+
+    // Nothing is written: the run goes on bit for bit as without the set.
+    let (set, untouched) = (in_state(STEP_COMPLETE), in_state(STEP_COMPLETE));
+    (p.drive)(&set, 0.0, 5e-4, 1e-4);
+    (p.drive)(&untouched, 0.0, 5e-4, 1e-4);
+    let held = set.real(p.fixed);
+    assert_eq!(set.set_reals(&[(p.fixed, held)]), OK);
+    assert_eq!(set.set_integer(integer, set.integer(integer)), OK);
+    let bits =
+        |run: Vec<Vec<f64>>| -> Vec<u64> { run.iter().flatten().map(|x| x.to_bits()).collect() };
+    assert_eq!(
+        bits((p.drive)(&set, 5e-4, 0.01, 1e-4)),
+        bits((p.drive)(&untouched, 5e-4, 0.01, 1e-4))
+    );
+
+    // The master may switch the line off; the set is still accepted.
+    let s = in_state(STEP_COMPLETE);
+    let cat = c"logStatusWarning";
+    assert_eq!(
+        unsafe { (api().set_debug_logging)(s.c, 0, 1, &cat.as_ptr()) },
+        OK
+    );
+    assert_eq!(s.set_reals(&[(p.fixed, s.real(p.fixed))]), OK);
+    assert!(s.messages().is_empty(), "{:?}", s.messages());
+
+    // Terminated allows no set at all.
+    let s = in_state(TERMINATED);
+    assert_eq!(s.set_reals(&[(p.fixed, s.real(p.fixed))]), ERROR);
+    assert!(
+        s.last_message().contains("illegal call sequence"),
+        "{}",
+        s.last_message()
+    );
 }

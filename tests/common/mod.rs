@@ -188,6 +188,31 @@ pub fn vr(name: &str) -> Vr {
         .unwrap_or_else(|| panic!("no variable {name}"))
 }
 
+/// The `<ScalarVariable>` element of variable `name` in modelDescription.xml.
+fn scalar_variable(name: &str) -> String {
+    let key = format!("name=\"{name}\"");
+    let sv = api()
+        .xml
+        .split("<ScalarVariable ")
+        .find(|sv| sv.starts_with(&key))
+        .unwrap_or_else(|| panic!("no variable {name}"));
+    format!(
+        " {}",
+        &sv[..sv.find("</ScalarVariable>").unwrap_or(sv.len())]
+    )
+}
+
+/// The start value modelDescription.xml declares for variable `name`, as written there.
+pub fn start_text(name: &str) -> Option<String> {
+    attr(&scalar_variable(name), "start")
+}
+
+/// The variability modelDescription.xml declares for variable `name`.
+pub fn variability(name: &str) -> String {
+    attr(&scalar_variable(name), "variability")
+        .unwrap_or_else(|| panic!("{name} has no variability"))
+}
+
 /// One instance with its own log. Freed on drop.
 pub struct Slave {
     pub c: Comp,
@@ -267,6 +292,20 @@ impl Slave {
     pub fn set_boolean(&self, name: &str, v: bool) -> Status {
         let v = v as c_int;
         unsafe { (api().set_boolean)(self.c, &vr(name), 1, &v) }
+    }
+
+    pub fn integer(&self, name: &str) -> c_int {
+        let mut v: c_int = 0;
+        let s = unsafe { (api().get_integer)(self.c, &vr(name), 1, &mut v) };
+        assert_eq!(s, OK, "fmi2GetInteger {name}: {}", self.last_message());
+        v
+    }
+
+    pub fn boolean(&self, name: &str) -> bool {
+        let mut v: c_int = 0;
+        let s = unsafe { (api().get_boolean)(self.c, &vr(name), 1, &mut v) };
+        assert_eq!(s, OK, "fmi2GetBoolean {name}: {}", self.last_message());
+        v != 0
     }
 
     pub fn reals(&self, names: &[&str]) -> Vec<f64> {
