@@ -1,6 +1,7 @@
 //! modelDescription.xml, generated from the variable table with serde + quick-xml.
 
 use crate::table::{Access, Causality, Feedthrough, FmuModel, Variability};
+use quick_xml::events::Event;
 use serde::Serialize;
 
 #[derive(Serialize)]
@@ -38,8 +39,9 @@ struct ModelDescription {
     structure: ModelStructure,
 }
 
+/// The `<CoSimulation>` element: the interface's capability flags.
 #[derive(Serialize)]
-struct CoSimulation {
+pub struct CoSimulation {
     #[serde(rename = "@modelIdentifier")]
     model_identifier: &'static str,
     #[serde(rename = "@needsExecutionTool")]
@@ -64,8 +66,9 @@ struct CoSimulation {
     directional_derivative: bool,
 }
 
+/// The `<ModelExchange>` element: the interface's capability flags.
 #[derive(Serialize)]
-struct ModelExchange {
+pub struct ModelExchange {
     #[serde(rename = "@modelIdentifier")]
     model_identifier: &'static str,
     #[serde(rename = "@needsExecutionTool")]
@@ -298,8 +301,14 @@ pub const LOG_CATEGORIES: [(&str, &str); 5] = [
     ),
 ];
 
-/// The complete modelDescription.xml of model `M`.
-pub fn model_description_xml<M: FmuModel>() -> String {
+/// What modelDescription.xml declares of the model's variables.
+struct Contents {
+    units: UnitDefinitions,
+    variables: ModelVariables,
+    structure: ModelStructure,
+}
+
+fn contents<M: FmuModel>() -> Contents {
     let start = M::with_start_values();
     let vars = M::variables();
     let table_units: Vec<Unit> = unit_catalogue()
@@ -409,15 +418,30 @@ pub fn model_description_xml<M: FmuModel>() -> String {
         )
     );
 
-    let md = ModelDescription {
-        fmi_version: "2.0",
-        model_name: M::MODEL_NAME,
-        guid: crate::guid::<M>(),
-        description: M::DESCRIPTION,
-        version: M::VERSION,
-        generation_tool: "hpfc-fmu modelDescription crate",
-        naming: "structured",
-        event_indicators: 0,
+    Contents {
+        units: UnitDefinitions { units: table_units },
+        variables: ModelVariables { variables: scalar },
+        structure: ModelStructure {
+            outputs: Unknowns { unknowns: outputs },
+            derivatives: (!derivatives.is_empty()).then_some(Unknowns {
+                unknowns: derivatives,
+            }),
+            initial_unknowns: Unknowns { unknowns: initial },
+        },
+    }
+}
+
+/// The interface types the FMU declares, with their capability flags.
+pub struct Interfaces {
+    /// Declared for a model with continuous states.
+    pub model_exchange: Option<ModelExchange>,
+    pub co_simulation: CoSimulation,
+}
+
+/// The one source of what the FMU can do: modelDescription.xml writes it and
+/// documentation/index.html tabulates it ([`crate::docs`]).
+pub fn interfaces<M: FmuModel>() -> Interfaces {
+    Interfaces {
         model_exchange: (M::CONTINUOUS_STATES > 0).then_some(ModelExchange {
             model_identifier: M::MODEL_IDENTIFIER,
             needs_execution_tool: false,
@@ -441,7 +465,69 @@ pub fn model_description_xml<M: FmuModel>() -> String {
             serialize_state: true,
             directional_derivative: false,
         },
-        units: UnitDefinitions { units: table_units },
+    }
+}
+
+impl Interfaces {
+    /// Each interface type, Co-Simulation first, with its element's attributes as
+    /// modelDescription.xml writes them; `None` if the FMU does not declare it.
+    pub fn attributes(&self) -> [(&'static str, Option<Attributes>); 2] {
+        [
+            ("Co-Simulation", Some(attributes_of(&self.co_simulation))),
+            (
+                "Model Exchange",
+                self.model_exchange.as_ref().map(attributes_of),
+            ),
+        ]
+    }
+}
+
+/// An element's attributes in document order: (name, value).
+pub type Attributes = Vec<(String, String)>;
+
+/// The attributes of `element`, read back from its serialised form so that their names
+/// and values are the XML's, not a second list of them.
+fn attributes_of<T: Serialize>(element: &T) -> Attributes {
+    let text = quick_xml::se::to_string(element).expect("an interface element serialises");
+    let mut reader = quick_xml::Reader::from_str(&text);
+    let (Ok(Event::Empty(e)) | Ok(Event::Start(e))) = reader.read_event() else {
+        panic!("{text} is not an element");
+    };
+    e.attributes()
+        .map(|a| {
+            let a = a.expect("a serialised attribute is well formed");
+            let value = a.unescape_value().expect("a serialised value unescapes");
+            (
+                String::from_utf8_lossy(a.key.as_ref()).into_owned(),
+                value.into_owned(),
+            )
+        })
+        .collect()
+}
+
+/// The complete modelDescription.xml of model `M`.
+pub fn model_description_xml<M: FmuModel>() -> String {
+    let Contents {
+        units,
+        variables,
+        structure,
+    } = contents::<M>();
+    let Interfaces {
+        model_exchange,
+        co_simulation,
+    } = interfaces::<M>();
+    let md = ModelDescription {
+        fmi_version: "2.0",
+        model_name: M::MODEL_NAME,
+        guid: crate::guid::<M>(),
+        description: M::DESCRIPTION,
+        version: M::VERSION,
+        generation_tool: "hpfc-fmu modelDescription crate",
+        naming: "structured",
+        event_indicators: 0,
+        model_exchange,
+        co_simulation,
+        units,
         log_categories: LogCategories {
             categories: LOG_CATEGORIES
                 .iter()
@@ -453,14 +539,8 @@ pub fn model_description_xml<M: FmuModel>() -> String {
             stop: real_text(M::DEFAULT_EXPERIMENT.1),
             step: real_text(M::DEFAULT_EXPERIMENT.2),
         },
-        variables: ModelVariables { variables: scalar },
-        structure: ModelStructure {
-            outputs: Unknowns { unknowns: outputs },
-            derivatives: (!derivatives.is_empty()).then_some(Unknowns {
-                unknowns: derivatives,
-            }),
-            initial_unknowns: Unknowns { unknowns: initial },
-        },
+        variables,
+        structure,
     };
     let mut body = String::new();
     let mut ser = quick_xml::se::Serializer::new(&mut body);
