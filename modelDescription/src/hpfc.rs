@@ -93,7 +93,7 @@ impl FmuModel for Hpfc {
 
 /// The HPFC's part of documentation/index.html.
 const HPFC_DOCS: ModelDocs = ModelDocs {
-    title: "hybrid power flow controller (FMI 2.0 co-simulation)",
+    title: "hybrid power flow controller",
     body: r#"<h2>The model</h2>
 <p>An average model of the HPFC of Shotorbani et al. (JOAPE 5(2), 2017): two shunt voltage-source
 converters (VSC1 at the sending bus s, VSC2 at node 2) sharing a DC link, and a series capacitor
@@ -142,11 +142,9 @@ from the last load-flow solution (angles relative to the dq frame's reference, b
 then inject <code>P_s</code>, <code>Q_s</code> as a load at bus s and <code>P_r</code>, <code>Q_r</code> as a
 generation at bus r, and solve the load flow again. The HPFC replaces the branch between the two buses.</p>
 "#,
-    tail: r#"<h2>Not provided</h2>
-<p>Directional derivatives, input interpolation and output derivatives: these calls return fmi2Error
-with a log message. Model Exchange is provided for the average model; DFT-C, a communication delay
-and the three-level model have no ODE form and are refused at fmi2ExitInitializationMode with the
-reason.</p>
+    capability_notes: r#"<p>Model Exchange covers the average model. DFT-C, a communication delay and the
+three-level model have no ODE form: fmi2ExitInitializationMode of a Model Exchange instance refuses
+them with the reason.</p>
 "#,
 };
 

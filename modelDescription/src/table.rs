@@ -160,15 +160,16 @@ impl<M: FmuModel> Variable<M> {
 }
 
 /// The model's prose in documentation/index.html; the generic part (the heading, the
-/// description, the variable table) comes from the table (`crate::docs`).
+/// description, the capabilities, the variable table) is generated (`crate::docs`).
 pub struct ModelDocs {
-    /// The heading after the model name, e.g. "hybrid power flow controller (FMI 2.0
-    /// co-simulation)".
+    /// The heading after the model name, e.g. "hybrid power flow controller".
     pub title: &'static str,
-    /// HTML between the description and the variable table.
+    /// HTML between the description and the capability table.
     pub body: &'static str,
-    /// HTML after the variable table (what the FMU does not provide).
-    pub tail: &'static str,
+    /// HTML after the capability table: the model's own limits on what the table declares
+    /// (e.g. parameter values without a Model Exchange form). Capabilities themselves are
+    /// stated by the table only.
+    pub capability_notes: &'static str,
 }
 
 /// What the FMI plumbing needs of a model, and nothing more. The plumbing holds no physics;

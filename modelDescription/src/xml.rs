@@ -285,7 +285,10 @@ fn unit_catalogue() -> Vec<Unit> {
 
 /// Log categories the FMU declares and honours in fmi2SetDebugLogging.
 pub const LOG_CATEGORIES: [(&str, &str); 5] = [
-    ("logStatusWarning", "calls that return fmi2Warning"),
+    (
+        "logStatusWarning",
+        "calls that return fmi2Warning, and fixed parameters set after initialisation to the value they hold (fmi2OK)",
+    ),
     (
         "logStatusDiscard",
         "rejected values and steps (fmi2Discard)",

@@ -357,7 +357,7 @@ static VARIABLES: &[Variable<TwoBus>] = &[
 ];
 
 const DOCS: ModelDocs = ModelDocs {
-    title: "the two-bus test network of scenario 2 (FMI 2.0 co-simulation)",
+    title: "the two-bus test network of scenario 2",
     body: r#"<h2>The network</h2>
 <pre>
 E_s --jX_s-- bus s ==== HPFC branch (hpfc.fmu) ==== bus r --jX_r-- E_r
@@ -382,10 +382,8 @@ Newton's method (no solution at the first step of scenario 2's faults). Before t
 outputs are the constant-power solution for <code>P_s0</code> .. <code>Q_r0</code>. One fmi2DoStep is
 one communication step of the coupling: call it once per macro step.</p>
 "#,
-    tail: r#"<h2>Not provided</h2>
-<p>Model Exchange (not declared; fmi2Instantiate refuses it), directional derivatives, input
-interpolation and output derivatives: these calls return fmi2Error with a log message.</p>
-"#,
+    // Without continuous states there is no Model Exchange; the table says so.
+    capability_notes: "",
 };
 
 impl FmuModel for TwoBus {
