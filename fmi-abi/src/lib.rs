@@ -9,6 +9,8 @@
 //! and FMU-state snapshots with a versioned byte format ([`snapshot`]). It holds no physics
 //! (that is fmu-core) and no variable list (that is model-description). There is no global
 //! mutable state: every instance is independent and may be stepped from its own thread.
+//! One tolerance beyond the standard: a fixed parameter set after initialisation to the
+//! value it holds is fmi2OK with a warning line (OpenModelica's FMU import does this).
 //!
 //! Not provided, answered with fmi2Error and a log line: directional derivatives, input
 //! and output derivatives, asynchronous stepping (fmi2CancelStep), event indicators (the
