@@ -277,6 +277,9 @@ def targets_table(r, p):
         rows.append((">= 100x faster than SciPy, decentralised FT-C, same accuracy",
                      f"{p['scipy_ftc_dec_ratio']:.2f}x (CPU time: {p['scipy_ftc_dec_ratio_cpu']:.2f}x)",
                      p["scipy_ftc_dec_ratio"] >= 100))
+    # Issue 18's target for the stiff solver (the default solver is the one timed above).
+    rows.append((">= 30x faster than SciPy, centralised FT-C, same accuracy (issue 18)",
+                 f"{g(p, 'scipy_ftc_cen_ratio'):.2f}x", g(p, "scipy_ftc_cen_ratio") >= 30))
     s2 = g(r, "scenario2_three-level_10k_inproc_ms")
     rows += [
         ("Scenario 2, three-level model at the default carrier, 0.5 s in process < 250 ms",
