@@ -86,22 +86,22 @@ fn hermite<const M: usize>(
     let r = 1.0 - s;
     let (a0, a1) = ((1.0 + 2.0 * s) * r * r, s * s * (3.0 - 2.0 * s));
     let (b0, b1) = (s * r * r * h, -s * s * r * h);
-    v0 * a0 + v1 * a1 + d0 * b0 + d1 * b1
+    SVector::from_fn(|k, _| v0[k] * a0 + v1[k] * a1 + d0[k] * b0 + d1[k] * b1)
 }
 
 impl Flight {
     fn state_at(&self, t: f64) -> State {
-        let mut y = hermite(
-            t,
-            (self.t0, self.t1),
-            (&self.y0, &self.y1),
-            (&self.d0, &self.d1),
-        );
-        // The quadratures as increments on the start, within the step's range: the sum of
-        // four rounded terms could fall by an ulp between two points.
+        let mut y = self.y0;
         let h = self.t1 - self.t0;
         let s = (t - self.t0) / h;
         let r = 1.0 - s;
+        let (a0, a1) = ((1.0 + 2.0 * s) * r * r, s * s * (3.0 - 2.0 * s));
+        let (b0, b1) = (s * r * r * h, -s * s * r * h);
+        for k in 0..ix::MET {
+            y[k] = self.y0[k] * a0 + self.y1[k] * a1 + self.d0[k] * b0 + self.d1[k] * b1;
+        }
+        // The quadratures as increments on the start, within the step's range: the sum of
+        // four rounded terms could fall by an ulp between two points.
         for k in ix::MET..N {
             let (q0, q1) = (self.y0[k], self.y1[k]);
             let rise =
@@ -153,11 +153,11 @@ impl Hpfc {
         let grid = Grid {
             h: self.params.solver_step,
         };
-        if let Some(flight) = self.flight.take() {
+        if let Some(flight) = &self.flight {
             if t_end < flight.t1 - grid.tolerance() {
-                self.land(&flight, t_end)?;
-                self.flight = Some(flight);
-            } else {
+                let (y, e) = (flight.state_at(t_end), flight.estimates_at(t_end));
+                self.land_at(t_end, y, &e)?;
+            } else if let Some(flight) = self.flight.take() {
                 self.finish(&flight);
             }
             return Ok(());
@@ -186,9 +186,9 @@ impl Hpfc {
     }
 
     /// A Dormand-Prince step while the transient after a change sets the step by accuracy;
-    /// every [`PROBE_EVERY`] steps, once the observer has settled, a ROS2 step at four
-    /// times the length tries whether stability holds the explicit method back, and the
-    /// solver stays implicit from the first one accepted.
+    /// every [`PROBE_EVERY`] steps, once the observer has settled, a ROS2 step of the same
+    /// length tries whether the implicit method holds the tolerance, and the solver stays
+    /// implicit from the first one accepted (its steps then grow as the error allows).
     fn step_explicit(&mut self, f: &Frame, t_end: f64) -> Result<(), CoreError> {
         let window = [self.params.metric_t_start, self.params.metric_t_end];
         let grid = Grid {
@@ -205,8 +205,9 @@ impl Hpfc {
         if !due || !self.observer.is_frozen() {
             return Ok(());
         }
+        // At the explicit step's own length: a longer one (two rungs up) was rejected in
+        // scenario 1's second segment for all of its 0.2 s (ROS2's error grows as h^2).
         let rung = self.rung;
-        self.rung = (rung + 2).min(COARSEST);
         let bound = grid.next_breakpoint(self.time, grid.horizon(), &window);
         match self.step_ros(f, bound)? {
             Some(flight) => {
@@ -233,10 +234,13 @@ impl Hpfc {
 
     /// Moves to the point `t` inside a step, from its dense output.
     fn land(&mut self, flight: &Flight, t: f64) -> Result<(), CoreError> {
-        let y = flight.state_at(t);
+        self.land_at(t, flight.state_at(t), &flight.estimates_at(t))
+    }
+
+    fn land_at(&mut self, t: f64, y: State, e: &Estimates) -> Result<(), CoreError> {
         self.check(&y, t)?;
         self.y = y;
-        self.observer.set_estimates(&flight.estimates_at(t));
+        self.observer.set_estimates(e);
         self.time = t;
         self.rate_now = None;
         Ok(())
