@@ -302,6 +302,19 @@ impl AdaptiveObserver {
         self.v_ru = e.fixed_rows::<2>(4).into();
     }
 
+    /// Time derivative of the estimates `e` with this observer's matrices, for measurements
+    /// `w` (the frozen observer as part of a larger ODE).
+    pub fn estimates_rate_at(
+        &self,
+        g: &ObserverGains,
+        e: &Estimates,
+        w: &SVector<f64, NW>,
+    ) -> Estimates {
+        let mut p = self.pack();
+        p.fixed_rows_mut::<NO>(12).copy_from(e);
+        packed_rate(g, &p, w).fixed_rows::<NO>(12).into()
+    }
+
     /// Time derivative of [`AdaptiveObserver::estimates`] for measurements `w`.
     pub fn estimates_rate(&self, g: &ObserverGains, w: &SVector<f64, NW>) -> Estimates {
         self.rate(g, w).fixed_rows::<NO>(12).into()

@@ -295,7 +295,7 @@ pub struct Hpfc {
     jacobian: Option<(stiff::Jacobian, u32)>,
     /// `W^-1 = (I - gamma h J)^-1` for the step `h`: recomputed from the Jacobian.
     #[serde(skip)]
-    w_inverse: Option<(f64, SMatrix<f64, { stiff::ND }, { stiff::ND }>)>,
+    w_inverse: Option<(f64, SMatrix<f64, { stiff::NS }, { stiff::NS }>)>,
 }
 
 fn zero_derivatives() -> SVector<f64, N_CONTINUOUS> {

@@ -1,48 +1,94 @@
 //! The average model's stiff stepping (`solver = 2`): the linearly implicit Rosenbrock-W
-//! method ROS2 with the Jacobian of the right-hand side, on the step ladder that
+//! method ROS34PW2 with the Jacobian of the right-hand side, on the step ladder that
 //! Dormand-Prince uses, with steps that pass communication points while the inputs stay
 //! unchanged.
 //!
-//! ROS2 (Verwer, Spee, Blom and Hundsdorfer, SIAM J. Sci. Comput. 20, 1999) takes two
-//! stages with one matrix `W = I - gamma h J`, `gamma = 1 + 1/sqrt(2)`:
+//! ROS34PW2 (Rang and Angermann, BIT Numer. Math. 45, 2005) takes four stages with one
+//! matrix `W = I - gamma h J`:
 //!
 //! ```text
-//! W k1 = f(t0, y0)
-//! W k2 = f(t0 + h, y0 + h k1) - 2 k1
-//! y1   = y0 + h (3/2 k1 + 1/2 k2)
+//! W k_i = h f(y0 + sum_j a_ij k_j) + h J sum_j g_ij k_j,    y1 = y0 + sum_i b_i k_i
 //! ```
 //!
-//! It is L-stable, so the converter loops' eigenvalues near -5.2e4 1/s and the 3.3 kHz
-//! resonance no longer bound the step, and it keeps its second order for any `J` (a
-//! W-method): a Jacobian may serve several steps, and the time dependence of the believed
-//! v_r^u (slow beside the plant) needs no `f_t` term. The embedded first-order solution
-//! `y0 + h k1` gives the error estimate.
+//! It is L-stable and stiffly accurate, so the converter loops' eigenvalues near -5.2e4 1/s,
+//! the 3.3 kHz resonance and the observer's 1 us modes no longer bound the step, and it
+//! keeps its third order for any `J` (a W-method): a Jacobian may serve several steps, and
+//! the time dependence of the performance integrals needs no `f_t` term. Its embedded
+//! second-order solution gives the error estimate.
+//!
+//! Once the observer's matrices have settled, its estimates (z_hat, theta_hat, v_r^u) are a
+//! linear ODE driven by the plant; the stiff solver integrates them together with the plant
+//! as one system, so the plant sees the observer's v_r^u of each stage instead of an
+//! extrapolation (split across a 640 us step, the two kicked the line/capacitor resonance
+//! at every step and held the decentralised model at rest to 0.6 ms steps).
 //!
 //! A step is taken with the inputs of its start. When its end lies beyond the master's
 //! communication point, the instance reports the point from the step's dense output (the
-//! Hermite cubic of the ends and their rates, for the plant and the frozen observer's
-//! estimates) and keeps the step ([`Flight`]); the next call continues from it if nothing
-//! changed, and restarts from the interpolated state if an input or parameter did.
+//! Hermite cubic of the ends and their rates, for the plant and the observer's estimates)
+//! and keeps the step ([`Flight`]); the next call continues from it if nothing changed, and
+//! restarts from the interpolated state if an input or parameter did.
 
-use super::average::{Belief, COUPLING_GAIN, MIN_RUNG};
+use super::average::MIN_RUNG;
 use super::*;
 use crate::observer::{COARSEST, Estimates};
 use nalgebra::SMatrix;
 
-/// The states the stages solve for: plant, x_dc and the PI integrators. The performance
-/// integrals feed back into nothing: their rows of `W` are those of the identity plus
-/// their coupling to these, solved explicitly.
+/// The plant solver's states the stages solve for: plant, x_dc and the PI integrators.
+/// The performance integrals feed back into nothing: W's rows for them are those of the
+/// identity plus their coupling to the rest, solved explicitly.
 pub(super) const ND: usize = ix::MET;
+/// The observer's estimates.
+const NE: usize = 6;
+/// The stage-solved states: the plant's ND, then the estimates.
+pub(super) const NS: usize = ND + NE;
+/// The quadratures.
+const NQ: usize = N - ND;
+/// The stiff system: the stage-solved states, then the quadratures.
+const NZ: usize = NS + NQ;
+type Z = SVector<f64, NZ>;
 
-/// The Jacobian of the right-hand side (all rows) with respect to the first [`ND`] states.
-pub(super) type Jacobian = SMatrix<f64, N, ND>;
+/// The Jacobian of the stiff system's right-hand side (all rows) with respect to its
+/// stage-solved states.
+pub(super) type Jacobian = SMatrix<f64, NZ, NS>;
 
-/// ROS2's gamma: 1 + 1/sqrt(2) makes it L-stable.
-const GAMMA: f64 = 1.0 + std::f64::consts::FRAC_1_SQRT_2;
+/// ROS34PW2 (Rang and Angermann 2005): four stages, order 3 for any W (a W-method),
+/// embedded order 2, L-stable and stiffly accurate.
+const STAGES: usize = 4;
+const GAMMA: f64 = 4.358_665_215_084_59e-1;
+const A: [[f64; 3]; STAGES] = [
+    [0.0, 0.0, 0.0],
+    [8.717_330_430_169_18e-1, 0.0, 0.0],
+    [8.445_706_001_536_942e-1, -1.129_906_423_648_418_5e-1, 0.0],
+    [0.0, 0.0, 1.0],
+];
+const G: [[f64; 3]; STAGES] = [
+    [0.0, 0.0, 0.0],
+    [-8.717_330_430_169_18e-1, 0.0, 0.0],
+    [-9.033_805_701_304_408e-1, 5.418_067_238_809_533e-2, 0.0],
+    [
+        2.421_238_070_609_534_6e-1,
+        -1.223_250_583_904_514_7,
+        5.452_602_553_351_021e-1,
+    ],
+];
+/// The stages' times: the row sums of A.
+const C: [f64; STAGES] = [0.0, 8.717_330_430_169_18e-1, 7.315_799_577_888_524e-1, 1.0];
+const B: [f64; STAGES] = [
+    2.421_238_070_609_534_6e-1,
+    -1.223_250_583_904_514_7,
+    1.545_260_255_335_102,
+    4.358_665_215_084_59e-1,
+];
+const B_EMBEDDED: [f64; STAGES] = [
+    3.781_090_314_581_937e-1,
+    -9.604_229_221_242_318e-2,
+    0.5,
+    2.179_332_607_542_295e-1,
+];
 
-/// A full-length step with an error below this doubles the next one: the estimate is the
-/// first-order solution's local error, O(h^2), so the doubled step's is expected near 0.8.
-const GROW_BELOW: f64 = 0.2;
+/// A full-length step with an error below this doubles the next one: the estimate is
+/// O(h^3), so the doubled step's is expected near 0.8.
+const GROW_BELOW: f64 = 0.1;
 
 /// Accepted steps one Jacobian serves before it is evaluated afresh (a rejection
 /// re-evaluates it at once).
@@ -246,21 +292,76 @@ impl Hpfc {
         Ok(())
     }
 
-    /// One attempt of a ROS2 step towards `stop` on the ladder `solver_step 2^rung`; the
-    /// accepted step, or `None` when the error control rejected it (the rung is lowered).
-    /// At the lowest rung a rejection is an error. The observer is left at the step's end.
+    /// The stiff system's state: the plant's stage-solved states, the observer's estimates,
+    /// the quadratures.
+    fn stiff_state(y: &State, e: &Estimates) -> Z {
+        let mut z = Z::zeros();
+        z.fixed_rows_mut::<ND>(0).copy_from(&y.fixed_rows::<ND>(0));
+        z.fixed_rows_mut::<NE>(ND).copy_from(e);
+        z.fixed_rows_mut::<NQ>(NS)
+            .copy_from(&y.fixed_rows::<NQ>(ND));
+        z
+    }
+
+    /// The plant solver's states and the estimates of a stiff state.
+    fn split(z: &Z) -> (State, Estimates) {
+        let mut y = State::zeros();
+        y.fixed_rows_mut::<ND>(0).copy_from(&z.fixed_rows::<ND>(0));
+        y.fixed_rows_mut::<NQ>(ND)
+            .copy_from(&z.fixed_rows::<NQ>(NS));
+        (y, z.fixed_rows::<NE>(ND).into())
+    }
+
+    /// The right-hand side of the plant and the observer's estimates together: the
+    /// references use the v_r^u of `z` (decentralised) or the measured v_r.
+    fn stiff_rate(&self, f: &Frame, z: &Z, t: f64, in_window: bool) -> Z {
+        let (y, e) = Self::split(z);
+        let p = &self.params;
+        let v_ru = match (p.observer, p.tau_f > 0.0) {
+            (false, _) => f.v_r,
+            (true, true) => Vector2::new(e[4], e[5]),
+            (true, false) => Vector2::new(e[2], e[3]),
+        };
+        let dy = self.rate(f, &y, &v_ru, t, in_window);
+        let mut de = self
+            .observer
+            .estimates_rate_at(&self.obs_gains, &e, &measurements(f, &y));
+        if p.tau_f == 0.0 {
+            // Without the filter v_r^u is theta_hat: the same ODE from the same value.
+            de[4] = de[2];
+            de[5] = de[3];
+        }
+        Self::stiff_state(&dy, &de)
+    }
+
+    /// The error estimate against the tolerance: the plant's as Dormand-Prince weighs it,
+    /// the estimates' relative to max(|e|, 1).
+    fn stiff_error(&self, z0: &Z, z1: &Z, est: &Z) -> f64 {
+        let ((y0, e0), (y1, e1), (dy, de)) = (Self::split(z0), Self::split(z1), Self::split(est));
+        let plant = self.error_norm(&y0, &y1, &dy);
+        let estimates = (0..NE)
+            .map(|k| de[k].abs() / e0[k].abs().max(e1[k].abs()).max(1.0))
+            .fold(0.0, f64::max)
+            / self.params.solver_tolerance;
+        // A NaN must not pass.
+        if plant.is_nan() || estimates.is_nan() {
+            f64::NAN
+        } else {
+            plant.max(estimates)
+        }
+    }
+
+    /// One attempt of a ROS34PW2 step towards `stop` on the ladder `solver_step 2^rung`;
+    /// the accepted step, or `None` when the error control rejected it (the rung is
+    /// lowered). At the lowest rung a rejection is an error. The observer's estimates are
+    /// left at the step's end.
     fn step_ros(&mut self, f: &Frame, stop: f64) -> Result<Option<Flight>, CoreError> {
         let grid = Grid {
             h: self.params.solver_step,
         };
         let tolerance = self.params.solver_tolerance;
         let t0 = self.time;
-        let top = if self.observer.is_frozen() {
-            COARSEST
-        } else {
-            0
-        };
-        let rung = self.rung.clamp(MIN_RUNG, COARSEST).min(top);
+        let rung = self.rung.clamp(MIN_RUNG, COARSEST);
         let h_rung = grid.h * f64::from(rung).exp2();
         let t1 = if stop - t0 <= 1.5 * h_rung + grid.tolerance() {
             stop
@@ -270,17 +371,13 @@ impl Hpfc {
             t0 + h_rung
         };
         let h = t1 - t0;
-        let belief = self.belief(f, true);
         let in_window = self.in_window(t0, t1);
         let at = |s: f64| if s == h { t1 } else { t0 + s };
-        let y0 = self.y;
-        let d0 = match self.rate_now {
-            Some((k, window)) if window == in_window => k,
-            _ => self.rate(f, &y0, &belief.at(0.0), t0, in_window),
-        };
+        let z0 = Self::stiff_state(&self.y, &self.observer.estimates());
+        let d0 = self.stiff_rate(f, &z0, t0, in_window);
         let fresh = !matches!(self.jacobian, Some((_, served)) if served < JACOBIAN_SERVES);
         if fresh {
-            let jac = self.rate_jacobian(f, &y0, &belief.at(0.0), t0, in_window);
+            let jac = self.stiff_jacobian(f, &z0, &d0, t0, in_window);
             self.jacobian = Some((jac, 0));
             self.w_inverse = None;
         }
@@ -291,8 +388,8 @@ impl Hpfc {
         let w_inv = match self.w_inverse {
             Some((len, m)) if len == h => m,
             _ => {
-                let w = SMatrix::<f64, ND, ND>::identity()
-                    - jac.fixed_view::<ND, ND>(0, 0) * (GAMMA * h);
+                let w = SMatrix::<f64, NS, NS>::identity()
+                    - jac.fixed_view::<NS, NS>(0, 0) * (GAMMA * h);
                 let m = w.try_inverse().ok_or(CoreError::ToleranceNotMet {
                     time: t0,
                     step: h,
@@ -303,57 +400,40 @@ impl Hpfc {
                 m
             }
         };
-        // W k = r: the stage states from W's inverse, the quadratures from their rows.
-        let solve = |r: &State| -> State {
-            let kd = w_inv * r.fixed_rows::<ND>(0);
-            let kq = r.fixed_rows::<{ N - ND }>(ND)
-                + jac.fixed_view::<{ N - ND }, ND>(ND, 0) * kd * (GAMMA * h);
-            let mut k = State::zeros();
-            k.fixed_rows_mut::<ND>(0).copy_from(&kd);
-            k.fixed_rows_mut::<{ N - ND }>(ND).copy_from(&kq);
+        // W k = r: the stage-solved states from W's inverse, the quadratures from their rows.
+        let solve = |r: &Z| -> Z {
+            let ks = w_inv * r.fixed_rows::<NS>(0);
+            let kq = r.fixed_rows::<NQ>(NS) + jac.fixed_view::<NQ, NS>(NS, 0) * ks * (GAMMA * h);
+            let mut k = Z::zeros();
+            k.fixed_rows_mut::<NS>(0).copy_from(&ks);
+            k.fixed_rows_mut::<NQ>(NS).copy_from(&kq);
             k
         };
-        let k1 = solve(&d0);
-        let f2 = self.rate(f, &(y0 + k1 * h), &belief.at(h), at(h), in_window);
-        let k2 = solve(&(f2 - k1 * 2.0));
-        let mut y1 = y0 + (k1 * 1.5 + k2 * 0.5) * h;
-        // Against the first-order solution y0 + h k1, unfiltered: Shampine's W^-1 filter
-        // passed steps in the transients after an input change whose dense output then
-        // missed P_r by 2.4e-4 at communication steps of 1e-5 s.
-        let mut error = self.error_norm(&y0, &y1, &((k1 + k2) * (0.5 * h)));
-
-        let saved = self.observer.checkpoint();
-        let (w0, e0) = (measurements(f, &y0), self.observer.estimates());
-        let r0 = self.observer.estimates_rate(&self.obs_gains, &w0);
-        let mut d1 = State::zeros();
-        if error <= 1.0 {
-            d1 = self.rate(f, &y1, &belief.at(h), t1, in_window);
-            if in_window {
-                // The performance integrals by Simpson's rule over the step's dense output:
-                // ROS2's own quadrature can fall by a little where the integrands are near
-                // zero, and the measures must never fall.
-                let mid = hermite(t0 + 0.5 * h, (t0, t1), (&y0, &y1), (&d0, &d1));
-                let rate_mid = self.rate(f, &mid, &belief.at(0.5 * h), t0 + 0.5 * h, true);
-                for k in ix::MET..N {
-                    y1[k] = y0[k] + h / 6.0 * (d0[k] + 4.0 * rate_mid[k] + d1[k]);
-                }
+        // The stages, k_i including h.
+        let mut k = [Z::zeros(); STAGES];
+        for i in 0..STAGES {
+            let mut zi = z0;
+            let mut coupled = SVector::<f64, NS>::zeros();
+            for j in 0..i {
+                zi.axpy(A[i][j], &k[j], 1.0);
+                coupled.axpy(G[i][j], &k[j].fixed_rows::<NS>(0), 1.0);
             }
-            if let Err(e) = self.advance_observer(f, h, t1, &y0, &y1, Some((&d0, &d1))) {
-                self.observer.restore(&saved);
-                return Err(e);
-            }
-            if let Belief::Quadratic(..) = belief {
-                // As in Dormand-Prince's step: the references' extrapolated v_r^u against
-                // the observer's, through the converter loops.
-                let off = (belief.at(h) - self.observer.v_ru).amax();
-                let reach = (COUPLING_GAIN * h / self.current_loop_time_constant()).min(1.0);
-                error = error.max(reach * off / tolerance);
-            }
+            let fi = match i {
+                0 => d0,
+                _ => self.stiff_rate(f, &zi, at(C[i] * h), in_window),
+            };
+            k[i] = solve(&((fi + jac * coupled) * h));
         }
+        let mut z1 = z0;
+        let mut estimate = Z::zeros();
+        for (i, ki) in k.iter().enumerate() {
+            z1.axpy(B[i], ki, 1.0);
+            estimate.axpy(B[i] - B_EMBEDDED[i], ki, 1.0);
+        }
+        let error = self.stiff_error(&z0, &z1, &estimate);
         let stretched = h > 1.000001 * h_rung;
-        if error > 1.0 {
-            self.observer.restore(&saved);
-            if rung == MIN_RUNG {
+        if error > 1.0 || error.is_nan() {
+            if rung == MIN_RUNG || error.is_nan() {
                 return Err(CoreError::ToleranceNotMet {
                     time: t0,
                     step: h,
@@ -362,7 +442,7 @@ impl Hpfc {
                 });
             }
             let tried = ((h / grid.h).log2().floor() as i32).clamp(MIN_RUNG, rung);
-            let drop = ((-(0.9 * error.powf(-0.5)).log2()).ceil() as i32).max(1);
+            let drop = ((-(0.9 * error.powf(-1.0 / 3.0)).log2()).ceil() as i32).max(1);
             self.rung = (tried - drop.max(i32::from(stretched))).max(MIN_RUNG);
             self.rejected = self.rejected.wrapping_add(1);
             // An old Jacobian may be what failed: the retry takes a fresh one.
@@ -375,24 +455,43 @@ impl Hpfc {
             }
             return Ok(None);
         }
-        if let Err(e) = self.check(&y1, t1) {
-            self.observer.restore(&saved);
-            return Err(e);
+        let mut d1 = self.stiff_rate(f, &z1, t1, in_window);
+        if in_window {
+            // The performance integrals by Simpson's rule over the step's dense output:
+            // the method's own quadrature can fall by a little where the integrands are
+            // near zero, and the measures must never fall.
+            let mid = hermite(t0 + 0.5 * h, (t0, t1), (&z0, &z1), (&d0, &d1));
+            let rate_mid = self.stiff_rate(f, &mid, t0 + 0.5 * h, true);
+            for q in NS..NZ {
+                z1[q] = z0[q] + h / 6.0 * (d0[q] + 4.0 * rate_mid[q] + d1[q]);
+            }
+            d1 = self.stiff_rate(f, &z1, t1, in_window);
         }
+        let (y1, e1) = Self::split(&z1);
+        self.check(&y1, t1)?;
+        if let Some(k) = (0..NE).find(|&k| !e1[k].is_finite() || e1[k].abs() > DIVERGENCE_LIMIT) {
+            return Err(CoreError::Diverged {
+                variable: "vr_hat",
+                value: e1[k],
+                time: t1,
+            });
+        }
+        self.observer.set_estimates(&e1);
         if let Some((_, served)) = &mut self.jacobian {
             *served += 1;
         }
         self.steps = self.steps.wrapping_add(1);
-        let grown = error <= GROW_BELOW && h >= 0.999999 * h_rung && self.observer.is_frozen();
+        let grown = error <= GROW_BELOW && h >= 0.999999 * h_rung;
         self.rung = if grown && rung < COARSEST {
             rung + 1
         } else {
             rung
         };
-        let w1 = measurements(f, &y1);
-        let (mut s0, mut s1) = (d0, d1);
+        let ((y0, e0), (dy0, de0), (dy1, de1)) =
+            (Self::split(&z0), Self::split(&d0), Self::split(&d1));
+        let (mut s0, mut s1) = (dy0, dy1);
         for k in ix::MET..N {
-            (s0[k], s1[k]) = monotone_slopes(y1[k] - y0[k], h, d0[k], d1[k]);
+            (s0[k], s1[k]) = monotone_slopes(y1[k] - y0[k], h, dy0[k], dy1[k]);
         }
         Ok(Some(Flight {
             t0,
@@ -402,33 +501,22 @@ impl Hpfc {
             d0: s0,
             d1: s1,
             e0,
-            e1: self.observer.estimates(),
-            r0,
-            r1: self.observer.estimates_rate(&self.obs_gains, &w1),
-            rate_end: match belief {
-                Belief::Held(_) => Some((d1, in_window)),
-                _ => None,
-            },
+            e1,
+            r0: de0,
+            r1: de1,
+            rate_end: None,
         }))
     }
 
-    /// The Jacobian of [`Hpfc::rate`] with respect to the first [`ND`] states, by forward
-    /// differences (a stand-in until the exact one lands).
-    pub(super) fn rate_jacobian(
-        &self,
-        f: &Frame,
-        y: &State,
-        v_ru: &Vector2<f64>,
-        t: f64,
-        in_window: bool,
-    ) -> Jacobian {
-        let base = self.rate(f, y, v_ru, t, in_window);
+    /// The Jacobian of [`Hpfc::stiff_rate`] with respect to the stage-solved states, by
+    /// forward differences (a stand-in until the exact one lands).
+    fn stiff_jacobian(&self, f: &Frame, z: &Z, base: &Z, t: f64, in_window: bool) -> Jacobian {
         let mut jac = Jacobian::zeros();
-        for c in 0..ND {
-            let d = 1.5e-8 * y[c].abs().max(1e-2);
-            let mut yp = *y;
-            yp[c] += d;
-            let col = (self.rate(f, &yp, v_ru, t, in_window) - base) / d;
+        for c in 0..NS {
+            let d = 1.5e-8 * z[c].abs().max(1e-2);
+            let mut zp = *z;
+            zp[c] += d;
+            let col = (self.stiff_rate(f, &zp, t, in_window) - base) / d;
             jac.set_column(c, &col);
         }
         jac

@@ -235,12 +235,13 @@ fn error_controlled_solver_matches_a_fine_fixed_grid() {
 fn a_call_stops_when_its_step_budget_is_spent() {
     let mut m = with(ControllerKind::FiniteTime, true);
     m.initialize(0.0).unwrap();
-    let err = m.advance_within(0.2, 500.0).unwrap_err();
+    // The stiff default reaches 0.2 s in 400 attempts (Dormand-Prince: 2,636).
+    let err = m.advance_within(0.2, 100.0).unwrap_err();
     match err {
         CoreError::StepBudgetExceeded {
             reached, attempts, ..
         } => {
-            assert_eq!(attempts, 500.0);
+            assert_eq!(attempts, 100.0);
             assert!(reached > 0.0 && reached < 0.2, "reached {reached}");
         }
         other => panic!("expected StepBudgetExceeded, got {other:?}"),
