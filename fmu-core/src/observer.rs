@@ -118,30 +118,6 @@ struct Propagator {
     gamma: SMatrix<f64, NO, { 4 * NW }>,
 }
 
-impl Propagator {
-    /// The map over `2 h`: this one twice, the second time from the measurements' value and
-    /// derivatives shifted by `h` along their cubic.
-    fn doubled(&self) -> Propagator {
-        let h = self.h;
-        let mut shift = SMatrix::<f64, { 4 * NW }, { 4 * NW }>::identity();
-        // Block (i, j) of the shift is h^(j-i) / (j-i)! for j > i.
-        for i in 0..4 {
-            let mut c = 1.0;
-            for j in i + 1..4 {
-                c *= h / (j - i) as f64;
-                for k in 0..NW {
-                    shift[(i * NW + k, j * NW + k)] = c;
-                }
-            }
-        }
-        Propagator {
-            h: 2.0 * h,
-            phi: self.phi * self.phi,
-            gamma: self.phi * self.gamma + self.gamma * shift,
-        }
-    }
-}
-
 /// Observer state. Plain data: cloning it saves it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AdaptiveObserver {
@@ -166,12 +142,7 @@ const MAX_EXP_NORM: f64 = 1.1e12;
 /// observer keeps a propagator for each of them.
 pub const FINER: i32 = 4;
 pub const COARSER: i32 = 6;
-/// The stiff solver's steps reach `solver_step 2^COARSEST`; its rungs above `COARSER` are
-/// squares of the rung below (exact for the augmented system), not fresh exponentials.
-pub const COARSEST: i32 = 16;
-const LADDER: usize = (FINER + COARSEST + 1) as usize;
-/// The highest rung computed by a matrix exponential.
-const EXPONENTIAL_TOP: usize = (FINER + COARSER) as usize;
+const LADDER: usize = (FINER + COARSER + 1) as usize;
 /// The estimates that move once the matrices have settled: z_hat, theta_hat, v_r^u.
 pub type Estimates = SVector<f64, NO>;
 
@@ -522,17 +493,12 @@ impl AdaptiveObserver {
         Ok(())
     }
 
-    /// The ladder's propagator for `base 2^k`: up to [`EXPONENTIAL_TOP`] a matrix
-    /// exponential, above it the square of the rung below.
+    /// The ladder's propagator for `base 2^k`, computed once.
     fn rung(&mut self, g: &ObserverGains, base: f64, k: usize) -> Result<Propagator, f64> {
         if let Some(p) = self.ladder[k] {
             return Ok(p);
         }
-        let p = if k > EXPONENTIAL_TOP {
-            self.rung(g, base, k - 1)?.doubled()
-        } else {
-            self.propagator(g, base * f64::from(1u32 << k))?
-        };
+        let p = self.propagator(g, base * f64::from(1u32 << k))?;
         self.ladder[k] = Some(p);
         Ok(p)
     }
@@ -781,29 +747,6 @@ mod tests {
 
     /// A long step cut into the ladder's pieces (100 us = 256 + 64 units of 5 us / 16)
     /// agrees with fine RK4 sub-steps, and with the same step taken in two calls.
-    /// The rungs above the exponentials' top are squares: they must equal the exponential
-    /// of the doubled step, for every block of the measurements' derivatives.
-    #[test]
-    fn squared_rungs_match_the_matrix_exponential() {
-        let g = gains();
-        let (mut obs, _, _) = frozen_with_measurements(&g);
-        let base = 5e-6 / 16.0;
-        for k in [EXPONENTIAL_TOP + 1, EXPONENTIAL_TOP + 3] {
-            let squared = obs.rung(&g, base, k).unwrap();
-            let direct = obs.propagator(&g, base * f64::from(1u32 << k)).unwrap();
-            assert_eq!(squared.h, direct.h);
-            let close = |a: &SMatrix<f64, NO, NW>, b: &SMatrix<f64, NO, NW>| {
-                (a - b).amax() <= 1e-8 * b.amax().max(1e-300)
-            };
-            assert!((squared.phi - direct.phi).amax() <= 1e-9, "phi at rung {k}");
-            for j in 0..4 {
-                let a = squared.gamma.fixed_view::<NO, NW>(0, j * NW).into_owned();
-                let b = direct.gamma.fixed_view::<NO, NW>(0, j * NW).into_owned();
-                assert!(close(&a, &b), "gamma_{j} at rung {k}: {a} vs {b}");
-            }
-        }
-    }
-
     #[test]
     fn long_steps_compose_from_the_ladder() {
         let g = gains();

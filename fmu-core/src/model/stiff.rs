@@ -30,7 +30,7 @@
 
 use super::average::MIN_RUNG;
 use super::*;
-use crate::observer::{COARSEST, Estimates};
+use crate::observer::Estimates;
 use nalgebra::SMatrix;
 
 /// The plant solver's states the stages solve for: plant, x_dc and the PI integrators.
@@ -93,6 +93,9 @@ const GROW_BELOW: f64 = 0.1;
 /// Accepted steps one Jacobian serves before it is evaluated afresh (a rejection
 /// re-evaluates it at once).
 const JACOBIAN_SERVES: u32 = 8;
+
+/// The stiff solver's steps reach `solver_step 2^COARSEST` (0.33 s at the default 5 us).
+const COARSEST: i32 = 16;
 
 /// Accepted Dormand-Prince steps between two tries of an implicit step.
 const PROBE_EVERY: u64 = 16;
