@@ -10,7 +10,7 @@ use crate::params::{ControllerKind, ConverterModel, Parameters, SolverKind};
 use crate::plant::{self, Circuit, PlantState};
 use crate::reference::{self, References, Setpoints};
 use crate::solver::{Grid, dp5_step_t, rk4_step_t};
-use nalgebra::{SMatrix, SVector, Vector2};
+use nalgebra::{SVector, Vector2};
 use serde::{Deserialize, Serialize};
 
 mod average;
@@ -293,9 +293,9 @@ pub struct Hpfc {
     explicit_steps: u64,
     /// The stiff solver's Jacobian and the steps it has served.
     jacobian: Option<(stiff::Jacobian, u32)>,
-    /// `W^-1 = (I - gamma h J)^-1` for the step `h`: recomputed from the Jacobian.
+    /// `W = I - gamma h J` factorised for the step `h`: recomputed from the Jacobian.
     #[serde(skip)]
-    w_inverse: Option<(f64, SMatrix<f64, { stiff::NS }, { stiff::NS }>)>,
+    w_inverse: Option<stiff::Factored>,
 }
 
 fn zero_derivatives() -> SVector<f64, N_CONTINUOUS> {

@@ -104,6 +104,20 @@ const PROBE_EVERY: u64 = 16;
 /// `solver_step 2^IMPLICIT_FLOOR`.
 const IMPLICIT_FLOOR: i32 = 2;
 
+/// `W = I - gamma h J` for the step `h`, LU-factorised.
+#[derive(Debug, Clone)]
+pub(super) struct Factored {
+    h: f64,
+    lu: nalgebra::linalg::LU<f64, nalgebra::Const<NS>, nalgebra::Const<NS>>,
+}
+
+/// A cache: two instances are alike whatever their factorisations.
+impl PartialEq for Factored {
+    fn eq(&self, _: &Factored) -> bool {
+        true
+    }
+}
+
 /// An accepted step whose end lies beyond the current time, with its dense output.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub(super) struct Flight {
@@ -388,29 +402,31 @@ impl Hpfc {
             .jacobian
             .map(|(j, _)| j)
             .unwrap_or_else(Jacobian::zeros);
-        let w_inv = match self.w_inverse {
-            Some((len, m)) if len == h => m,
-            _ => {
-                let w = SMatrix::<f64, NS, NS>::identity()
-                    - jac.fixed_view::<NS, NS>(0, 0) * (GAMMA * h);
-                let m = w.try_inverse().ok_or(CoreError::ToleranceNotMet {
-                    time: t0,
-                    step: h,
-                    error: f64::INFINITY,
-                    tolerance,
-                })?;
-                self.w_inverse = Some((h, m));
-                m
-            }
+        if !matches!(&self.w_inverse, Some(w) if w.h == h) {
+            let w =
+                SMatrix::<f64, NS, NS>::identity() - jac.fixed_view::<NS, NS>(0, 0) * (GAMMA * h);
+            self.w_inverse = Some(Factored { h, lu: w.lu() });
+        }
+        let Some(w) = &self.w_inverse else {
+            unreachable!("factorised just above")
         };
-        // W k = r: the stage-solved states from W's inverse, the quadratures from their rows.
-        let solve = |r: &Z| -> Z {
-            let ks = w_inv * r.fixed_rows::<NS>(0);
+        let singular = |_| CoreError::ToleranceNotMet {
+            time: t0,
+            step: h,
+            error: f64::INFINITY,
+            tolerance,
+        };
+        // W k = r: the stage-solved states from W's factors, the quadratures from their rows.
+        let solve = |r: &Z| -> Result<Z, CoreError> {
+            let ks =
+                w.lu.solve(&r.fixed_rows::<NS>(0).into_owned())
+                    .ok_or(())
+                    .map_err(singular)?;
             let kq = r.fixed_rows::<NQ>(NS) + jac.fixed_view::<NQ, NS>(NS, 0) * ks * (GAMMA * h);
             let mut k = Z::zeros();
             k.fixed_rows_mut::<NS>(0).copy_from(&ks);
             k.fixed_rows_mut::<NQ>(NS).copy_from(&kq);
-            k
+            Ok(k)
         };
         // The stages, k_i including h.
         let mut k = [Z::zeros(); STAGES];
@@ -425,7 +441,7 @@ impl Hpfc {
                 0 => d0,
                 _ => self.stiff_rate(f, &zi, at(C[i] * h), in_window),
             };
-            k[i] = solve(&((fi + jac * coupled) * h));
+            k[i] = solve(&((fi + jac * coupled) * h))?;
         }
         let mut z1 = z0;
         let mut estimate = Z::zeros();
