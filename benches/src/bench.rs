@@ -366,7 +366,7 @@ fn at_rest(p: &Parameters) -> Hpfc {
     m
 }
 
-/// Issue 18: the stiff solver (ROS2, `solver = 2`) against Dormand-Prince (`solver = 1`,
+/// Issue 18: the stiff solver (ROS34PW2, `solver = 2`) against Dormand-Prince (`solver = 1`,
 /// the default before it), FT-C, both at the default tolerance, in the same rounds.
 fn solver_table(cfg: &Config, fig: &mut Figures, md: &mut String) {
     let mut rows = String::new();

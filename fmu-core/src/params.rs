@@ -268,9 +268,10 @@ pub enum SolverKind {
     /// Explicit Dormand-Prince 5(4): cheap steps, but held to 40-100 us by the stability of
     /// the converter loops (eigenvalues near -5.2e4 1/s) even in a steady state.
     DormandPrince = 1,
-    /// The linearly implicit Rosenbrock-W method ROS2 with the exact Jacobian: L-stable,
+    /// The linearly implicit Rosenbrock-W method ROS34PW2 over the plant and the observer's
+    /// estimates, with Dormand-Prince through the transients after input changes: L-stable,
     /// so its steps are set by the tolerance, and they may pass communication points while
-    /// the inputs stay unchanged.
+    /// the inputs stay unchanged (`docs/model.md` section 8).
     Rosenbrock = 2,
 }
 

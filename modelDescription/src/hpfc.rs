@@ -629,7 +629,7 @@ table! {[
         name: "solver",
         causality: Causality::Parameter,
         variability: Variability::Fixed,
-        description: "error-controlled integrator of the average model in Co-Simulation: 1 explicit Dormand-Prince 5(4), 2 linearly implicit Rosenbrock-W ROS2 with the exact Jacobian (L-stable; its steps may pass communication points while the inputs are unchanged)",
+        description: "error-controlled integrator of the average model in Co-Simulation: 1 explicit Dormand-Prince 5(4), 2 (default) the linearly implicit Rosenbrock-W method ROS34PW2, with Dormand-Prince through the transients after input changes (L-stable; its steps may pass communication points while the inputs are unchanged)",
         access: Access::Integer {
             get: |m| m.params().solver as i32,
             set: Some(|m, v| match SolverKind::from_code(v) {

@@ -249,7 +249,7 @@ impl Hpfc {
     }
 
     /// A Dormand-Prince step while the transient after a change sets the step by accuracy;
-    /// every [`PROBE_EVERY`] steps, once the observer has settled, a ROS2 step of the same
+    /// every [`PROBE_EVERY`] steps, once the observer has settled, an implicit step of the same
     /// length tries whether the implicit method holds the tolerance, and the solver stays
     /// implicit from the first one accepted (its steps then grow as the error allows).
     fn step_explicit(&mut self, f: &Frame, t_end: f64) -> Result<(), CoreError> {
@@ -269,7 +269,8 @@ impl Hpfc {
             return Ok(());
         }
         // At the explicit step's own length: a longer one (two rungs up) was rejected in
-        // scenario 1's second segment for all of its 0.2 s (ROS2's error grows as h^2).
+        // scenario 1's second segment for all of its 0.2 s with ROS2, and gains nothing with
+        // ROS34PW2 (1,426 steps at the same length, 1,607 two rungs up).
         let rung = self.rung;
         let bound = grid.next_breakpoint(self.time, grid.horizon(), &window);
         match self.step_ros(f, bound)? {
