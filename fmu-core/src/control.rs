@@ -5,7 +5,8 @@
 //! for the finite-time laws), which leaves the nominal closed loop
 //! `L_hat de/dt = -mu e - rho g_m sgn(e) - beta sig^alpha(e)`.
 
-use crate::dq::j;
+use crate::dq::{constant, j, norm, scale};
+use crate::dual::Real;
 use crate::params::{ControllerKind, Parameters};
 use nalgebra::Vector2;
 
@@ -21,35 +22,32 @@ pub struct Converter {
 
 /// `sig^alpha(e) = |e|^alpha sign(e)` (paper Eq. 23), as `exp(alpha ln|e|)`: relative error
 /// within a few 1e-16 (|ln e| < 750), and half the cost of libm's correctly rounded `pow`.
-pub fn sig_pow(e: f64, alpha: f64) -> f64 {
-    if e == 0.0 {
-        0.0
+pub fn sig_pow<T: Real>(e: T, alpha: f64) -> T {
+    if e.value() == 0.0 {
+        T::zero()
     } else {
-        (alpha * e.abs().ln()).exp().copysign(e)
+        (e.abs().ln() * alpha).exp().copysign(e)
     }
 }
 
 /// The switching function `sgn(e)`: tanh(eps e) (chattering-free, Eq. 28) or, for DFT-C,
 /// the plain sign with sign(0) = 0.
-pub fn switching(kind: ControllerKind, eps: f64, e: f64) -> f64 {
+pub fn switching<T: Real>(kind: ControllerKind, eps: f64, e: T) -> T {
     match kind {
         ControllerKind::DiscontinuousFiniteTime => {
-            if e == 0.0 {
-                0.0
-            } else {
-                e.signum()
-            }
+            let e = e.value();
+            T::from(if e == 0.0 { 0.0 } else { e.signum() })
         }
-        _ => tanh(eps * e),
+        _ => tanh(e * eps),
     }
 }
 
 /// tanh through one exponential: `1 - 2 / (e^2|x| + 1)` with the sign of x. Absolute error
 /// within a few 1e-16 (libm's tanh is relative-exact, which the controller cannot use, and
 /// costs two libm calls).
-pub fn tanh(x: f64) -> f64 {
+pub fn tanh<T: Real>(x: T) -> T {
     let a = x.abs();
-    if a < 0.05 {
+    if a.value() < 0.05 {
         // The controllers' errors are small in steady state (eps e ~ 1e-4 ... 1e-2): the
         // Taylor series to x^15 is exact there to ~1e-21 relative, and needs no exp.
         const C: [f64; 8] = [
@@ -63,24 +61,24 @@ pub fn tanh(x: f64) -> f64 {
             -929_569.0 / 638_512_875.0,
         ];
         let x2 = x * x;
-        let mut p = C[7];
-        for c in C[..7].iter().rev() {
+        let mut p = T::from(C[7]);
+        for &c in C[..7].iter().rev() {
             p = p * x2 + c;
         }
         return x * p;
     }
-    if a > 20.0 {
-        return 1f64.copysign(x);
+    if a.value() > 20.0 {
+        return T::from(1f64.copysign(x.value()));
     }
-    (1.0 - 2.0 / ((2.0 * a).exp() + 1.0)).copysign(x)
+    (T::one() - T::from(2.0) / ((a * 2.0).exp() + 1.0)).copysign(x)
 }
 
 /// Voltage correction `mu e + rho g_m s + beta sig^alpha(e)` of one channel of the
 /// nonlinear laws (Eqs. 14, 23, 28), with `s` the switching value `sgn(e)`.
-pub fn nonlinear_correction(kind: ControllerKind, p: &Parameters, e: f64, s: f64) -> f64 {
-    let mut v = p.mu * e + p.rho * p.g_m * s;
+pub fn nonlinear_correction<T: Real>(kind: ControllerKind, p: &Parameters, e: T, s: T) -> T {
+    let mut v = e * p.mu + s * (p.rho * p.g_m);
     if kind != ControllerKind::ExponentialConvergent {
-        v += p.beta * sig_pow(e, p.alpha);
+        v += sig_pow(e, p.alpha) * p.beta;
     }
     v
 }
@@ -89,44 +87,46 @@ pub fn nonlinear_correction(kind: ControllerKind, p: &Parameters, e: f64, s: f64
 /// voltage `v_t` and PI integrator state `x_pi` (used by PI-C only). `held` is DFT-C's
 /// sampled sign of the error (see [`crate::model`]); the smooth laws ignore it.
 #[allow(clippy::too_many_arguments)]
-pub fn converter_voltage(
+pub fn converter_voltage<T: Real>(
     kind: ControllerKind,
     p: &Parameters,
     conv: &Converter,
-    i: &Vector2<f64>,
-    i_ref: &Vector2<f64>,
-    v_t: &Vector2<f64>,
-    x_pi: &Vector2<f64>,
+    i: &Vector2<T>,
+    i_ref: &Vector2<T>,
+    v_t: &Vector2<T>,
+    x_pi: &Vector2<T>,
     held: &Vector2<f64>,
-) -> Vector2<f64> {
+) -> Vector2<T> {
     let e = i - i_ref;
     // Cross term c = (w L_hat i_q, -w L_hat i_d) = -w L_hat j(i).
-    let cross = -conv.w * conv.l_hat * j(i);
+    let cross = scale(&j(i), -conv.w * conv.l_hat);
     match kind {
-        ControllerKind::ProportionalIntegral => v_t - cross - conv.kp * e - conv.ki * x_pi,
+        ControllerKind::ProportionalIntegral => {
+            v_t - cross - scale(&e, conv.kp) - scale(x_pi, conv.ki)
+        }
         _ => {
             let s = match kind {
-                ControllerKind::DiscontinuousFiniteTime => *held,
+                ControllerKind::DiscontinuousFiniteTime => constant(held),
                 _ => e.map(|ek| switching(kind, p.eps, ek)),
             };
             let corr = Vector2::new(
                 nonlinear_correction(kind, p, e.x, s.x),
                 nonlinear_correction(kind, p, e.y, s.y),
             );
-            conv.r_hat * i - cross + v_t - corr
+            scale(i, conv.r_hat) - cross + v_t - corr
         }
     }
 }
 
 /// Applies the converter voltage limit `|u| <= u_max` (0: none) by scaling the vector, and
 /// returns whether it was active.
-pub fn limit_voltage(u: Vector2<f64>, u_max: f64) -> (Vector2<f64>, bool) {
+pub fn limit_voltage<T: Real>(u: Vector2<T>, u_max: f64) -> (Vector2<T>, bool) {
     if u_max <= 0.0 {
         return (u, false);
     }
-    let mag = u.norm();
-    if mag > u_max {
-        (u * (u_max / mag), true)
+    let mag = norm(&u);
+    if mag.value() > u_max {
+        (u * (T::from(u_max) / mag), true)
     } else {
         (u, false)
     }
@@ -134,16 +134,22 @@ pub fn limit_voltage(u: Vector2<f64>, u_max: f64) -> (Vector2<f64>, bool) {
 
 /// PI integrator rate with conditional integration as anti-windup: while the converter is
 /// limited, a channel stops integrating in the direction that would push it further out.
-pub fn pi_integrator_rate(
-    e: &Vector2<f64>,
-    u_unlimited: &Vector2<f64>,
+pub fn pi_integrator_rate<T: Real>(
+    e: &Vector2<T>,
+    u_unlimited: &Vector2<T>,
     limited: bool,
-) -> Vector2<f64> {
+) -> Vector2<T> {
     if !limited {
         return *e;
     }
     // u contains -Ki x, so integrating e moves u by -Ki e: it winds up when u and -e agree.
-    let keep = |ek: f64, uk: f64| if uk * ek < 0.0 { 0.0 } else { ek };
+    let keep = |ek: T, uk: T| {
+        if uk.value() * ek.value() < 0.0 {
+            T::zero()
+        } else {
+            ek
+        }
+    };
     Vector2::new(keep(e.x, u_unlimited.x), keep(e.y, u_unlimited.y))
 }
 

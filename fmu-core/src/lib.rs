@@ -48,6 +48,7 @@
 pub mod control;
 pub mod delay;
 pub mod dq;
+pub mod dual;
 pub mod error;
 pub mod model;
 pub mod npc;

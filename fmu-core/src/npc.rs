@@ -12,6 +12,7 @@
 //! With the switching states fixed the circuit is linear; the stepping integrates it from
 //! one switching instant to the next.
 
+use crate::dual::Real;
 use crate::plant::Circuit;
 use nalgebra::{SVector, Vector2};
 
@@ -54,14 +55,14 @@ pub fn clarke(p: &[f64; 3]) -> Vector2<f64> {
 }
 
 /// Phase quantities a, b, c of an alpha-beta vector (no zero sequence).
-pub fn phases(v: &Vector2<f64>) -> [f64; 3] {
-    [v.x, -0.5 * v.x + SQRT3_2 * v.y, -0.5 * v.x - SQRT3_2 * v.y]
+pub fn phases<T: Real>(v: &Vector2<T>) -> [T; 3] {
+    [v.x, v.x * -0.5 + v.y * SQRT3_2, v.x * -0.5 - v.y * SQRT3_2]
 }
 
 /// `v` turned by `angle`: dq to alpha-beta at frame angle `w t`, or back with `-w t`.
-pub fn rotate(v: &Vector2<f64>, angle: f64) -> Vector2<f64> {
+pub fn rotate<T: Real>(v: &Vector2<T>, angle: f64) -> Vector2<T> {
     let (s, c) = angle.sin_cos();
-    Vector2::new(c * v.x - s * v.y, s * v.x + c * v.y)
+    Vector2::new(v.x * c - v.y * s, v.x * s + v.y * c)
 }
 
 /// Voltage of a leg relative to the neutral point O.

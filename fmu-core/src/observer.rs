@@ -11,6 +11,8 @@
 //! step (first-order hold). Its ~1 us time constants therefore cost nothing in accuracy or
 //! step size.
 
+use crate::dq::{divide, scale, scale_matrix};
+use crate::dual::Real;
 use crate::plant::Circuit;
 use nalgebra::{Matrix2, SMatrix, SVector, Vector2};
 use serde::{Deserialize, Serialize};
@@ -18,7 +20,7 @@ use serde::{Deserialize, Serialize};
 /// Observer block states in the frozen phase: z_hat (2), theta_hat (2), filtered v_r^u (2).
 const NO: usize = 6;
 /// Measurements: z = i (2), v_2 (2).
-const NW: usize = 4;
+pub(crate) const NW: usize = 4;
 /// The frozen observer and the measurements with their first three derivatives.
 const NAUG: usize = NO + 4 * NW;
 
@@ -162,6 +164,10 @@ pub const MAX_SUBSTEPS: f64 = 1e5;
 
 /// Full observer state, packed: S_x, Lambda, S_th (column-major), z_hat, theta_hat, v_r^u.
 pub type Packed = SVector<f64, N_OBSERVER>;
+
+/// Where theta_hat and v_r^u start in [`Packed`].
+pub const PACKED_THETA_HAT: usize = 14;
+pub const PACKED_V_RU: usize = 16;
 
 /// Names of the packed observer states.
 pub const PACKED_NAMES: [&str; N_OBSERVER] = [
@@ -549,60 +555,77 @@ impl AdaptiveObserver {
     }
 }
 
-fn inverse(m: &Matrix2<f64>) -> Matrix2<f64> {
+/// The inverse of a 2x2 matrix by nalgebra's `try_inverse` formula; NaN if it is singular.
+fn inverse<T: Real>(m: &Matrix2<T>) -> Matrix2<T> {
     // S_x and S_theta stay symmetric positive definite for positive m, so they are invertible.
-    m.try_inverse()
-        .unwrap_or_else(|| Matrix2::from_element(f64::NAN))
+    let (m11, m12, m21, m22) = (m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]);
+    let det = m11 * m22 - m21 * m12;
+    if det.value() == 0.0 {
+        return Matrix2::from_element(T::from(f64::NAN));
+    }
+    Matrix2::new(m22 / det, -m12 / det, -m21 / det, m11 / det)
 }
 
-fn gains(
+fn gains<T: Real>(
     g: &ObserverGains,
-    s_x: &Matrix2<f64>,
-    lam: &Matrix2<f64>,
-    s_th: &Matrix2<f64>,
-) -> (Matrix2<f64>, Matrix2<f64>) {
+    s_x: &Matrix2<T>,
+    lam: &Matrix2<T>,
+    s_th: &Matrix2<T>,
+) -> (Matrix2<T>, Matrix2<T>) {
     let sth_inv = inverse(s_th);
-    let k1 = g.m * (lam * sth_inv * lam.transpose() + inverse(s_x));
-    let k2 = g.m * sth_inv * lam.transpose();
+    let k1 = scale_matrix(&(lam * sth_inv * lam.transpose() + inverse(s_x)), g.m);
+    let k2 = scale_matrix(&sth_inv, g.m) * lam.transpose();
     (k1, k2)
 }
 
 /// Rates of S_x, Lambda and S_theta (Eqs. 30-31).
-fn matrix_rates(
+fn matrix_rates<T: Real>(
     g: &ObserverGains,
-    s_x: &Matrix2<f64>,
-    lam: &Matrix2<f64>,
-    s_th: &Matrix2<f64>,
-) -> (Matrix2<f64>, Matrix2<f64>, Matrix2<f64>) {
-    let i2 = Matrix2::identity();
-    let dsx = -g.rho_x * s_x - g.az.transpose() * s_x - s_x * g.az + g.m * i2;
-    let dl = (g.az - g.m * inverse(s_x)) * lam + g.phi();
-    let dst = -g.rho_th * s_th + g.m * lam.transpose() * lam;
+    s_x: &Matrix2<T>,
+    lam: &Matrix2<T>,
+    s_th: &Matrix2<T>,
+) -> (Matrix2<T>, Matrix2<T>, Matrix2<T>) {
+    let i2 = Matrix2::<T>::identity();
+    let az: Matrix2<T> = g.az.map(T::from);
+    let dsx = scale_matrix(s_x, -g.rho_x) - az.transpose() * s_x - s_x * az
+        + scale_matrix(&i2, g.m);
+    let dl = (az - scale_matrix(&inverse(s_x), g.m)) * lam + g.phi().map(T::from);
+    let dst = scale_matrix(s_th, -g.rho_th) + scale_matrix(&lam.transpose(), g.m) * lam;
     (dsx, dl, dst)
 }
 
-fn packed_rate(g: &ObserverGains, p: &Packed, w: &SVector<f64, NW>) -> Packed {
+/// Time derivative of the packed observer state `p` (S_x, Lambda, S_theta, z_hat,
+/// theta_hat, v_r^u) for measurements `w = [i_d, i_q, v_2d, v_2q]`: Eqs. 29-31 and the
+/// filter.
+pub(crate) fn packed_rate<T: Real>(
+    g: &ObserverGains,
+    p: &SVector<T, N_OBSERVER>,
+    w: &SVector<T, NW>,
+) -> SVector<T, N_OBSERVER> {
     let s_x = Matrix2::from_column_slice(&p.as_slice()[0..4]);
     let lam = Matrix2::from_column_slice(&p.as_slice()[4..8]);
     let s_th = Matrix2::from_column_slice(&p.as_slice()[8..12]);
-    let z_hat: Vector2<f64> = p.fixed_rows::<2>(12).into();
-    let theta: Vector2<f64> = p.fixed_rows::<2>(14).into();
-    let v_ru: Vector2<f64> = p.fixed_rows::<2>(16).into();
-    let z: Vector2<f64> = w.fixed_rows::<2>(0).into();
-    let v_2: Vector2<f64> = w.fixed_rows::<2>(2).into();
+    let z_hat: Vector2<T> = p.fixed_rows::<2>(12).into();
+    let theta: Vector2<T> = p.fixed_rows::<2>(14).into();
+    let v_ru: Vector2<T> = p.fixed_rows::<2>(16).into();
+    let z: Vector2<T> = w.fixed_rows::<2>(0).into();
+    let v_2: Vector2<T> = w.fixed_rows::<2>(2).into();
 
     let (dsx, dl, dst) = matrix_rates(g, &s_x, &lam, &s_th);
     let (k1, k2) = gains(g, &s_x, &lam, &s_th);
     let innovation = z - z_hat;
-    let dz = g.az * z_hat + g.inv_l * v_2 + g.phi() * theta + k1 * innovation;
+    let dz = g.az.map(T::from) * z_hat
+        + scale(&v_2, g.inv_l)
+        + g.phi().map(T::from) * theta
+        + k1 * innovation;
     let dth = k2 * innovation;
     let dv = if g.tau_f > 0.0 {
-        (theta - v_ru) / g.tau_f
+        divide(&(theta - v_ru), g.tau_f)
     } else {
         Vector2::zeros()
     };
 
-    let mut d = Packed::zeros();
+    let mut d = SVector::<T, N_OBSERVER>::zeros();
     d.fixed_rows_mut::<4>(0).copy_from_slice(dsx.as_slice());
     d.fixed_rows_mut::<4>(4).copy_from_slice(dl.as_slice());
     d.fixed_rows_mut::<4>(8).copy_from_slice(dst.as_slice());

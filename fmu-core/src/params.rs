@@ -106,11 +106,11 @@ pub mod domain {
 pub const CHOPPER_GAIN: f64 = 20.0;
 
 /// Power a DC chopper with threshold `v_chopper` (0: none) takes from a link at `v_dc`.
-pub fn chopper_power(v_chopper: f64, v_dc: f64) -> f64 {
-    if v_chopper > 0.0 && v_dc > v_chopper {
-        CHOPPER_GAIN * (v_dc - v_chopper) * v_dc
+pub fn chopper_power<T: crate::dual::Real>(v_chopper: f64, v_dc: T) -> T {
+    if v_chopper > 0.0 && v_dc.value() > v_chopper {
+        (v_dc - v_chopper) * CHOPPER_GAIN * v_dc
     } else {
-        0.0
+        T::zero()
     }
 }
 

@@ -1,6 +1,7 @@
 //! The 9-state average model of the HPFC (MODEL.md sections 2-3, paper Eqs. 1-3 and 9).
 
-use crate::dq::j;
+use crate::dq::{j, scale};
+use crate::dual::Real;
 use crate::params::BranchParams;
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
@@ -42,70 +43,73 @@ impl Circuit {
     }
 
     /// DC voltage for a stored energy (the caller guarantees `energy > 0`).
-    pub fn dc_voltage(&self, energy: f64) -> f64 {
-        (2.0 * energy / self.c_dc).sqrt()
+    pub fn dc_voltage<T: Real>(&self, energy: T) -> T {
+        (energy * 2.0 / self.c_dc).sqrt()
     }
 }
 
 /// The plant's states. The DC link is held as its energy W, so that `dW/dt = -(P_sh1 + P_sh2)`
 /// is linear in the currents; v_dc is derived from it.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PlantState {
+pub struct PlantState<T: Real = f64> {
     /// Line current i, node 2 to bus r.
-    pub line_current: Vector2<f64>,
+    pub line_current: Vector2<T>,
     /// VSC1 current, from VSC1 into bus s.
-    pub shunt1_current: Vector2<f64>,
+    pub shunt1_current: Vector2<T>,
     /// VSC2 current, from VSC2 into node 2.
-    pub shunt2_current: Vector2<f64>,
+    pub shunt2_current: Vector2<T>,
     /// Series capacitor voltage v_c = v_s - v_2.
-    pub capacitor_voltage: Vector2<f64>,
+    pub capacitor_voltage: Vector2<T>,
     /// DC-link energy W = C_dc v_dc^2 / 2 (pu s).
-    pub dc_energy: f64,
+    pub dc_energy: T,
 }
 
-impl PlantState {
+impl<T: Real> PlantState<T> {
     /// Node 2 voltage v_2 = v_s - v_c.
-    pub fn node2_voltage(&self, v_s: &Vector2<f64>) -> Vector2<f64> {
+    pub fn node2_voltage(&self, v_s: &Vector2<T>) -> Vector2<T> {
         v_s - self.capacitor_voltage
     }
 
     /// Series capacitor current i_c = i - i_sh2 (KCL at node 2).
-    pub fn capacitor_current(&self) -> Vector2<f64> {
+    pub fn capacitor_current(&self) -> Vector2<T> {
         self.line_current - self.shunt2_current
     }
 }
 
 /// `L di/dt` of an inductor with resistance `r` driven by voltage `v`, in the rotating frame.
-fn inductor(w: f64, r: f64, l: f64, i: &Vector2<f64>, v: &Vector2<f64>) -> Vector2<f64> {
-    (v - r * i - w * l * j(i)) * (1.0 / l)
+fn inductor<T: Real>(w: f64, r: f64, l: f64, i: &Vector2<T>, v: &Vector2<T>) -> Vector2<T> {
+    scale(&(v - scale(i, r) - scale(&j(i), w * l)), 1.0 / l)
 }
 
 /// Converter terminal power `1.5 u.i` (paper Eq. 9).
-pub fn converter_power(u: &Vector2<f64>, i: &Vector2<f64>) -> f64 {
-    1.5 * u.dot(i)
+pub fn converter_power<T: Real>(u: &Vector2<T>, i: &Vector2<T>) -> T {
+    u.dot(i) * 1.5
 }
 
 /// Time derivative of the plant (MODEL.md section 3) for converter voltages `u1`, `u2`, and
 /// a DC chopper with threshold `v_chopper` (0: none).
-pub fn derivative(
+pub fn derivative<T: Real>(
     c: &Circuit,
-    x: &PlantState,
-    v_s: &Vector2<f64>,
-    v_r: &Vector2<f64>,
-    u1: &Vector2<f64>,
-    u2: &Vector2<f64>,
+    x: &PlantState<T>,
+    v_s: &Vector2<T>,
+    v_r: &Vector2<T>,
+    u1: &Vector2<T>,
+    u2: &Vector2<T>,
     v_chopper: f64,
-) -> PlantState {
+) -> PlantState<T> {
     let v_2 = x.node2_voltage(v_s);
     let i_c = x.capacitor_current();
     PlantState {
         line_current: inductor(c.w, c.r_line, c.l_line, &x.line_current, &(v_2 - v_r)),
         shunt1_current: inductor(c.w, c.r_sh1, c.l_sh1, &x.shunt1_current, &(u1 - v_s)),
         shunt2_current: inductor(c.w, c.r_sh2, c.l_sh2, &x.shunt2_current, &(u2 - v_2)),
-        capacitor_voltage: (i_c - c.w * c.c_series * j(&x.capacitor_voltage)) * (1.0 / c.c_series),
+        capacitor_voltage: scale(
+            &(i_c - scale(&j(&x.capacitor_voltage), c.w * c.c_series)),
+            1.0 / c.c_series,
+        ),
         dc_energy: -(converter_power(u1, &x.shunt1_current)
             + converter_power(u2, &x.shunt2_current))
-            - crate::params::chopper_power(v_chopper, c.dc_voltage(x.dc_energy.max(0.0))),
+            - crate::params::chopper_power(v_chopper, c.dc_voltage(x.dc_energy.max(T::zero()))),
     }
 }
 

@@ -88,17 +88,28 @@ impl Hpfc {
     }
 
     pub(super) fn compute_derivatives(&self) -> SVector<f64, N_CONTINUOUS> {
-        let f = self.frame();
-        let v_ru = self.v_ru_now(&f);
+        self.derivatives_at(&self.frame(), &self.continuous_states())
+    }
+
+    /// The Model Exchange right-hand side for inputs `f` and continuous states `x` at the
+    /// current time.
+    pub(super) fn derivatives_at<T: Real>(
+        &self,
+        f: &Frame<T>,
+        x: &SVector<T, N_CONTINUOUS>,
+    ) -> SVector<T, N_CONTINUOUS> {
+        let y: SVector<T, N> = x.fixed_rows::<N>(0).into();
+        let observer: SVector<T, N_OBSERVER> = x.fixed_rows::<N_OBSERVER>(N).into();
+        let v_ru = self.v_ru_with(f, &v2(&observer, PACKED_V_RU));
         let t = self.time;
         let in_window = t >= self.params.metric_t_start && t < self.params.metric_t_end;
-        let mut d = SVector::<f64, N_CONTINUOUS>::zeros();
+        let mut d = SVector::<T, N_CONTINUOUS>::zeros();
         d.fixed_rows_mut::<N>(0)
-            .copy_from(&self.rate(&f, &self.y, &v_ru, t, in_window));
-        let v_2 = f.v_s - v2(&self.y, ix::VC);
-        let w = SVector::<f64, 4>::new(self.y[ix::LINE], self.y[ix::LINE + 1], v_2.x, v_2.y);
+            .copy_from(&self.rate(f, &y, &v_ru, t, in_window));
+        let v_2 = f.v_s - v2(&y, ix::VC);
+        let w = SVector::<T, 4>::new(y[ix::LINE], y[ix::LINE + 1], v_2.x, v_2.y);
         d.fixed_rows_mut::<N_OBSERVER>(N)
-            .copy_from(&self.observer.rate(&self.obs_gains, &w));
+            .copy_from(&packed_rate(&self.obs_gains, &observer, &w));
         d
     }
 

@@ -3,9 +3,13 @@
 
 use crate::control::{self, Converter};
 use crate::delay::DelayLine;
-use crate::dq::{current_for_power, from_polar, j, port_power};
+use crate::dq::{abs_sum, constant, current_for_power, from_polar, j, port_power, values};
+use crate::dual::Real;
 use crate::error::CoreError;
-use crate::observer::{AdaptiveObserver, Hold, N_OBSERVER, ObserverGains, PACKED_NAMES, Packed};
+use crate::observer::{
+    AdaptiveObserver, Hold, N_OBSERVER, ObserverGains, PACKED_NAMES, PACKED_THETA_HAT,
+    PACKED_V_RU, Packed, packed_rate,
+};
 use crate::params::{ControllerKind, ConverterModel, Parameters, SolverKind};
 use crate::plant::{self, Circuit, PlantState};
 use crate::reference::{self, References, Setpoints};
@@ -113,8 +117,14 @@ impl Default for Inputs {
 /// An input change below this, relative to max(|value|, 1), counts as rounding (pu, rad).
 const NEGLIGIBLE_INPUT_CHANGE: f64 = 1e-12;
 
+/// The inputs' FMU names, in the order of [`Inputs::as_array`].
+pub const INPUT_NAMES: [&str; 7] = [
+    "Vs_mag", "Vs_angle", "Vr_mag", "Vr_angle", "P_ref", "Q_ref", "Qsh1_ref",
+];
+
 impl Inputs {
-    fn values(&self) -> [f64; 7] {
+    /// The inputs in the order of [`INPUT_NAMES`].
+    pub fn as_array(&self) -> [f64; 7] {
         [
             self.vs_mag,
             self.vs_angle,
@@ -128,24 +138,17 @@ impl Inputs {
 
     /// Whether every input of `other` lies within rounding of this one's.
     fn differs_negligibly_from(&self, other: &Inputs) -> bool {
-        self.values()
+        self.as_array()
             .iter()
-            .zip(other.values())
+            .zip(other.as_array())
             .all(|(a, b)| (a - b).abs() <= NEGLIGIBLE_INPUT_CHANGE * a.abs().max(1.0))
     }
 
     /// Rejects values outside their domains ([`crate::params::domain`]).
     pub fn validate(&self) -> Result<(), CoreError> {
         use crate::params::domain::{ANGLE, POWER, VOLTAGE};
-        for (name, v, range) in [
-            ("Vs_mag", self.vs_mag, VOLTAGE),
-            ("Vs_angle", self.vs_angle, ANGLE),
-            ("Vr_mag", self.vr_mag, VOLTAGE),
-            ("Vr_angle", self.vr_angle, ANGLE),
-            ("P_ref", self.p_ref, POWER),
-            ("Q_ref", self.q_ref, POWER),
-            ("Qsh1_ref", self.qsh1_ref, POWER),
-        ] {
+        let ranges = [VOLTAGE, ANGLE, VOLTAGE, ANGLE, POWER, POWER, POWER];
+        for ((name, v), range) in INPUT_NAMES.into_iter().zip(self.as_array()).zip(ranges) {
             if !range.contains(v) {
                 return Err(CoreError::OutOfRange {
                     input: true,
@@ -160,57 +163,105 @@ impl Inputs {
     }
 }
 
-/// Everything a user can read, computed from the state at the current time.
+/// Everything a user can read, computed from the state at the current time (of duals: with
+/// their derivatives, see [`jacobian`]).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-pub struct Outputs {
-    pub p_r: f64,
-    pub q_r: f64,
-    pub p_s: f64,
-    pub q_s: f64,
-    pub i: [f64; 2],
-    pub i_sh1: [f64; 2],
-    pub i_sh2: [f64; 2],
-    pub v_c: [f64; 2],
-    pub v_dc: f64,
-    pub u1: [f64; 2],
-    pub u2: [f64; 2],
-    pub v_2: [f64; 2],
-    pub i_ref: [f64; 2],
-    pub i_sh1_ref: [f64; 2],
-    pub i_sh2_ref: [f64; 2],
+pub struct Outputs<T = f64> {
+    pub p_r: T,
+    pub q_r: T,
+    pub p_s: T,
+    pub q_s: T,
+    pub i: [T; 2],
+    pub i_sh1: [T; 2],
+    pub i_sh2: [T; 2],
+    pub v_c: [T; 2],
+    pub v_dc: T,
+    pub u1: [T; 2],
+    pub u2: [T; 2],
+    pub v_2: [T; 2],
+    pub i_ref: [T; 2],
+    pub i_sh1_ref: [T; 2],
+    pub i_sh2_ref: [T; 2],
     /// Observer estimate theta_hat.
-    pub vr_hat: [f64; 2],
+    pub vr_hat: [T; 2],
     /// The v_r^u the reference calculator uses.
-    pub vr_used: [f64; 2],
+    pub vr_used: [T; 2],
     /// theta_hat - v_r.
-    pub vr_error: [f64; 2],
+    pub vr_error: [T; 2],
     /// Lyapunov function V = sum L_hat |e| over the four current channels.
-    pub lyapunov: f64,
-    pub mise_p: f64,
-    pub miae_p: f64,
-    pub mitae_p: f64,
-    pub mise_q: f64,
-    pub miae_q: f64,
-    pub mitae_q: f64,
+    pub lyapunov: T,
+    pub mise_p: T,
+    pub miae_p: T,
+    pub mitae_p: T,
+    pub mise_q: T,
+    pub miae_q: T,
+    pub mitae_q: T,
     /// Control effort (1/t_d) int u^2 dt of u1_d, u1_q, u2_d, u2_q.
-    pub effort: [f64; 4],
+    pub effort: [T; 4],
     /// Leg voltages of VSC1 and VSC2, phases a, b, c, relative to the DC neutral point
     /// (three-level model: +v_C1, 0 or -v_C2; average model: the phase voltages of u).
-    pub u1_abc: [f64; 3],
-    pub u2_abc: [f64; 3],
+    pub u1_abc: [T; 3],
+    pub u2_abc: [T; 3],
     /// Phase currents of the line, VSC1 and VSC2.
-    pub i_abc: [f64; 3],
-    pub i_sh1_abc: [f64; 3],
-    pub i_sh2_abc: [f64; 3],
+    pub i_abc: [T; 3],
+    pub i_sh1_abc: [T; 3],
+    pub i_sh2_abc: [T; 3],
     /// Upper and lower DC capacitor voltages and the neutral point's (v_C1 - v_C2) / 2.
-    pub v_c1: f64,
-    pub v_c2: f64,
-    pub v_np: f64,
+    pub v_c1: T,
+    pub v_c2: T,
+    pub v_np: T,
     /// Instantaneous port powers (P_r ... are carrier-period means in the three-level model).
-    pub p_r_inst: f64,
-    pub q_r_inst: f64,
-    pub p_s_inst: f64,
-    pub q_s_inst: f64,
+    pub p_r_inst: T,
+    pub q_r_inst: T,
+    pub p_s_inst: T,
+    pub q_s_inst: T,
+}
+
+impl<T: Copy> Outputs<T> {
+    /// Every value through `f`, field by field in declaration order (the derivative parts of
+    /// outputs of duals, for instance).
+    pub fn map<U>(&self, mut f: impl FnMut(T) -> U) -> Outputs<U> {
+        Outputs {
+            p_r: f(self.p_r),
+            q_r: f(self.q_r),
+            p_s: f(self.p_s),
+            q_s: f(self.q_s),
+            i: self.i.map(&mut f),
+            i_sh1: self.i_sh1.map(&mut f),
+            i_sh2: self.i_sh2.map(&mut f),
+            v_c: self.v_c.map(&mut f),
+            v_dc: f(self.v_dc),
+            u1: self.u1.map(&mut f),
+            u2: self.u2.map(&mut f),
+            v_2: self.v_2.map(&mut f),
+            i_ref: self.i_ref.map(&mut f),
+            i_sh1_ref: self.i_sh1_ref.map(&mut f),
+            i_sh2_ref: self.i_sh2_ref.map(&mut f),
+            vr_hat: self.vr_hat.map(&mut f),
+            vr_used: self.vr_used.map(&mut f),
+            vr_error: self.vr_error.map(&mut f),
+            lyapunov: f(self.lyapunov),
+            mise_p: f(self.mise_p),
+            miae_p: f(self.miae_p),
+            mitae_p: f(self.mitae_p),
+            mise_q: f(self.mise_q),
+            miae_q: f(self.miae_q),
+            mitae_q: f(self.mitae_q),
+            effort: self.effort.map(&mut f),
+            u1_abc: self.u1_abc.map(&mut f),
+            u2_abc: self.u2_abc.map(&mut f),
+            i_abc: self.i_abc.map(&mut f),
+            i_sh1_abc: self.i_sh1_abc.map(&mut f),
+            i_sh2_abc: self.i_sh2_abc.map(&mut f),
+            v_c1: f(self.v_c1),
+            v_c2: f(self.v_c2),
+            v_np: f(self.v_np),
+            p_r_inst: f(self.p_r_inst),
+            q_r_inst: f(self.q_r_inst),
+            p_s_inst: f(self.p_s_inst),
+            q_s_inst: f(self.q_s_inst),
+        }
+    }
 }
 
 /// Where the instance is in its life.
@@ -226,22 +277,37 @@ pub enum Phase {
 
 /// What stays constant over one step: the inputs, resolved into dq.
 #[derive(Debug, Clone, Copy, PartialEq)]
-struct Frame {
-    v_s: Vector2<f64>,
-    v_r: Vector2<f64>,
-    set: Setpoints,
+struct Frame<T: Real = f64> {
+    v_s: Vector2<T>,
+    v_r: Vector2<T>,
+    set: Setpoints<T>,
+}
+
+impl<T: Real> Frame<T> {
+    /// The frame of the inputs in the order of [`INPUT_NAMES`].
+    fn of(i: &[T; 7]) -> Frame<T> {
+        Frame {
+            v_s: from_polar(i[0], i[1]),
+            v_r: from_polar(i[2], i[3]),
+            set: Setpoints {
+                p_ref: i[4],
+                q_ref: i[5],
+                qsh1_ref: i[6],
+            },
+        }
+    }
 }
 
 /// The algebraic signals of the closed loop at one instant.
-struct Signals {
-    refs: References,
-    u1: Vector2<f64>,
-    u2: Vector2<f64>,
-    u1_unlimited: Vector2<f64>,
-    u2_unlimited: Vector2<f64>,
+struct Signals<T: Real = f64> {
+    refs: References<T>,
+    u1: Vector2<T>,
+    u2: Vector2<T>,
+    u1_unlimited: Vector2<T>,
+    u2_unlimited: Vector2<T>,
     limited1: bool,
     limited2: bool,
-    v_dc: f64,
+    v_dc: T,
 }
 
 /// One HPFC: plain data, so `clone()` saves its complete state.
@@ -308,16 +374,16 @@ impl Default for Hpfc {
     }
 }
 
-fn v2(y: &State, at: usize) -> Vector2<f64> {
+fn v2<T: Real, const D: usize>(y: &SVector<T, D>, at: usize) -> Vector2<T> {
     Vector2::new(y[at], y[at + 1])
 }
 
-fn put(y: &mut State, at: usize, v: &Vector2<f64>) {
+fn put<T: Real, const D: usize>(y: &mut SVector<T, D>, at: usize, v: &Vector2<T>) {
     y[at] = v.x;
     y[at + 1] = v.y;
 }
 
-fn arr(v: &Vector2<f64>) -> [f64; 2] {
+fn arr<T: Real>(v: &Vector2<T>) -> [T; 2] {
     [v.x, v.y]
 }
 
@@ -466,16 +532,7 @@ impl Hpfc {
     }
 
     fn resolve_inputs(&self) -> Frame {
-        let i = &self.inputs;
-        Frame {
-            v_s: from_polar(i.vs_mag, i.vs_angle),
-            v_r: from_polar(i.vr_mag, i.vr_angle),
-            set: Setpoints {
-                p_ref: i.p_ref,
-                q_ref: i.q_ref,
-                qsh1_ref: i.qsh1_ref,
-            },
-        }
+        Frame::of(&self.inputs.as_array())
     }
 
     fn converters(&self) -> (Converter, Converter) {
@@ -498,7 +555,7 @@ impl Hpfc {
         )
     }
 
-    fn plant_state(y: &State) -> PlantState {
+    fn plant_state<T: Real>(y: &SVector<T, N>) -> PlantState<T> {
         PlantState {
             line_current: v2(y, ix::LINE),
             shunt1_current: v2(y, ix::SH1),
@@ -509,10 +566,10 @@ impl Hpfc {
     }
 
     /// References and converter voltages for state `y` and believed receiving voltage `v_ru`.
-    fn closed_loop(&self, f: &Frame, y: &State, v_ru: &Vector2<f64>) -> Signals {
+    fn closed_loop<T: Real>(&self, f: &Frame<T>, y: &SVector<T, N>, v_ru: &Vector2<T>) -> Signals<T> {
         let x = Self::plant_state(y);
         // Guard only the square root: a collapsed link is reported after the step.
-        let v_dc = self.plant_c.dc_voltage(x.dc_energy.max(0.0));
+        let v_dc = self.plant_c.dc_voltage(x.dc_energy.max(T::zero()));
         let refs = reference::references(
             &self.nominal_c,
             &self.params,
@@ -561,7 +618,14 @@ impl Hpfc {
     }
 
     /// The right-hand side of the plant solver's states at absolute time `t`.
-    fn rate(&self, f: &Frame, y: &State, v_ru: &Vector2<f64>, t: f64, in_window: bool) -> State {
+    fn rate<T: Real>(
+        &self,
+        f: &Frame<T>,
+        y: &SVector<T, N>,
+        v_ru: &Vector2<T>,
+        t: f64,
+        in_window: bool,
+    ) -> SVector<T, N> {
         let x = Self::plant_state(y);
         let s = self.closed_loop(f, y, v_ru);
         let dx = plant::derivative(
@@ -573,16 +637,16 @@ impl Hpfc {
             &s.u2,
             self.params.v_chopper,
         );
-        let mut d = State::zeros();
+        let mut d = SVector::<T, N>::zeros();
         put(&mut d, ix::LINE, &dx.line_current);
         put(&mut d, ix::SH1, &dx.shunt1_current);
         put(&mut d, ix::SH2, &dx.shunt2_current);
         put(&mut d, ix::VC, &dx.capacitor_voltage);
         d[ix::W] = dx.dc_energy;
         d[ix::XDC] = if s.refs.dc_limited {
-            0.0
+            T::zero()
         } else {
-            self.params.v_dc_ref - s.v_dc
+            T::from(self.params.v_dc_ref) - s.v_dc
         };
         if self.params.controller == ControllerKind::ProportionalIntegral {
             let e1 = x.shunt1_current - s.refs.shunt1;
@@ -605,10 +669,10 @@ impl Hpfc {
             let m = ix::MET;
             d[m] = e_p * e_p;
             d[m + 1] = e_p.abs();
-            d[m + 2] = age * e_p.abs();
+            d[m + 2] = e_p.abs() * age;
             d[m + 3] = e_q * e_q;
             d[m + 4] = e_q.abs();
-            d[m + 5] = age * e_q.abs();
+            d[m + 5] = e_q.abs() * age;
             d[m + 6] = s.u1.x * s.u1.x;
             d[m + 7] = s.u1.y * s.u1.y;
             d[m + 8] = s.u2.x * s.u2.x;
@@ -645,10 +709,19 @@ impl Hpfc {
 
     /// The receiving voltage the controller uses at the current time.
     fn v_ru_now(&self, f: &Frame) -> Vector2<f64> {
+        self.v_ru_with(f, &self.observer.v_ru)
+    }
+
+    /// The receiving voltage the controller uses at the current time when the observer's
+    /// filtered estimate is `filtered`: that estimate in the decentralised mode, else the
+    /// measured v_r, or its delayed sample (which the current inputs do not move).
+    fn v_ru_with<T: Real>(&self, f: &Frame<T>, filtered: &Vector2<T>) -> Vector2<T> {
         if self.params.observer {
-            self.observer.v_ru
+            *filtered
+        } else if self.delay.is_active() {
+            constant(&self.delay.delayed(self.time, &values(&f.v_r)))
         } else {
-            self.delay.delayed(self.time, &f.v_r)
+            f.v_r
         }
     }
 
@@ -919,16 +992,27 @@ impl Hpfc {
         if let Some(tl) = &self.three_level {
             return self.three_level_outputs(tl);
         }
-        let f = self.frame();
-        let y = &self.y;
+        let o = &self.observer;
+        self.average_outputs(&self.frame(), &self.y, &o.theta_hat, &o.v_ru)
+    }
+
+    /// The average model's outputs for inputs `f`, plant solver states `y` and the observer's
+    /// estimate `theta_hat` and filtered estimate `filtered`, at the current time.
+    fn average_outputs<T: Real>(
+        &self,
+        f: &Frame<T>,
+        y: &SVector<T, N>,
+        theta_hat: &Vector2<T>,
+        filtered: &Vector2<T>,
+    ) -> Outputs<T> {
         let x = Self::plant_state(y);
-        let v_ru = self.v_ru_now(&f);
-        let s = self.closed_loop(&f, y, &v_ru);
+        let v_ru = self.v_ru_with(f, filtered);
+        let s = self.closed_loop(f, y, &v_ru);
         let (p_r, q_r) = port_power(&f.v_r, &x.line_current);
         let (p_s, q_s) = port_power(&f.v_s, &(x.capacitor_current() - x.shunt1_current));
         let (c1, c2) = self.converters();
-        let l1 = (x.shunt1_current - s.refs.shunt1).abs().sum() * c1.l_hat;
-        let l2 = (x.shunt2_current - s.refs.shunt2).abs().sum() * c2.l_hat;
+        let l1 = abs_sum(&(x.shunt1_current - s.refs.shunt1)) * c1.l_hat;
+        let l2 = abs_sum(&(x.shunt2_current - s.refs.shunt2)) * c2.l_hat;
         let t_d = self.params.metric_t_end - self.params.metric_t_start;
         let m = |k: usize| y[ix::MET + k] / t_d;
         Outputs {
@@ -947,9 +1031,9 @@ impl Hpfc {
             i_ref: arr(&s.refs.line),
             i_sh1_ref: arr(&s.refs.shunt1),
             i_sh2_ref: arr(&s.refs.shunt2),
-            vr_hat: arr(&self.observer.theta_hat),
+            vr_hat: arr(theta_hat),
             vr_used: arr(&v_ru),
-            vr_error: arr(&(self.observer.theta_hat - f.v_r)),
+            vr_error: arr(&(theta_hat - f.v_r)),
             lyapunov: l1 + l2,
             mise_p: m(0),
             miae_p: m(1),
@@ -958,25 +1042,25 @@ impl Hpfc {
             miae_q: m(4),
             mitae_q: m(5),
             effort: [m(6), m(7), m(8), m(9)],
-            ..self.phase_outputs(&f, &x, &s, p_r, q_r, p_s, q_s)
+            ..self.phase_outputs(f, &x, &s, p_r, q_r, p_s, q_s)
         }
     }
 
     /// The average model's three-phase view at the frame angle w t: phase quantities of
     /// the dq vectors, both DC halves at v_dc, port powers as they are.
     #[allow(clippy::too_many_arguments)]
-    fn phase_outputs(
+    fn phase_outputs<T: Real>(
         &self,
-        _f: &Frame,
-        x: &PlantState,
-        s: &Signals,
-        p_r: f64,
-        q_r: f64,
-        p_s: f64,
-        q_s: f64,
-    ) -> Outputs {
+        _f: &Frame<T>,
+        x: &PlantState<T>,
+        s: &Signals<T>,
+        p_r: T,
+        q_r: T,
+        p_s: T,
+        q_s: T,
+    ) -> Outputs<T> {
         let angle = self.plant_c.w * self.time;
-        let abc = |v: &Vector2<f64>| crate::npc::phases(&crate::npc::rotate(v, angle));
+        let abc = |v: &Vector2<T>| crate::npc::phases(&crate::npc::rotate(v, angle));
         Outputs {
             u1_abc: abc(&s.u1),
             u2_abc: abc(&s.u2),
@@ -985,7 +1069,7 @@ impl Hpfc {
             i_sh2_abc: abc(&x.shunt2_current),
             v_c1: s.v_dc,
             v_c2: s.v_dc,
-            v_np: 0.0,
+            v_np: T::zero(),
             p_r_inst: p_r,
             q_r_inst: q_r,
             p_s_inst: p_s,
