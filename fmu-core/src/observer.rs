@@ -587,8 +587,8 @@ fn matrix_rates<T: Real>(
 ) -> (Matrix2<T>, Matrix2<T>, Matrix2<T>) {
     let i2 = Matrix2::<T>::identity();
     let az: Matrix2<T> = g.az.map(T::from);
-    let dsx = scale_matrix(s_x, -g.rho_x) - az.transpose() * s_x - s_x * az
-        + scale_matrix(&i2, g.m);
+    let dsx =
+        scale_matrix(s_x, -g.rho_x) - az.transpose() * s_x - s_x * az + scale_matrix(&i2, g.m);
     let dl = (az - scale_matrix(&inverse(s_x), g.m)) * lam + g.phi().map(T::from);
     let dst = scale_matrix(s_th, -g.rho_th) + scale_matrix(&lam.transpose(), g.m) * lam;
     (dsx, dl, dst)

@@ -23,11 +23,7 @@ pub struct References<T: Real = f64> {
 
 /// `i` with magnitude at most `i_max` (0: no limit): its component along the unit vector
 /// `along` kept first, the perpendicular part gets what is left.
-pub fn limit_with_priority<T: Real>(
-    i: Vector2<T>,
-    along: &Vector2<T>,
-    i_max: f64,
-) -> Vector2<T> {
+pub fn limit_with_priority<T: Real>(i: Vector2<T>, along: &Vector2<T>, i_max: f64) -> Vector2<T> {
     if i_max <= 0.0 || norm(&i).value() <= i_max {
         return i;
     }

@@ -7,8 +7,8 @@ use crate::dq::{abs_sum, constant, current_for_power, from_polar, j, port_power,
 use crate::dual::Real;
 use crate::error::CoreError;
 use crate::observer::{
-    AdaptiveObserver, Hold, N_OBSERVER, ObserverGains, PACKED_NAMES, PACKED_THETA_HAT,
-    PACKED_V_RU, Packed, packed_rate,
+    AdaptiveObserver, Hold, N_OBSERVER, ObserverGains, PACKED_NAMES, PACKED_V_RU, Packed,
+    packed_rate,
 };
 use crate::params::{ControllerKind, ConverterModel, Parameters, SolverKind};
 use crate::plant::{self, Circuit, PlantState};
@@ -566,7 +566,12 @@ impl Hpfc {
     }
 
     /// References and converter voltages for state `y` and believed receiving voltage `v_ru`.
-    fn closed_loop<T: Real>(&self, f: &Frame<T>, y: &SVector<T, N>, v_ru: &Vector2<T>) -> Signals<T> {
+    fn closed_loop<T: Real>(
+        &self,
+        f: &Frame<T>,
+        y: &SVector<T, N>,
+        v_ru: &Vector2<T>,
+    ) -> Signals<T> {
         let x = Self::plant_state(y);
         // Guard only the square root: a collapsed link is reported after the step.
         let v_dc = self.plant_c.dc_voltage(x.dc_energy.max(T::zero()));
