@@ -75,6 +75,9 @@ pub enum CoreError {
         to: f64,
         attempts: f64,
     },
+    /// A directional derivative this model cannot compute exactly, or asked for with
+    /// arguments it cannot take (see [`crate::model::jacobian`]).
+    NoDirectionalDerivative { reason: String },
     /// One call would need more internal steps than it may take.
     StepTooLong {
         from: f64,
@@ -180,6 +183,9 @@ impl fmt::Display for CoreError {
                 f,
                 "integrating from t = {from} s to t = {to} s took {attempts:e} internal step attempts and reached only t = {reached:.9} s: the error control keeps the steps very short (a very fast or chattering loop); use shorter communication steps or a larger solver_tolerance"
             ),
+            CoreError::NoDirectionalDerivative { reason } => {
+                write!(f, "no directional derivative: {reason}")
+            }
             CoreError::StepTooLong {
                 from,
                 to,

@@ -19,6 +19,7 @@ use serde::{Deserialize, Serialize};
 
 mod average;
 mod exchange;
+pub mod jacobian;
 mod stiff;
 mod three_level;
 
@@ -1145,6 +1146,8 @@ fn first_fixed_change(a: &Parameters, b: &Parameters) -> Option<&'static str> {
     None
 }
 
+#[cfg(test)]
+mod jacobian_tests;
 #[cfg(test)]
 mod stiff_tests;
 #[cfg(test)]
