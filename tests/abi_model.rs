@@ -375,10 +375,7 @@ fn pick_function(pick: u32) -> F {
 fn always_refused(f: F) -> bool {
     matches!(
         f,
-        F::GetDirectionalDerivative
-            | F::SetRealInputDerivatives
-            | F::GetRealOutputDerivatives
-            | F::CancelStep
+        F::SetRealInputDerivatives | F::GetRealOutputDerivatives | F::CancelStep
     )
 }
 
@@ -775,9 +772,8 @@ impl Harness {
             }
             F::SerializedFMUstateSize | F::SerializeFMUstate => self.serialize(t, f, a, b),
             F::DeSerializeFMUstate => self.deserialize(t, a, b, x),
-            F::GetDirectionalDerivative
-            | F::SetRealInputDerivatives
-            | F::GetRealOutputDerivatives => self.unsupported(t, f, b),
+            F::GetDirectionalDerivative => self.directional_derivative(t, b),
+            F::SetRealInputDerivatives | F::GetRealOutputDerivatives => self.unsupported(t, f, b),
             F::DoStep => self.do_step(t, a, b, x),
             F::GetStatus
             | F::GetRealStatus
@@ -1649,6 +1645,65 @@ impl Harness {
         Ok(())
     }
 
+    /// dP_r/dP_ref: zero (P_r = 1.5 v_r.i), computed once initialised; refused with NULL
+    /// arrays, in Initialization Mode (the initial unknowns' derivatives are not provided)
+    /// and before any initialisation (an Error state reached then).
+    fn directional_derivative(&mut self, t: Target, b: u8) -> Result<(), TestCaseError> {
+        let api = api();
+        let (vrs, known, dv) = ([vr("P_r")], [vr("P_ref")], [1.0]);
+        let mut out = [f64::NAN];
+        let null = b % 2 == 1;
+        let c = self.comp(t);
+        let before = self.logged(t);
+        let got = unsafe {
+            match null {
+                true => (api.get_directional_derivative)(
+                    c,
+                    ptr::null(),
+                    1,
+                    ptr::null(),
+                    1,
+                    ptr::null(),
+                    ptr::null_mut(),
+                ),
+                false => (api.get_directional_derivative)(
+                    c,
+                    vrs.as_ptr(),
+                    1,
+                    known.as_ptr(),
+                    1,
+                    dv.as_ptr(),
+                    out.as_mut_ptr(),
+                ),
+            }
+        };
+        let want: Vec<Status> = match (self.base(t, F::GetDirectionalDerivative), t) {
+            (Some(s), _) => vec![s],
+            (None, Target::Live(k)) => {
+                let abs = &self.live[k].abs;
+                match (null, abs.st, abs.initialised, abs.risky) {
+                    (true, ..) | (_, St::Init, ..) | (_, _, false, _) => vec![ERROR],
+                    (_, _, true, true) => vec![OK, ERROR],
+                    _ => vec![OK],
+                }
+            }
+            (None, _) => unreachable!(),
+        };
+        let what = format!("GetDirectionalDerivative(NULL args {null})");
+        self.check(
+            t,
+            F::GetDirectionalDerivative,
+            what.clone(),
+            got,
+            &want,
+            before,
+        )?;
+        if got == OK && out[0] != 0.0 {
+            return Err(self.fail(format!("{what}: dP_r/dP_ref = {}, not 0", out[0])));
+        }
+        Ok(())
+    }
+
     fn unsupported(&mut self, t: Target, f: F, b: u8) -> Result<(), TestCaseError> {
         let api = api();
         let vrs = [vr("P_r")];
@@ -1661,24 +1716,6 @@ impl Harness {
         let before = self.logged(t);
         let got = unsafe {
             match f {
-                F::GetDirectionalDerivative if null => (api.get_directional_derivative)(
-                    c,
-                    ptr::null(),
-                    1,
-                    ptr::null(),
-                    1,
-                    ptr::null(),
-                    ptr::null_mut(),
-                ),
-                F::GetDirectionalDerivative => (api.get_directional_derivative)(
-                    c,
-                    vrs.as_ptr(),
-                    1,
-                    known.as_ptr(),
-                    1,
-                    dv.as_ptr(),
-                    out.as_mut_ptr(),
-                ),
                 F::SetRealInputDerivatives if null => {
                     (api.set_real_input_derivatives)(c, ptr::null(), 1, ptr::null(), ptr::null())
                 }
@@ -1705,8 +1742,8 @@ impl Harness {
                 ),
             }
         };
-        // providesDirectionalDerivative="false", canInterpolateInputs="false",
-        // maxOutputDerivativeOrder="0": a call is an error in any state.
+        // canInterpolateInputs="false", maxOutputDerivativeOrder="0": a call is an error in
+        // any state.
         self.check(
             t,
             f,

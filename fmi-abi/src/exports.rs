@@ -549,18 +549,20 @@ pub unsafe fn fmi2DeSerializeFMUstate<M: FmuModel>(
 /// FMI 2.0 contract.
 pub unsafe fn fmi2GetDirectionalDerivative<M: FmuModel>(
     c: fmi2Component,
-    _unknown: *const fmi2ValueReference,
-    _n_unknown: usize,
-    _known: *const fmi2ValueReference,
-    _n_known: usize,
-    _dv_known: *const fmi2Real,
-    _dv_unknown: *mut fmi2Real,
+    unknown: *const fmi2ValueReference,
+    n_unknown: usize,
+    known: *const fmi2ValueReference,
+    n_known: usize,
+    dv_known: *const fmi2Real,
+    dv_unknown: *mut fmi2Real,
 ) -> fmi2Status {
     guarded::<M>(c, |inst| {
-        inst.unsupported(
-            Call::GetDirectionalDerivative,
-            "providesDirectionalDerivative=\"false\"",
-        )
+        let call = Call::GetDirectionalDerivative;
+        let unknowns = tri!(unsafe { slice_in(inst, call, unknown, n_unknown, "vUnknown_ref[]") });
+        let knowns = tri!(unsafe { slice_in(inst, call, known, n_known, "vKnown_ref[]") });
+        let seed = tri!(unsafe { slice_in(inst, call, dv_known, n_known, "dvKnown[]") });
+        let out = tri!(unsafe { slice_out(inst, call, dv_unknown, n_unknown, "dvUnknown[]") });
+        inst.directional_derivative(unknowns, knowns, seed, out)
     })
 }
 

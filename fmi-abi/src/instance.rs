@@ -6,7 +6,9 @@ use crate::ffi::*;
 use crate::snapshot::{self, Registry, SNAPSHOT_TAG, Snapshot, interface_name};
 use crate::state::{Call, FmiState};
 use model_description::xml::LOG_CATEGORIES;
-use model_description::{Access, BaseType, FmuModel, Variability, Variable};
+use model_description::{
+    Access, BaseType, Causality, FmuModel, Known, Unknown, Variability, Variable,
+};
 use std::ffi::CString;
 
 /// Marks a live [`Instance`] so that a foreign or freed pointer is likely to be caught.
@@ -646,6 +648,103 @@ impl<M: FmuModel> Instance<M> {
         })?;
         self.check_interface(Call::DeSerializeFMUstate, &snap)?;
         Ok(snap)
+    }
+
+    /// fmi2GetDirectionalDerivative (FMI 2.0 section 2.1.9): `out = J seed`, with the
+    /// unknowns the outputs (and in Model Exchange the state derivatives) and the knowns
+    /// the inputs (and in Model Exchange the continuous states), at the current point.
+    pub fn directional_derivative(
+        &mut self,
+        unknowns: &[fmi2ValueReference],
+        knowns: &[fmi2ValueReference],
+        seed: &[f64],
+        out: &mut [f64],
+    ) -> fmi2Status {
+        let call = Call::GetDirectionalDerivative;
+        if !M::PROVIDES_DIRECTIONAL_DERIVATIVE {
+            return self.unsupported(call, "providesDirectionalDerivative=\"false\"");
+        }
+        status_of((|| {
+            self.check(call)?;
+            self.trace(|| {
+                format!(
+                    "{}(unknowns {unknowns:?}, knowns {knowns:?}, seed {seed:?})",
+                    call.name()
+                )
+            });
+            if self.state == FmiState::InitializationMode {
+                let msg = format!(
+                    "{}: the derivatives of the initial unknowns are not provided; call it after fmi2ExitInitializationMode",
+                    call.name()
+                );
+                return Err(self.fail(fmi2Status::fmi2Error, &msg));
+            }
+            let vars = M::variables();
+            let state_names: Vec<&str> = vars.iter().filter_map(|v| v.derivative_of).collect();
+            let interface = interface_name(self.model_exchange);
+            let mut u = Vec::with_capacity(unknowns.len());
+            for &vr in unknowns {
+                let v = self.lookup(call, vr, BaseType::Real)?;
+                let kind = match (v.causality, v.derivative_of) {
+                    (Causality::Output, _) => Ok(Unknown::Output(vr as usize)),
+                    (_, Some(state)) if self.model_exchange => Ok(Unknown::Derivative(
+                        state_names
+                            .iter()
+                            .position(|&n| n == state)
+                            .expect("a state of the table"),
+                    )),
+                    (_, Some(_)) => {
+                        Err("a state derivative, and in Co-Simulation the unknowns are the outputs")
+                    }
+                    _ if self.model_exchange => Err("neither an output nor a state derivative"),
+                    _ => Err("not an output"),
+                };
+                match kind {
+                    Ok(k) => u.push(k),
+                    Err(why) => {
+                        let msg = format!(
+                            "{}: unknown '{}' (value reference {vr}) is {why} ({interface})",
+                            call.name(),
+                            v.name
+                        );
+                        return Err(self.fail(fmi2Status::fmi2Error, &msg));
+                    }
+                }
+            }
+            let mut k = Vec::with_capacity(knowns.len());
+            for &vr in knowns {
+                let v = self.lookup(call, vr, BaseType::Real)?;
+                let state = state_names.iter().position(|&n| n == v.name);
+                let kind = match (v.causality, state) {
+                    (Causality::Input, _) => Ok(Known::Input(vr as usize)),
+                    (_, Some(s)) if self.model_exchange => Ok(Known::State(s)),
+                    (_, Some(_)) => {
+                        Err("a continuous state, and in Co-Simulation the knowns are the inputs")
+                    }
+                    _ if self.model_exchange => Err("neither an input nor a continuous state"),
+                    _ => Err("not an input"),
+                };
+                match kind {
+                    Ok(x) => k.push(x),
+                    Err(why) => {
+                        let msg = format!(
+                            "{}: known '{}' (value reference {vr}) is {why} ({interface})",
+                            call.name(),
+                            v.name
+                        );
+                        return Err(self.fail(fmi2Status::fmi2Error, &msg));
+                    }
+                }
+            }
+            match self.model.directional_derivative(&u, &k, seed, out) {
+                Some(Ok(())) => Ok(()),
+                Some(Err(e)) => Err(self.model_error(call, e)),
+                None => Err(self.fail(
+                    fmi2Status::fmi2Error,
+                    &format!("{} is not supported by this model", call.name()),
+                )),
+            }
+        })())
     }
 
     /// Answers the optional functions this FMU does not provide.

@@ -12,9 +12,13 @@
 //! One tolerance beyond the standard: a fixed parameter set after initialisation to the
 //! value it holds is fmi2OK with a warning line (OpenModelica's FMU import does this).
 //!
-//! Not provided, answered with fmi2Error and a log line: directional derivatives, input
-//! and output derivatives, asynchronous stepping (fmi2CancelStep), event indicators (the
-//! models have none). Model Exchange is declared only by a model with continuous states
+//! fmi2GetDirectionalDerivative classifies its value references (outputs and, in Model
+//! Exchange, state derivatives as unknowns; inputs and, in Model Exchange, continuous
+//! states as knowns) and asks the model, if it provides them
+//! ([`model_description::FmuModel::PROVIDES_DIRECTIONAL_DERIVATIVE`]). Not provided,
+//! answered with fmi2Error and a log line: directional derivatives of a model without them
+//! and of the initial unknowns in Initialization Mode, input and output derivatives,
+//! asynchronous stepping (fmi2CancelStep), event indicators (the models have none). Model Exchange is declared only by a model with continuous states
 //! ([`model_description::FmuModel::CONTINUOUS_STATES`] > 0); a model refuses parameter sets
 //! it has no Model Exchange form for at fmi2ExitInitializationMode with the reason.
 

@@ -1,9 +1,12 @@
 //! The variable table of hpfc.fmu: every parameter, input and output of fmu-core with its
 //! FMI name (MODEL.md section 9), unit, description and accessor.
 
-use crate::table::{Access, Causality, Feedthrough, FmuModel, ModelDocs, Variability, Variable};
-use fmu_core::model::N_CONTINUOUS;
-use fmu_core::{ControllerKind, ConverterModel, CoreError, Hpfc, SolverKind};
+use crate::table::{
+    Access, Causality, Feedthrough, FmuModel, Known, ModelDocs, Unknown, Variability, Variable,
+};
+use fmu_core::model::jacobian;
+use fmu_core::model::{INPUT_NAMES, N_CONTINUOUS};
+use fmu_core::{ControllerKind, ConverterModel, CoreError, Hpfc, Outputs, SolverKind};
 
 impl FmuModel for Hpfc {
     type Error = CoreError;
@@ -88,6 +91,50 @@ impl FmuModel for Hpfc {
 
     fn next_time_event(&self) -> Option<f64> {
         Hpfc::next_time_event(self)
+    }
+
+    const PROVIDES_DIRECTIONAL_DERIVATIVE: bool = true;
+
+    fn directional_derivative(
+        &mut self,
+        unknowns: &[Unknown],
+        knowns: &[Known],
+        seed: &[f64],
+        out: &mut [f64],
+    ) -> Option<Result<(), CoreError>> {
+        let outputs_before = |vr: usize| {
+            VARIABLES[..vr]
+                .iter()
+                .filter(|v| v.causality == Causality::Output)
+                .count()
+        };
+        let unknowns: Vec<jacobian::Unknown> = unknowns
+            .iter()
+            .map(|u| match *u {
+                Unknown::Derivative(k) => jacobian::Unknown::Derivative(k),
+                Unknown::Output(vr) => jacobian::Unknown::Output(OUTPUT_FIELDS[outputs_before(vr)]),
+            })
+            .collect();
+        let mut mapped = Vec::with_capacity(knowns.len());
+        for k in knowns {
+            mapped.push(match *k {
+                Known::State(k) => jacobian::Known::State(k),
+                Known::Input(vr) => {
+                    let name = VARIABLES[vr].name;
+                    match INPUT_NAMES.iter().position(|&n| n == name) {
+                        Some(k) => jacobian::Known::Input(k),
+                        None => {
+                            return Some(Err(CoreError::NoDirectionalDerivative {
+                                reason: format!("the input {name} is not one of fmu-core's"),
+                            }));
+                        }
+                    }
+                }
+            });
+        }
+        Some(Hpfc::directional_derivative(
+            self, &unknowns, &mapped, seed, out,
+        ))
     }
 }
 
@@ -246,14 +293,29 @@ macro_rules! derivative_var {
     };
 }
 
-/// The table: the listed variables, then each continuous state followed by its derivative.
+/// The field of [`Outputs`] an output row reads: how a directional derivative picks it from
+/// the derivatives of all outputs.
+macro_rules! output_field {
+    ($name:literal, $unit:literal, $deps:expr, $desc:literal, |$o:ident| $value:expr) => {
+        |$o: &Outputs| -> f64 { $value }
+    };
+}
+
+/// The table: the listed variables, the outputs, then each continuous state followed by its
+/// derivative.
 macro_rules! table {
-    ([$($row:expr),* $(,)?] states [$(($name:literal, $k:literal, $unit:literal, $dunit:literal, $desc:literal)),* $(,)?]) => {
+    ([$($row:expr),* $(,)?]
+     outputs [$(output!($($out:tt)*)),* $(,)?]
+     states [$(($name:literal, $k:literal, $unit:literal, $dunit:literal, $desc:literal)),* $(,)?]) => {
         /// The table. Value reference = position; append new rows at the end of their group.
         pub static VARIABLES: &[Variable<Hpfc>] = &[
             $($row,)*
+            $(output!($($out)*),)*
             $(state_var!($name, $k, $unit, $desc), derivative_var!($name, $k, $dunit),)*
         ];
+
+        /// The outputs' fields, in table order.
+        static OUTPUT_FIELDS: &[fn(&Outputs) -> f64] = &[$(output_field!($($out)*)),*];
     };
 }
 
@@ -696,7 +758,8 @@ table! {[
         "reactive power that VSC1 delivers into bus s",
         qsh1_ref
     ),
-    // Outputs: port powers.
+] outputs [
+    // Port powers.
     output!(
         "P_r",
         "pu",

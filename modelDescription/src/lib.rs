@@ -18,7 +18,8 @@ pub mod table;
 pub mod xml;
 
 pub use table::{
-    Access, BaseType, Causality, Feedthrough, FmuModel, ModelDocs, Variability, Variable,
+    Access, BaseType, Causality, Feedthrough, FmuModel, Known, ModelDocs, Unknown, Variability,
+    Variable,
 };
 
 /// A GUID derived from everything the table declares and the model version: it changes

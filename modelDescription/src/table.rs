@@ -159,6 +159,25 @@ impl<M: FmuModel> Variable<M> {
     }
 }
 
+/// An unknown of fmi2GetDirectionalDerivative (FMI 2.0 section 2.1.9), as the FMI layer
+/// classified its value reference.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Unknown {
+    /// The derivative of continuous state `k` (the order of the derivatives in the table).
+    Derivative(usize),
+    /// The output with this value reference.
+    Output(usize),
+}
+
+/// A known of fmi2GetDirectionalDerivative: what the derivatives are taken with respect to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Known {
+    /// Continuous state `k`.
+    State(usize),
+    /// The input with this value reference.
+    Input(usize),
+}
+
 /// The model's prose in documentation/index.html; the generic part (the heading, the
 /// description, the capabilities, the variable table) is generated (`crate::docs`).
 pub struct ModelDocs {
@@ -237,6 +256,25 @@ pub trait FmuModel: Clone + Send + Serialize + DeserializeOwned + Sized + 'stati
     fn nominals(_x: &mut [f64]) {}
     /// The next time at which the right-hand side jumps, if any.
     fn next_time_event(&self) -> Option<f64> {
+        None
+    }
+
+    // Directional derivatives.
+
+    /// Whether the model computes directional derivatives: providesDirectionalDerivative of
+    /// both interfaces in modelDescription.xml, and whether the FMI layer asks the model.
+    const PROVIDES_DIRECTIONAL_DERIVATIVE: bool = false;
+    /// `out = J seed`: the derivatives of `unknowns` along the direction `seed` of the
+    /// `knowns` at the current point (one seed value per known, one result per unknown).
+    /// The FMI layer has checked the value references, their kinds for the interface and
+    /// the lengths. `None`: not provided (the default).
+    fn directional_derivative(
+        &mut self,
+        _unknowns: &[Unknown],
+        _knowns: &[Known],
+        _seed: &[f64],
+        _out: &mut [f64],
+    ) -> Option<Result<(), Self::Error>> {
         None
     }
 }

@@ -453,7 +453,7 @@ pub fn interfaces<M: FmuModel>() -> Interfaces {
             no_memory_functions: true,
             get_set_state: true,
             serialize_state: true,
-            directional_derivative: false,
+            directional_derivative: M::PROVIDES_DIRECTIONAL_DERIVATIVE,
         }),
         co_simulation: CoSimulation {
             model_identifier: M::MODEL_IDENTIFIER,
@@ -466,7 +466,7 @@ pub fn interfaces<M: FmuModel>() -> Interfaces {
             no_memory_functions: true,
             get_set_state: true,
             serialize_state: true,
-            directional_derivative: false,
+            directional_derivative: M::PROVIDES_DIRECTIONAL_DERIVATIVE,
         },
     }
 }
