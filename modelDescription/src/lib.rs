@@ -334,4 +334,108 @@ mod tests {
             outputs + states + computed
         );
     }
+
+    /// The `<Unknown index dependencies>` entries of one ModelStructure list of `xml`, as
+    /// 0-based table indices.
+    fn declared(xml: &str, list: &str) -> std::collections::BTreeMap<usize, Vec<usize>> {
+        let start = xml.find(&format!("<{list}>")).unwrap();
+        let end = start + xml[start..].find(&format!("</{list}>")).unwrap();
+        xml[start..end]
+            .split("<Unknown ")
+            .skip(1)
+            .map(|u| {
+                let attr = |name: &str| {
+                    let at = u.find(&format!("{name}=\"")).unwrap() + name.len() + 2;
+                    u[at..at + u[at..].find('"').unwrap()].to_string()
+                };
+                let index: usize = attr("index").parse().unwrap();
+                let deps = attr("dependencies")
+                    .split_whitespace()
+                    .map(|k| k.parse::<usize>().unwrap() - 1)
+                    .collect();
+                (index - 1, deps)
+            })
+            .collect()
+    }
+
+    /// Every derivative the exact Jacobian finds non-zero is declared in the ModelStructure:
+    /// state derivatives and outputs against states and inputs, for every controller and
+    /// mode of the average model, at points inside and outside the metric window.
+    #[test]
+    fn the_exact_jacobian_lies_inside_the_declared_model_structure() {
+        use fmu_core::scenario::scenario1_inputs;
+        let xml = xml::model_description_xml::<Hpfc>();
+        let (outputs, derivatives) = (declared(&xml, "Outputs"), declared(&xml, "Derivatives"));
+        let vars = Hpfc::variables();
+        let state_names: Vec<&str> = vars.iter().filter_map(|v| v.derivative_of).collect();
+        let index_of = |name: &str| vars.iter().position(|v| v.name == name).unwrap();
+        let mut rows: Vec<(Unknown, usize)> = vars
+            .iter()
+            .enumerate()
+            .filter(|(_, v)| v.causality == Causality::Output)
+            .map(|(vr, _)| (Unknown::Output(vr), vr))
+            .collect();
+        rows.extend(
+            state_names
+                .iter()
+                .enumerate()
+                .map(|(k, s)| (Unknown::Derivative(k), index_of(&format!("der({s})")))),
+        );
+        let mut columns: Vec<(Known, usize)> = state_names
+            .iter()
+            .enumerate()
+            .map(|(k, s)| (Known::State(k), index_of(s)))
+            .collect();
+        columns.extend(
+            vars.iter()
+                .enumerate()
+                .filter(|(_, v)| v.causality == Causality::Input)
+                .map(|(vr, _)| (Known::Input(vr), vr)),
+        );
+        let unknowns: Vec<Unknown> = rows.iter().map(|r| r.0).collect();
+        let mut checked = 0;
+        for kind in fmu_core::ControllerKind::ALL {
+            for observer in [false, true] {
+                let mut m = Hpfc::new(fmu_core::Parameters {
+                    controller: kind,
+                    observer,
+                    ..fmu_core::Parameters::default()
+                });
+                m.initialize(0.0).unwrap();
+                for t in [0.0, 0.05, 0.35, 0.55] {
+                    m.set_inputs(|i| *i = scenario1_inputs(t)).unwrap();
+                    if t > 0.0 {
+                        m.advance_to(t).unwrap();
+                    }
+                    for &(known, column) in &columns {
+                        let mut out = vec![0.0; unknowns.len()];
+                        FmuModel::directional_derivative(
+                            &mut m,
+                            &unknowns,
+                            &[known],
+                            &[1.0],
+                            &mut out,
+                        )
+                        .unwrap()
+                        .unwrap();
+                        for (&(unknown, row), d) in rows.iter().zip(&out) {
+                            let list = match unknown {
+                                Unknown::Output(_) => &outputs,
+                                Unknown::Derivative(_) => &derivatives,
+                            };
+                            assert!(
+                                *d == 0.0 || list[&row].contains(&column),
+                                "{} {observer} t = {t}: d {} / d {} = {d:e}, but the ModelStructure does not declare it",
+                                kind.label(),
+                                vars[row].name,
+                                vars[column].name
+                            );
+                            checked += (*d != 0.0) as usize;
+                        }
+                    }
+                }
+            }
+        }
+        assert!(checked > 1000, "{checked}");
+    }
 }

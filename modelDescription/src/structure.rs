@@ -7,9 +7,10 @@
 //! continuous state and every Real input is nudged in turn; an unknown depends on it if it
 //! moves. The union over all of them holds whatever the parameters. A structural zero can
 //! only be missed if every probe lands where the dependence vanishes, which the random
-//! offset of the probe point rules out in practice.
+//! offset of the probe point rules out in practice. A model with exact directional
+//! derivatives adds what they find non-zero at the same points, which no threshold hides.
 
-use crate::table::{Access, Causality, FmuModel};
+use crate::table::{Access, Causality, FmuModel, Known, Unknown};
 
 /// Dependencies by table index (0-based), for the derivatives and the outputs.
 #[derive(Debug, Clone, PartialEq)]
@@ -75,6 +76,40 @@ fn unknowns<M: FmuModel>(m: &mut M, outputs: &[usize]) -> Option<Vec<f64>> {
         }
     }
     Some(d)
+}
+
+/// Marks what the model's exact directional derivatives find non-zero at its current point
+/// (unknowns and knowns in the layout of [`dependencies`]). A dependence too weak for the
+/// differences' threshold is found here (der(S_x11) on S_x21 through w is 3e-14 of the
+/// rate near the observer's start); a configuration without them is left to the probe.
+fn exact_dependencies<M: FmuModel>(
+    m: &mut M,
+    outputs: &[usize],
+    inputs: &[usize],
+    found: &mut [Vec<bool>],
+) {
+    let n = M::CONTINUOUS_STATES;
+    let unknowns: Vec<Unknown> = (0..n)
+        .map(Unknown::Derivative)
+        .chain(outputs.iter().map(|&vr| Unknown::Output(vr)))
+        .collect();
+    let knowns = (0..n)
+        .map(Known::State)
+        .chain(inputs.iter().map(|&vr| Known::Input(vr)));
+    let mut out = vec![0.0; unknowns.len()];
+    for (col, known) in knowns.enumerate() {
+        if !matches!(
+            m.directional_derivative(&unknowns, &[known], &[1.0], &mut out),
+            Some(Ok(()))
+        ) {
+            return;
+        }
+        for (row, d) in out.iter().enumerate() {
+            if *d != 0.0 {
+                found[row][col] = true;
+            }
+        }
+    }
 }
 
 /// Finds the dependencies; panics if the model cannot be probed at all.
@@ -179,6 +214,9 @@ pub fn dependencies<M: FmuModel>() -> Dependencies {
                     mark(&mut m, n + c);
                     set(&mut m, old).ok();
                 }
+            }
+            if M::PROVIDES_DIRECTIONAL_DERIVATIVE {
+                exact_dependencies(&mut m, &outputs, &inputs, &mut found);
             }
             probed += 1;
         }
