@@ -191,7 +191,9 @@ generation at bus r, and solve the load flow again. The HPFC replaces the branch
 "#,
     capability_notes: r#"<p>Model Exchange covers the average model. DFT-C, a communication delay and the
 three-level model have no ODE form: fmi2ExitInitializationMode of a Model Exchange instance refuses
-them with the reason.</p>
+them with the reason. Directional derivatives are exact (automatic differentiation of the model's
+own equations) for the average model, in both interfaces; not of the initial unknowns in
+Initialization Mode, and not for the three-level model (fmi2Error with the reason).</p>
 "#,
 };
 
