@@ -281,15 +281,15 @@ impl AdaptiveObserver {
 
     /// Time derivative of the estimates `e` with this observer's matrices, for measurements
     /// `w` (the frozen observer as part of a larger ODE).
-    pub fn estimates_rate_at(
+    pub fn estimates_rate_at<T: Real>(
         &self,
         g: &ObserverGains,
-        e: &Estimates,
-        w: &SVector<f64, NW>,
-    ) -> Estimates {
-        let mut p = self.pack();
-        p.fixed_rows_mut::<NO>(12).copy_from(e);
-        packed_rate(g, &p, w).fixed_rows::<NO>(12).into()
+        e: &SVector<T, NO>,
+        w: &SVector<T, NW>,
+    ) -> SVector<T, NO> {
+        // The matrices are this observer's, constants: their gains once, in f64.
+        let (k1, k2) = self.gains(g);
+        estimate_rates(g, &k1.map(T::from), &k2.map(T::from), e, w)
     }
 
     /// Time derivative of [`AdaptiveObserver::estimates`] for measurements `w`.
@@ -605,14 +605,37 @@ pub(crate) fn packed_rate<T: Real>(
     let s_x = Matrix2::from_column_slice(&p.as_slice()[0..4]);
     let lam = Matrix2::from_column_slice(&p.as_slice()[4..8]);
     let s_th = Matrix2::from_column_slice(&p.as_slice()[8..12]);
-    let z_hat: Vector2<T> = p.fixed_rows::<2>(12).into();
-    let theta: Vector2<T> = p.fixed_rows::<2>(14).into();
-    let v_ru: Vector2<T> = p.fixed_rows::<2>(16).into();
-    let z: Vector2<T> = w.fixed_rows::<2>(0).into();
-    let v_2: Vector2<T> = w.fixed_rows::<2>(2).into();
 
     let (dsx, dl, dst) = matrix_rates(g, &s_x, &lam, &s_th);
     let (k1, k2) = gains(g, &s_x, &lam, &s_th);
+    let mut d = SVector::<T, N_OBSERVER>::zeros();
+    d.fixed_rows_mut::<4>(0).copy_from_slice(dsx.as_slice());
+    d.fixed_rows_mut::<4>(4).copy_from_slice(dl.as_slice());
+    d.fixed_rows_mut::<4>(8).copy_from_slice(dst.as_slice());
+    d.fixed_rows_mut::<NO>(12).copy_from(&estimate_rates(
+        g,
+        &k1,
+        &k2,
+        &p.fixed_rows::<NO>(12).into(),
+        w,
+    ));
+    d
+}
+
+/// Time derivative of z_hat, theta_hat and v_r^u (Eq. 29 and the filter) with the output
+/// injection gains `k1`, `k2`, for measurements `w`.
+fn estimate_rates<T: Real>(
+    g: &ObserverGains,
+    k1: &Matrix2<T>,
+    k2: &Matrix2<T>,
+    e: &SVector<T, NO>,
+    w: &SVector<T, NW>,
+) -> SVector<T, NO> {
+    let z_hat: Vector2<T> = e.fixed_rows::<2>(0).into();
+    let theta: Vector2<T> = e.fixed_rows::<2>(2).into();
+    let v_ru: Vector2<T> = e.fixed_rows::<2>(4).into();
+    let z: Vector2<T> = w.fixed_rows::<2>(0).into();
+    let v_2: Vector2<T> = w.fixed_rows::<2>(2).into();
     let innovation = z - z_hat;
     let dz = g.az.map(T::from) * z_hat
         + scale(&v_2, g.inv_l)
@@ -624,14 +647,10 @@ pub(crate) fn packed_rate<T: Real>(
     } else {
         Vector2::zeros()
     };
-
-    let mut d = SVector::<T, N_OBSERVER>::zeros();
-    d.fixed_rows_mut::<4>(0).copy_from_slice(dsx.as_slice());
-    d.fixed_rows_mut::<4>(4).copy_from_slice(dl.as_slice());
-    d.fixed_rows_mut::<4>(8).copy_from_slice(dst.as_slice());
-    d.fixed_rows_mut::<2>(12).copy_from(&dz);
-    d.fixed_rows_mut::<2>(14).copy_from(&dth);
-    d.fixed_rows_mut::<2>(16).copy_from(&dv);
+    let mut d = SVector::<T, NO>::zeros();
+    d.fixed_rows_mut::<2>(0).copy_from(&dz);
+    d.fixed_rows_mut::<2>(2).copy_from(&dth);
+    d.fixed_rows_mut::<2>(4).copy_from(&dv);
     d
 }
 

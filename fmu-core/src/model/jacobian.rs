@@ -59,7 +59,7 @@ pub const RATE_JACOBIAN_COLUMNS: usize = ix::MET;
 
 impl<T: Real> Frame<T> {
     /// The same frame in another scalar, as constants.
-    fn lift<U: Real>(&self) -> Frame<U>
+    pub(super) fn lift<U: Real>(&self) -> Frame<U>
     where
         T: Into<U>,
     {
@@ -166,8 +166,10 @@ impl Hpfc {
 
     /// The Jacobian of [`Hpfc::rate`]`(f, y, v_ru, t, in_window)` (all [`N`] rows) with
     /// respect to `y[..RATE_JACOBIAN_COLUMNS]`, from one pass of the right-hand side over
-    /// dual numbers with that many directions: for the stiff solver (`model/stiff.rs`). The
-    /// metric integrals' columns would be zero.
+    /// dual numbers with that many directions. The metric integrals' columns would be zero.
+    /// The stiff solver (`model/stiff.rs`) differentiates its own right-hand side, the
+    /// plant with the observer's estimates, the same way; its plant block is this.
+    #[cfg_attr(not(test), allow(dead_code))]
     pub(super) fn rate_jacobian(
         &self,
         f: &Frame,

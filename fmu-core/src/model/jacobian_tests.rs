@@ -344,6 +344,60 @@ fn the_rate_jacobian_is_the_tangent_of_the_plant_states() {
     }
 }
 
+/// The stiff solver's Jacobian (plant and observer estimates against the stage-solved
+/// states): its plant block is the rate Jacobian bit for bit, and every column agrees
+/// with central differences of the f64 right-hand side of the stiff system (for the
+/// smooth laws: FT-C's kinks need the extrapolation above, which checks its tangents).
+#[test]
+fn the_stiff_solvers_jacobian_is_exact() {
+    use super::stiff::{ND, NE, NS, NZ};
+    for (kind, observer) in [
+        (ControllerKind::ExponentialConvergent, true),
+        (ControllerKind::ProportionalIntegral, false),
+    ] {
+        let mut worst: f64 = 0.0;
+        for m in points(kind, observer) {
+            let f = m.frame();
+            let t = m.time();
+            let in_window = t >= m.params.metric_t_start && t < m.params.metric_t_end;
+            let z = Hpfc::stiff_state(&m.y, &m.observer.estimates());
+            let jac = m.stiff_jacobian(&f, &z, t, in_window);
+            let plant = m.rate_jacobian(&f, &m.y, &m.v_ru_now(&f), t, in_window);
+            for i in (0..ND).chain(NS..NZ) {
+                let row = if i < ND { i } else { i - NE };
+                for c in 0..ND {
+                    assert_eq!(
+                        jac[(i, c)].to_bits(),
+                        plant[(row, c)].to_bits(),
+                        "({i}, {c})"
+                    );
+                }
+            }
+            for c in 0..NS {
+                let exact = jac.column(c);
+                let scale = z[c].abs().max(1e-3);
+                let floor = 1e-6 * exact.amax();
+                let mut best = vec![f64::INFINITY; NZ];
+                for step in [1e-4, 1e-5, 1e-6, 1e-7] {
+                    let h = step * scale;
+                    let at = |d: f64| {
+                        let mut zp = z;
+                        zp[c] += d;
+                        m.stiff_rate(&f, &zp, t, in_window)
+                    };
+                    let fd = (at(h) - at(-h)) / (2.0 * h);
+                    for (b, (e, d)) in best.iter_mut().zip(exact.iter().zip(fd.iter())) {
+                        *b = b.min((e - d).abs() / e.abs().max(d.abs()).max(floor).max(1e-300));
+                    }
+                }
+                worst = best.into_iter().fold(worst, f64::max);
+            }
+        }
+        eprintln!("{} observer = {observer}: worst {worst:.1e}", kind.label());
+        assert!(worst < 1e-6, "{}: {worst:e}", kind.label());
+    }
+}
+
 /// What one [`Hpfc::rate_jacobian`] costs against one f64 [`Hpfc::rate`] (run with
 /// `--ignored --nocapture`).
 #[test]
@@ -375,8 +429,13 @@ fn rate_jacobian_cost() {
             .map(|c| m.tangent(&[Known::State(c)], &[1.0]).unwrap().derivatives[0])
             .sum()
     });
+    let t = m.time();
+    let z = Hpfc::stiff_state(&y, &m.observer.estimates());
+    let stiff_rate = time(200_000, &|| m.stiff_rate(&f, &z, t, false)[0]);
+    let stiff = time(20_000, &|| m.stiff_jacobian(&f, &z, t, false)[(0, 0)]);
     eprintln!(
-        "rate {rate:.0} ns, rate_jacobian {jac:.0} ns ({:.1} rates), 14 single-direction tangents (with outputs) {columns:.0} ns",
-        jac / rate
+        "rate {rate:.0} ns, rate_jacobian {jac:.0} ns ({:.1} rates), 14 single-direction tangents (with outputs) {columns:.0} ns; stiff_rate {stiff_rate:.0} ns, stiff_jacobian {stiff:.0} ns ({:.1} stiff rates; forward differences take 21)",
+        jac / rate,
+        stiff / stiff_rate
     );
 }

@@ -30,6 +30,7 @@
 
 use super::average::MIN_RUNG;
 use super::*;
+use crate::dual::Dual;
 use crate::observer::Estimates;
 use nalgebra::SMatrix;
 
@@ -38,13 +39,13 @@ use nalgebra::SMatrix;
 /// identity plus their coupling to the rest, solved explicitly.
 pub(super) const ND: usize = ix::MET;
 /// The observer's estimates.
-const NE: usize = 6;
+pub(super) const NE: usize = 6;
 /// The stage-solved states: the plant's ND, then the estimates.
 pub(super) const NS: usize = ND + NE;
 /// The quadratures.
 const NQ: usize = N - ND;
 /// The stiff system: the stage-solved states, then the quadratures.
-const NZ: usize = NS + NQ;
+pub(super) const NZ: usize = NS + NQ;
 type Z = SVector<f64, NZ>;
 
 /// The Jacobian of the stiff system's right-hand side (all rows) with respect to its
@@ -204,9 +205,9 @@ fn monotone_slopes(rise: f64, h: f64, d0: f64, d1: f64) -> (f64, f64) {
 }
 
 /// The line current and node-2 voltage the observer measures, at state `y`.
-fn measurements(f: &Frame, y: &State) -> SVector<f64, 4> {
+fn measurements<T: Real>(f: &Frame<T>, y: &SVector<T, N>) -> SVector<T, 4> {
     let v_2 = f.v_s - v2(y, ix::VC);
-    SVector::<f64, 4>::new(y[ix::LINE], y[ix::LINE + 1], v_2.x, v_2.y)
+    SVector::<T, 4>::new(y[ix::LINE], y[ix::LINE + 1], v_2.x, v_2.y)
 }
 
 impl Hpfc {
@@ -312,8 +313,8 @@ impl Hpfc {
 
     /// The stiff system's state: the plant's stage-solved states, the observer's estimates,
     /// the quadratures.
-    fn stiff_state(y: &State, e: &Estimates) -> Z {
-        let mut z = Z::zeros();
+    pub(super) fn stiff_state<T: Real>(y: &SVector<T, N>, e: &SVector<T, NE>) -> SVector<T, NZ> {
+        let mut z = SVector::<T, NZ>::zeros();
         z.fixed_rows_mut::<ND>(0).copy_from(&y.fixed_rows::<ND>(0));
         z.fixed_rows_mut::<NE>(ND).copy_from(e);
         z.fixed_rows_mut::<NQ>(NS)
@@ -322,8 +323,8 @@ impl Hpfc {
     }
 
     /// The plant solver's states and the estimates of a stiff state.
-    fn split(z: &Z) -> (State, Estimates) {
-        let mut y = State::zeros();
+    fn split<T: Real>(z: &SVector<T, NZ>) -> (SVector<T, N>, SVector<T, NE>) {
+        let mut y = SVector::<T, N>::zeros();
         y.fixed_rows_mut::<ND>(0).copy_from(&z.fixed_rows::<ND>(0));
         y.fixed_rows_mut::<NQ>(ND)
             .copy_from(&z.fixed_rows::<NQ>(NS));
@@ -332,7 +333,13 @@ impl Hpfc {
 
     /// The right-hand side of the plant and the observer's estimates together: the
     /// references use the v_r^u of `z` (decentralised) or the measured v_r.
-    fn stiff_rate(&self, f: &Frame, z: &Z, t: f64, in_window: bool) -> Z {
+    pub(super) fn stiff_rate<T: Real>(
+        &self,
+        f: &Frame<T>,
+        z: &SVector<T, NZ>,
+        t: f64,
+        in_window: bool,
+    ) -> SVector<T, NZ> {
         let (y, e) = Self::split(z);
         let p = &self.params;
         let v_ru = match (p.observer, p.tau_f > 0.0) {
@@ -395,7 +402,7 @@ impl Hpfc {
         let d0 = self.stiff_rate(f, &z0, t0, in_window);
         let fresh = !matches!(self.jacobian, Some((_, served)) if served < JACOBIAN_SERVES);
         if fresh {
-            let jac = self.stiff_jacobian(f, &z0, &d0, t0, in_window);
+            let jac = self.stiff_jacobian(f, &z0, t0, in_window);
             self.jacobian = Some((jac, 0));
             self.w_inverse = None;
         }
@@ -528,17 +535,15 @@ impl Hpfc {
         }))
     }
 
-    /// The Jacobian of [`Hpfc::stiff_rate`] with respect to the stage-solved states, by
-    /// forward differences (a stand-in until the exact one lands).
-    fn stiff_jacobian(&self, f: &Frame, z: &Z, base: &Z, t: f64, in_window: bool) -> Jacobian {
-        let mut jac = Jacobian::zeros();
-        for c in 0..NS {
-            let d = 1.5e-8 * z[c].abs().max(1e-2);
-            let mut zp = *z;
-            zp[c] += d;
-            let col = (self.stiff_rate(f, &zp, t, in_window) - base) / d;
-            jac.set_column(c, &col);
-        }
-        jac
+    /// The Jacobian of [`Hpfc::stiff_rate`] with respect to the stage-solved states: one
+    /// pass of it over dual numbers with a direction for each ([`crate::dual`]), exact.
+    pub(super) fn stiff_jacobian(&self, f: &Frame, z: &Z, t: f64, in_window: bool) -> Jacobian {
+        type D = Dual<NS>;
+        let zd = SVector::<D, NZ>::from_fn(|k, _| match k < NS {
+            true => D::variable(z[k], k),
+            false => D::constant(z[k]),
+        });
+        let r = self.stiff_rate(&f.lift(), &zd, t, in_window);
+        Jacobian::from_fn(|i, j| r[i].eps[j])
     }
 }
