@@ -384,7 +384,6 @@ impl Hpfc {
         let grid = Grid {
             h: self.params.solver_step,
         };
-        let tolerance = self.params.solver_tolerance;
         let t0 = self.time;
         let rung = self.rung.clamp(MIN_RUNG, COARSEST);
         let h_rung = grid.h * f64::from(rung).exp2();
@@ -418,26 +417,19 @@ impl Hpfc {
         let Some(w) = &self.w_inverse else {
             unreachable!("factorised just above")
         };
-        let singular = |_| CoreError::ToleranceNotMet {
-            time: t0,
-            step: h,
-            error: f64::INFINITY,
-            tolerance,
-        };
-        // W k = r: the stage-solved states from W's factors, the quadratures from their rows.
-        let solve = |r: &Z| -> Result<Z, CoreError> {
-            let ks =
-                w.lu.solve(&r.fixed_rows::<NS>(0).into_owned())
-                    .ok_or(())
-                    .map_err(singular)?;
+        // W k = r: the stage-solved states from W's factors, the quadratures from their rows
+        // (None: W is singular).
+        let solve = |r: &Z| -> Option<Z> {
+            let ks = w.lu.solve(&r.fixed_rows::<NS>(0).into_owned())?;
             let kq = r.fixed_rows::<NQ>(NS) + jac.fixed_view::<NQ, NS>(NS, 0) * ks * (GAMMA * h);
             let mut k = Z::zeros();
             k.fixed_rows_mut::<NS>(0).copy_from(&ks);
             k.fixed_rows_mut::<NQ>(NS).copy_from(&kq);
-            Ok(k)
+            Some(k)
         };
         // The stages, k_i including h.
         let mut k = [Z::zeros(); STAGES];
+        let mut solved = true;
         for i in 0..STAGES {
             let mut zi = z0;
             let mut coupled = SVector::<f64, NS>::zeros();
@@ -449,7 +441,13 @@ impl Hpfc {
                 0 => d0,
                 _ => self.stiff_rate(f, &zi, at(C[i] * h), in_window),
             };
-            k[i] = solve(&((fi + jac * coupled) * h))?;
+            match solve(&((fi + jac * coupled) * h)) {
+                Some(ki) => k[i] = ki,
+                None => {
+                    solved = false;
+                    break;
+                }
+            }
         }
         let mut z1 = z0;
         let mut estimate = Z::zeros();
@@ -457,21 +455,23 @@ impl Hpfc {
             z1.axpy(B[i], ki, 1.0);
             estimate.axpy(B[i] - B_EMBEDDED[i], ki, 1.0);
         }
-        let error = self.stiff_error(&z0, &z1, &estimate);
+        let error = match solved {
+            true => self.stiff_error(&z0, &z1, &estimate),
+            false => f64::NAN,
+        };
         let stretched = h > 1.000001 * h_rung;
         if error > 1.0 || error.is_nan() {
+            self.rejected = self.rejected.wrapping_add(1);
             if rung == MIN_RUNG || error.is_nan() {
-                return Err(CoreError::ToleranceNotMet {
-                    time: t0,
-                    step: h,
-                    error,
-                    tolerance,
-                });
+                // Where even the shortest implicit step fails (the kinks of sig^alpha and
+                // the limits under inputs that change at every call), the explicit method
+                // takes over; it reports the error if it fails too.
+                self.implicit = false;
+                return Ok(None);
             }
             let tried = ((h / grid.h).log2().floor() as i32).clamp(MIN_RUNG, rung);
             let drop = ((-(0.9 * error.powf(-1.0 / 3.0)).log2()).ceil() as i32).max(1);
             self.rung = (tried - drop.max(i32::from(stretched))).max(MIN_RUNG);
-            self.rejected = self.rejected.wrapping_add(1);
             // An old Jacobian may be what failed: the retry takes a fresh one.
             if !fresh {
                 self.jacobian = None;
