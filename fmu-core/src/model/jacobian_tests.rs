@@ -350,7 +350,7 @@ fn the_rate_jacobian_is_the_tangent_of_the_plant_states() {
 /// smooth laws: FT-C's kinks need the extrapolation above, which checks its tangents).
 #[test]
 fn the_stiff_solvers_jacobian_is_exact() {
-    use super::stiff::{ND, NE, NS, NZ};
+    use super::stiff::{ND, NS};
     for (kind, observer) in [
         (ControllerKind::ExponentialConvergent, true),
         (ControllerKind::ProportionalIntegral, false),
@@ -363,21 +363,16 @@ fn the_stiff_solvers_jacobian_is_exact() {
             let z = Hpfc::stiff_state(&m.y, &m.observer.estimates());
             let jac = m.stiff_jacobian(&f, &z, t, in_window);
             let plant = m.rate_jacobian(&f, &m.y, &m.v_ru_now(&f), t, in_window);
-            for i in (0..ND).chain(NS..NZ) {
-                let row = if i < ND { i } else { i - NE };
+            for i in 0..ND {
                 for c in 0..ND {
-                    assert_eq!(
-                        jac[(i, c)].to_bits(),
-                        plant[(row, c)].to_bits(),
-                        "({i}, {c})"
-                    );
+                    assert_eq!(jac[(i, c)].to_bits(), plant[(i, c)].to_bits(), "({i}, {c})");
                 }
             }
             for c in 0..NS {
                 let exact = jac.column(c);
                 let scale = z[c].abs().max(1e-3);
                 let floor = 1e-6 * exact.amax();
-                let mut best = vec![f64::INFINITY; NZ];
+                let mut best = vec![f64::INFINITY; NS];
                 for step in [1e-4, 1e-5, 1e-6, 1e-7] {
                     let h = step * scale;
                     let at = |d: f64| {
@@ -385,7 +380,9 @@ fn the_stiff_solvers_jacobian_is_exact() {
                         zp[c] += d;
                         m.stiff_rate(&f, &zp, t, in_window)
                     };
-                    let fd = (at(h) - at(-h)) / (2.0 * h);
+                    let fd = ((at(h) - at(-h)) / (2.0 * h))
+                        .fixed_rows::<NS>(0)
+                        .into_owned();
                     for (b, (e, d)) in best.iter_mut().zip(exact.iter().zip(fd.iter())) {
                         *b = b.min((e - d).abs() / e.abs().max(d.abs()).max(floor).max(1e-300));
                     }

@@ -35,8 +35,8 @@ use crate::observer::Estimates;
 use nalgebra::SMatrix;
 
 /// The plant solver's states the stages solve for: plant, x_dc and the PI integrators.
-/// The performance integrals feed back into nothing: W's rows for them are those of the
-/// identity plus their coupling to the rest, solved explicitly.
+/// The performance integrals feed back into nothing: W's rows for them are the identity's,
+/// and Simpson's rule over the step's dense output gives their values.
 pub(super) const ND: usize = ix::MET;
 /// The observer's estimates.
 pub(super) const NE: usize = 6;
@@ -48,9 +48,10 @@ const NQ: usize = N - ND;
 pub(super) const NZ: usize = NS + NQ;
 type Z = SVector<f64, NZ>;
 
-/// The Jacobian of the stiff system's right-hand side (all rows) with respect to its
-/// stage-solved states.
-pub(super) type Jacobian = SMatrix<f64, NZ, NS>;
+/// The Jacobian of the stiff system's stage-solved rows with respect to its stage-solved
+/// states (the quadratures' rows are not needed: Simpson's rule replaces the method's
+/// quadrature, and their rates are zero outside the metric window).
+pub(super) type Jacobian = SMatrix<f64, NS, NS>;
 
 /// ROS34PW2 (Rang and Angermann 2005): four stages, order 3 for any W (a W-method),
 /// embedded order 2, L-stable and stiffly accurate.
@@ -410,21 +411,18 @@ impl Hpfc {
             .map(|(j, _)| j)
             .unwrap_or_else(Jacobian::zeros);
         if !matches!(&self.w_inverse, Some(w) if w.h == h) {
-            let w =
-                SMatrix::<f64, NS, NS>::identity() - jac.fixed_view::<NS, NS>(0, 0) * (GAMMA * h);
+            let w = SMatrix::<f64, NS, NS>::identity() - jac * (GAMMA * h);
             self.w_inverse = Some(Factored { h, lu: w.lu() });
         }
         let Some(w) = &self.w_inverse else {
             unreachable!("factorised just above")
         };
-        // W k = r: the stage-solved states from W's factors, the quadratures from their rows
+        // W k = r: the stage-solved states from W's factors, the quadratures as they are
         // (None: W is singular).
         let solve = |r: &Z| -> Option<Z> {
             let ks = w.lu.solve(&r.fixed_rows::<NS>(0).into_owned())?;
-            let kq = r.fixed_rows::<NQ>(NS) + jac.fixed_view::<NQ, NS>(NS, 0) * ks * (GAMMA * h);
-            let mut k = Z::zeros();
+            let mut k = *r;
             k.fixed_rows_mut::<NS>(0).copy_from(&ks);
-            k.fixed_rows_mut::<NQ>(NS).copy_from(&kq);
             Some(k)
         };
         // The stages, k_i including h.
@@ -441,7 +439,9 @@ impl Hpfc {
                 0 => d0,
                 _ => self.stiff_rate(f, &zi, at(C[i] * h), in_window),
             };
-            match solve(&((fi + jac * coupled) * h)) {
+            let mut r = fi * h;
+            r.fixed_rows_mut::<NS>(0).axpy(h, &(jac * coupled), 1.0);
+            match solve(&r) {
                 Some(ki) => k[i] = ki,
                 None => {
                     solved = false;
