@@ -135,8 +135,6 @@ pub(super) struct Flight {
     e1: Estimates,
     r0: Estimates,
     r1: Estimates,
-    /// What the step left for the next one's first stage ([`Hpfc::rate_now`]).
-    rate_end: Option<(State, bool)>,
 }
 
 /// `v(t)` on the Hermite cubic through `(t0, v0, d0)` and `(t1, v1, d1)`.
@@ -295,7 +293,7 @@ impl Hpfc {
         self.y = flight.y1;
         self.observer.set_estimates(&flight.e1);
         self.time = flight.t1;
-        self.rate_now = flight.rate_end;
+        self.rate_now = None;
     }
 
     /// Moves to the point `t` inside a step, from its dense output.
@@ -531,7 +529,6 @@ impl Hpfc {
             e1,
             r0: de0,
             r1: de1,
-            rate_end: None,
         }))
     }
 
