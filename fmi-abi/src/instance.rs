@@ -647,6 +647,12 @@ impl<M: FmuModel> Instance<M> {
             )
         })?;
         self.check_interface(Call::DeSerializeFMUstate, &snap)?;
+        if let Err(e) = snap.model.check_restored() {
+            return Err(self.fail(
+                fmi2Status::fmi2Error,
+                &format!("fmi2DeSerializeFMUstate: the state is not one this FMU makes: {e}"),
+            ));
+        }
         Ok(snap)
     }
 

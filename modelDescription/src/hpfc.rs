@@ -54,6 +54,10 @@ impl FmuModel for Hpfc {
         Hpfc::refresh_outputs(self)
     }
 
+    fn check_restored(&self) -> Result<(), CoreError> {
+        Hpfc::check_restored(self)
+    }
+
     fn refresh_derivatives(&mut self) -> Result<(), CoreError> {
         Hpfc::refresh_derivatives(self)
     }

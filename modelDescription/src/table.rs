@@ -231,6 +231,11 @@ pub trait FmuModel: Clone + Send + Serialize + DeserializeOwned + Sized + 'stati
         self.refresh_outputs()
     }
     fn set_time(&mut self, t: f64);
+    /// Refuses a decoded FMU state the model could not have produced (its parameters or
+    /// inputs outside their domains): a serialised state comes from outside.
+    fn check_restored(&self) -> Result<(), Self::Error> {
+        Ok(())
+    }
 
     // Model Exchange. The defaults are those of a model without continuous states, which
     // declares no Model Exchange interface (fmi2Instantiate refuses it); the structure

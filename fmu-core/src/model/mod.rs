@@ -492,6 +492,22 @@ impl Hpfc {
         Ok(())
     }
 
+    /// Checks a state decoded from outside: parameters and inputs within their domains and
+    /// a finite time (the states are checked where they are used, as those an external
+    /// integrator sets).
+    pub fn check_restored(&self) -> Result<(), CoreError> {
+        self.params.validate()?;
+        self.inputs.validate()?;
+        if !self.time.is_finite() {
+            return Err(CoreError::InvalidParameter {
+                name: "time",
+                value: self.time,
+                reason: "must be finite",
+            });
+        }
+        Ok(())
+    }
+
     /// Changes inputs; they are validated before they are taken.
     pub fn set_inputs(&mut self, edit: impl FnOnce(&mut Inputs)) -> Result<(), CoreError> {
         let mut i = self.inputs;

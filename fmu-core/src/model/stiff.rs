@@ -169,7 +169,8 @@ impl Flight {
             let (q0, q1) = (self.y0[k], self.y1[k]);
             let rise =
                 s * s * (3.0 - 2.0 * s) * (q1 - q0) + h * s * r * (r * self.d0[k] - s * self.d1[k]);
-            y[k] = (q0 + rise).clamp(q0.min(q1), q0.max(q1));
+            // max/min rather than clamp: a corrupted state may hold NaN here.
+            y[k] = (q0 + rise).max(q0.min(q1)).min(q0.max(q1));
         }
         y
     }

@@ -549,3 +549,23 @@ fn decentralised_results_do_not_depend_on_the_communication_step() {
         .fold(0.0, f64::max);
     assert!(worst < 1e-6, "max |dP_r| {worst:e}");
 }
+
+/// A decoded state with a parameter or input beyond its domain, or a time that is no
+/// number, is refused (fuzz input deserialize-crash-6186326e: a NaN limit reached
+/// `f64::clamp` through the references).
+#[test]
+fn a_restored_state_beyond_the_domains_is_refused() {
+    let mut m = Hpfc::default();
+    m.initialize(0.0).unwrap();
+    m.advance_to(1e-3).unwrap();
+    assert!(m.check_restored().is_ok());
+    let mut bad = m.clone();
+    bad.params.i_max = f64::NAN;
+    assert!(bad.check_restored().is_err());
+    let mut bad = m.clone();
+    bad.inputs.vs_mag = -1.0;
+    assert!(bad.check_restored().is_err());
+    let mut bad = m.clone();
+    bad.time = f64::NAN;
+    assert!(bad.check_restored().is_err());
+}
