@@ -25,6 +25,21 @@ pub(super) const COUPLING_GAIN: f64 = 3.0;
 /// current reference is Ki times their error, with Ki ~ 10.
 const INTEGRATOR_SCALE: f64 = 0.1;
 
+/// The length `solver_step 2^rung` of a step on the ladder from `t0`, and where the step
+/// ends: at `stop` when that is at most half a step further, else on the grid (rungs from 0
+/// up) or at the rung's length.
+pub(super) fn ladder_step(grid: &Grid, rung: i32, t0: f64, stop: f64) -> (f64, f64) {
+    let h_rung = grid.h * f64::from(rung).exp2();
+    let t1 = if stop - t0 <= 1.5 * h_rung + grid.tolerance() {
+        stop
+    } else if rung >= 0 {
+        grid.snap(t0 + h_rung)
+    } else {
+        t0 + h_rung
+    };
+    (h_rung, t1)
+}
+
 /// The receiving-end voltage the reference calculator believes in over one step.
 #[derive(Clone, Copy)]
 pub(super) enum Belief {
@@ -166,14 +181,7 @@ impl Hpfc {
         } else {
             rung.min(0)
         };
-        let h_rung = grid.h * f64::from(rung).exp2();
-        let t1 = if stop - t0 <= 1.5 * h_rung + grid.tolerance() {
-            stop
-        } else if rung >= 0 {
-            grid.snap(t0 + h_rung)
-        } else {
-            t0 + h_rung
-        };
+        let (h_rung, t1) = ladder_step(&grid, rung, t0, stop);
         let h = t1 - t0;
         let belief = self.belief(f, true);
         let in_window = self.in_window(t0, t1);

@@ -28,7 +28,7 @@
 //! and keeps the step ([`Flight`]); the next call continues from it if nothing changed, and
 //! restarts from the interpolated state if an input or parameter did.
 
-use super::average::MIN_RUNG;
+use super::average::{MIN_RUNG, ladder_step};
 use super::*;
 use crate::dual::Dual;
 use crate::observer::Estimates;
@@ -386,14 +386,7 @@ impl Hpfc {
         };
         let t0 = self.time;
         let rung = self.rung.clamp(MIN_RUNG, COARSEST);
-        let h_rung = grid.h * f64::from(rung).exp2();
-        let t1 = if stop - t0 <= 1.5 * h_rung + grid.tolerance() {
-            stop
-        } else if rung >= 0 {
-            grid.snap(t0 + h_rung)
-        } else {
-            t0 + h_rung
-        };
+        let (h_rung, t1) = ladder_step(&grid, rung, t0, stop);
         let h = t1 - t0;
         let in_window = self.in_window(t0, t1);
         let at = |s: f64| if s == h { t1 } else { t0 + s };
