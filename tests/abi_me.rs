@@ -336,28 +336,7 @@ fn an_rk4_master_over_the_me_interface_follows_co_simulation() {
         unsafe { (a.get_continuous_states)(me.c, x.as_mut_ptr(), n) },
         OK
     );
-    let deriv = |x: &[f64], t: f64| {
-        let mut d = vec![0.0; n];
-        unsafe {
-            assert_eq!((a.set_time)(me.c, t), OK);
-            assert_eq!((a.set_continuous_states)(me.c, x.as_ptr(), n), OK);
-            assert_eq!((a.get_derivatives)(me.c, d.as_mut_ptr(), n), OK);
-        }
-        d
-    };
-    let h = 2e-7;
-    let axpy =
-        |x: &[f64], d: &[f64], s: f64| x.iter().zip(d).map(|(a, b)| a + s * b).collect::<Vec<_>>();
-    for k in 0..50_000 {
-        let t = k as f64 * h;
-        let k1 = deriv(&x, t);
-        let k2 = deriv(&axpy(&x, &k1, h / 2.0), t + h / 2.0);
-        let k3 = deriv(&axpy(&x, &k2, h / 2.0), t + h / 2.0);
-        let k4 = deriv(&axpy(&x, &k3, h), t + h);
-        for i in 0..n {
-            x[i] += h / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
-        }
-    }
+    rk4_through_model_exchange(me.c, &mut x, 0.0, 2e-7, 50_000);
     unsafe {
         assert_eq!((a.set_time)(me.c, 0.01), OK);
         assert_eq!((a.set_continuous_states)(me.c, x.as_ptr(), n), OK);

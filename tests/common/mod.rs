@@ -399,3 +399,34 @@ pub fn deserialize(s: &Slave, bytes: &[u8]) -> (Status, *mut c_void) {
     };
     (status, out)
 }
+
+/// Integrates a Model Exchange instance in Continuous-time mode from the states `x` at
+/// `t0` with classical RK4 steps of `h`, as an external integrator would: fmi2SetTime,
+/// fmi2SetContinuousStates and fmi2GetDerivatives at every stage. `x` ends at
+/// `t0 + steps h`.
+#[allow(dead_code)]
+pub fn rk4_through_model_exchange(c: Comp, x: &mut [f64], t0: f64, h: f64, steps: usize) {
+    let a = api();
+    let n = x.len();
+    let deriv = |x: &[f64], t: f64| {
+        let mut d = vec![0.0; n];
+        unsafe {
+            assert_eq!((a.set_time)(c, t), OK);
+            assert_eq!((a.set_continuous_states)(c, x.as_ptr(), n), OK);
+            assert_eq!((a.get_derivatives)(c, d.as_mut_ptr(), n), OK);
+        }
+        d
+    };
+    let axpy =
+        |x: &[f64], d: &[f64], s: f64| x.iter().zip(d).map(|(a, b)| a + s * b).collect::<Vec<_>>();
+    for k in 0..steps {
+        let t = t0 + k as f64 * h;
+        let k1 = deriv(x, t);
+        let k2 = deriv(&axpy(x, &k1, h / 2.0), t + h / 2.0);
+        let k3 = deriv(&axpy(x, &k2, h / 2.0), t + h / 2.0);
+        let k4 = deriv(&axpy(x, &k3, h), t + h);
+        for i in 0..n {
+            x[i] += h / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+        }
+    }
+}
