@@ -252,8 +252,8 @@ mod tests {
                 .unwrap();
             let declared = format!(
                 r#"min="{}" max="{}""#,
-                xml::real_text(min),
-                xml::real_text(max)
+                table::real_text(min),
+                table::real_text(max)
             );
             assert!(row.contains(&declared), "{}: {row}", v.name);
             for bound in [min, max] {

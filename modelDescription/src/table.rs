@@ -139,7 +139,7 @@ impl<M: FmuModel> Variable<M> {
             return None;
         }
         Some(match &self.access {
-            Access::Real { get, .. } => crate::xml::real_text(get(start)),
+            Access::Real { get, .. } => real_text(get(start)),
             Access::Integer { get, .. } => get(start).to_string(),
             Access::Boolean { get, .. } => get(start).to_string(),
         })
@@ -282,4 +282,10 @@ pub trait FmuModel: Clone + Send + Serialize + DeserializeOwned + Sized + 'stati
     ) -> Option<Result<(), Self::Error>> {
         None
     }
+}
+
+/// Shortest text that reads back as the same double: how the XML and the documentation
+/// write a Real.
+pub fn real_text(x: f64) -> String {
+    format!("{x:?}")
 }

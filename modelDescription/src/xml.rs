@@ -1,6 +1,6 @@
 //! modelDescription.xml, generated from the variable table with serde + quick-xml.
 
-use crate::table::{Access, Causality, Feedthrough, FmuModel, Variability};
+use crate::table::{Access, Causality, Feedthrough, FmuModel, Variability, real_text};
 use quick_xml::events::Event;
 use serde::Serialize;
 
@@ -228,11 +228,6 @@ struct Unknown {
     index: usize,
     #[serde(rename = "@dependencies", skip_serializing_if = "Option::is_none")]
     dependencies: Option<String>,
-}
-
-/// Shortest text that reads back as the same double.
-pub fn real_text(x: f64) -> String {
-    format!("{x:?}")
 }
 
 /// The catalogue of units a table may use (each table unit must be listed here); the XML
