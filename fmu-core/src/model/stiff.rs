@@ -238,15 +238,10 @@ impl Hpfc {
         } else {
             bound.min(t_end)
         };
-        if let Some(flight) = self.step_ros(f, stop)? {
-            if flight.t1 > t_end + grid.tolerance() {
-                self.land(&flight, t_end)?;
-                self.flight = Some(flight);
-            } else {
-                self.finish(&flight);
-            }
+        match self.step_ros(f, stop)? {
+            Some(flight) => self.take(flight, t_end),
+            None => Ok(()),
         }
-        Ok(())
     }
 
     /// A Dormand-Prince step while the transient after a change sets the step by accuracy;
@@ -277,14 +272,25 @@ impl Hpfc {
         match self.step_ros(f, bound)? {
             Some(flight) => {
                 self.implicit = true;
-                if flight.t1 > t_end + grid.tolerance() {
-                    self.land(&flight, t_end)?;
-                    self.flight = Some(flight);
-                } else {
-                    self.finish(&flight);
-                }
+                self.take(flight, t_end)
             }
-            None => self.rung = rung,
+            None => {
+                self.rung = rung;
+                Ok(())
+            }
+        }
+    }
+
+    /// Goes on from an accepted step: to its end, or to `t_end` inside it, keeping it.
+    fn take(&mut self, flight: Flight, t_end: f64) -> Result<(), CoreError> {
+        let grid = Grid {
+            h: self.params.solver_step,
+        };
+        if flight.t1 > t_end + grid.tolerance() {
+            self.land(&flight, t_end)?;
+            self.flight = Some(flight);
+        } else {
+            self.finish(&flight);
         }
         Ok(())
     }
