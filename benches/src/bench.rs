@@ -451,6 +451,28 @@ fn solver_table(cfg: &Config, fig: &mut Figures, md: &mut String) {
         )
         .unwrap();
     }
+    // The Jacobian's cost at scenario 1's t = 0.2 s, decentralised FT-C.
+    let mut m = Hpfc::new(params(ControllerKind::FiniteTime, true));
+    m.set_inputs(|i| *i = scenario1_inputs(0.0)).unwrap();
+    m.initialize(0.0).unwrap();
+    m.advance_to(0.2).unwrap();
+    let c = m.jacobian_costs();
+    fig.put("jacobian_rate_ns", c.rate);
+    fig.put("jacobian_rate_jacobian_ns", c.rate_jacobian);
+    fig.put("jacobian_stiff_jacobian_ns", c.stiff_jacobian);
+    writeln!(
+        verdicts,
+        "\nThe exact Jacobians at t = 0.2 s (decentralised FT-C, one dual pass each, best of 5): \
+         the plant's right-hand side {:.0} ns, its 24 x 14 Jacobian {:.0} ns ({:.1} right-hand sides); \
+         the stiff system's right-hand side {:.0} ns, its 20 x 20 Jacobian {:.0} ns ({:.1}).",
+        c.rate,
+        c.rate_jacobian,
+        c.rate_jacobian / c.rate,
+        c.stiff_rate,
+        c.stiff_jacobian,
+        c.stiff_jacobian / c.stiff_rate
+    )
+    .unwrap();
     writeln!(
         md,
         "### The stiff solver against Dormand-Prince (issue 18; FT-C, default tolerance 1e-7, best of {} rounds)\n\n\

@@ -187,3 +187,50 @@ impl Hpfc {
         SMatrix::from_fn(|i, j| r[i].eps[j])
     }
 }
+
+/// What the right-hand sides and their Jacobians cost at one state, in ns a call (best of
+/// five rounds): what `hpfc-bench --solvers` prints.
+#[derive(Debug, Clone, Copy)]
+pub struct JacobianCosts {
+    /// One f64 right-hand side of the plant solver.
+    pub rate: f64,
+    /// Its Jacobian against the 14 plant and controller states, one dual pass.
+    pub rate_jacobian: f64,
+    /// The stiff system's right-hand side (plant and observer estimates).
+    pub stiff_rate: f64,
+    /// Its 20 x 20 Jacobian, one dual pass.
+    pub stiff_jacobian: f64,
+}
+
+impl Hpfc {
+    /// Times [`JacobianCosts`] at the current state (for the benchmark; not a model
+    /// function).
+    #[doc(hidden)]
+    pub fn jacobian_costs(&self) -> JacobianCosts {
+        let f = self.frame();
+        let v_ru = self.v_ru_now(&f);
+        let time = |calls: u32, g: &dyn Fn() -> f64| {
+            let mut best = f64::INFINITY;
+            for _ in 0..5 {
+                let t0 = std::time::Instant::now();
+                let mut acc = 0.0;
+                for _ in 0..calls {
+                    acc += g();
+                }
+                std::hint::black_box(acc);
+                best = best.min(t0.elapsed().as_secs_f64() / f64::from(calls));
+            }
+            best * 1e9
+        };
+        let (y, t) = (std::hint::black_box(self.y), self.time);
+        let z = Hpfc::stiff_state(&y, &self.observer.estimates());
+        JacobianCosts {
+            rate: time(200_000, &|| self.rate(&f, &y, &v_ru, t, false)[0]),
+            rate_jacobian: time(20_000, &|| {
+                self.rate_jacobian(&f, &y, &v_ru, t, false)[(0, 0)]
+            }),
+            stiff_rate: time(200_000, &|| self.stiff_rate(&f, &z, t, false)[0]),
+            stiff_jacobian: time(20_000, &|| self.stiff_jacobian(&f, &z, t, false)[(0, 0)]),
+        }
+    }
+}
