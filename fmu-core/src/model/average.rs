@@ -19,7 +19,7 @@ const GROW_BELOW: f64 = 0.45 * 0.45 * 0.45 * 0.45 * 0.45;
 /// (within 3.4e-7 of a fine grid, 2e-7 between communication steps of 1e-3 and 1e-5 s;
 /// 3 takes 2 % more steps); before the observer's measurements were a cubic over the step,
 /// 1 left 2.1e-6 between the communication steps and 3 left 7e-8.
-pub(super) const COUPLING_GAIN: f64 = 3.0;
+const COUPLING_GAIN: f64 = 3.0;
 
 /// Scale of the DC-voltage and PI integrator states in the error norm: their effect on a
 /// current reference is Ki times their error, with Ki ~ 10.
@@ -42,7 +42,7 @@ pub(super) fn ladder_step(grid: &Grid, rung: i32, t0: f64, stop: f64) -> (f64, f
 
 /// The receiving-end voltage the reference calculator believes in over one step.
 #[derive(Clone, Copy)]
-pub(super) enum Belief {
+enum Belief {
     Held(Vector2<f64>),
     /// `v0 + s rate` at `s` seconds into the step.
     Linear(Vector2<f64>, Vector2<f64>),
@@ -51,7 +51,7 @@ pub(super) enum Belief {
 }
 
 impl Belief {
-    pub(super) fn at(&self, s: f64) -> Vector2<f64> {
+    fn at(&self, s: f64) -> Vector2<f64> {
         match *self {
             Belief::Held(v) => v,
             Belief::Linear(v0, rate) => v0 + rate * s,
@@ -106,7 +106,7 @@ impl Hpfc {
 
     /// The receiving voltage the references believe in over a step from the current time:
     /// the filtered estimate extrapolated to first or, with `second_order`, second order.
-    pub(super) fn belief(&self, f: &Frame, second_order: bool) -> Belief {
+    fn belief(&self, f: &Frame, second_order: bool) -> Belief {
         let p = &self.params;
         if p.observer {
             if p.tau_f > 0.0 {
@@ -137,7 +137,7 @@ impl Hpfc {
     /// with the measurements the Hermite cubic of their values and `rates` at both ends, or
     /// linear in between without rates. On failure it may be left part-way: the caller
     /// restores its checkpoint.
-    pub(super) fn advance_observer(
+    fn advance_observer(
         &mut self,
         f: &Frame,
         h: f64,
@@ -259,7 +259,7 @@ impl Hpfc {
 
     /// The converter current loops' time constant from their linear gains: how fast an
     /// error in the current references reaches the currents.
-    pub(super) fn current_loop_time_constant(&self) -> f64 {
+    fn current_loop_time_constant(&self) -> f64 {
         let (c1, c2) = self.converters();
         let p = &self.params;
         let gain = |c: &Converter| match p.controller {

@@ -362,7 +362,7 @@ pub struct Hpfc {
     jacobian: Option<(stiff::Jacobian, u32)>,
     /// `W = I - gamma h J` factorised for the step `h`: recomputed from the Jacobian.
     #[serde(skip)]
-    w_inverse: Option<stiff::Factored>,
+    w_factors: Option<stiff::Factored>,
 }
 
 fn zero_derivatives() -> SVector<f64, N_CONTINUOUS> {
@@ -428,7 +428,7 @@ impl Hpfc {
             implicit: false,
             explicit_steps: 0,
             jacobian: None,
-            w_inverse: None,
+            w_factors: None,
             params,
         }
     }
@@ -1002,7 +1002,7 @@ impl Hpfc {
         self.flight = None;
         self.implicit = false;
         self.jacobian = None;
-        self.w_inverse = None;
+        self.w_factors = None;
     }
 
     /// The outputs as of the last [`Hpfc::refresh_outputs`].

@@ -137,38 +137,43 @@ pub(super) struct Flight {
     r1: Estimates,
 }
 
-/// `v(t)` on the Hermite cubic through `(t0, v0, d0)` and `(t1, v1, d1)`.
-fn hermite<const M: usize>(
-    t: f64,
-    (t0, t1): (f64, f64),
-    (v0, v1): (&SVector<f64, M>, &SVector<f64, M>),
-    (d0, d1): (&SVector<f64, M>, &SVector<f64, M>),
-) -> SVector<f64, M> {
+/// The cubic Hermite basis at `t` in the step `(t0, t1)`: the weights of the values at
+/// both ends, then of the rates.
+fn hermite_weights(t: f64, (t0, t1): (f64, f64)) -> [f64; 4] {
     let h = t1 - t0;
     let s = (t - t0) / h;
     let r = 1.0 - s;
-    let (a0, a1) = ((1.0 + 2.0 * s) * r * r, s * s * (3.0 - 2.0 * s));
-    let (b0, b1) = (s * r * r * h, -s * s * r * h);
+    [
+        (1.0 + 2.0 * s) * r * r,
+        s * s * (3.0 - 2.0 * s),
+        s * r * r * h,
+        -s * s * r * h,
+    ]
+}
+
+/// `v(t)` on the Hermite cubic through `(t0, v0, d0)` and `(t1, v1, d1)`.
+fn hermite<const M: usize>(
+    t: f64,
+    span: (f64, f64),
+    (v0, v1): (&SVector<f64, M>, &SVector<f64, M>),
+    (d0, d1): (&SVector<f64, M>, &SVector<f64, M>),
+) -> SVector<f64, M> {
+    let [a0, a1, b0, b1] = hermite_weights(t, span);
     SVector::from_fn(|k, _| v0[k] * a0 + v1[k] * a1 + d0[k] * b0 + d1[k] * b1)
 }
 
 impl Flight {
     fn state_at(&self, t: f64) -> State {
         let mut y = self.y0;
-        let h = self.t1 - self.t0;
-        let s = (t - self.t0) / h;
-        let r = 1.0 - s;
-        let (a0, a1) = ((1.0 + 2.0 * s) * r * r, s * s * (3.0 - 2.0 * s));
-        let (b0, b1) = (s * r * r * h, -s * s * r * h);
+        let [a0, a1, b0, b1] = hermite_weights(t, (self.t0, self.t1));
         for k in 0..ix::MET {
             y[k] = self.y0[k] * a0 + self.y1[k] * a1 + self.d0[k] * b0 + self.d1[k] * b1;
         }
-        // The quadratures as increments on the start, within the step's range: the sum of
-        // four rounded terms could fall by an ulp between two points.
+        // The quadratures as increments on the start (a0 + a1 = 1), within the step's range:
+        // the sum of four rounded terms could fall by an ulp between two points.
         for k in ix::MET..N {
             let (q0, q1) = (self.y0[k], self.y1[k]);
-            let rise =
-                s * s * (3.0 - 2.0 * s) * (q1 - q0) + h * s * r * (r * self.d0[k] - s * self.d1[k]);
+            let rise = a1 * (q1 - q0) + b0 * self.d0[k] + b1 * self.d1[k];
             // max/min rather than clamp: a corrupted state may hold NaN here.
             y[k] = (q0 + rise).max(q0.min(q1)).min(q0.max(q1));
         }
@@ -402,17 +407,17 @@ impl Hpfc {
         if fresh {
             let jac = self.stiff_jacobian(f, &z0, t0, in_window);
             self.jacobian = Some((jac, 0));
-            self.w_inverse = None;
+            self.w_factors = None;
         }
         let jac = self
             .jacobian
             .map(|(j, _)| j)
             .unwrap_or_else(Jacobian::zeros);
-        if !matches!(&self.w_inverse, Some(w) if w.h == h) {
+        if !matches!(&self.w_factors, Some(w) if w.h == h) {
             let w = SMatrix::<f64, NS, NS>::identity() - jac * (GAMMA * h);
-            self.w_inverse = Some(Factored { h, lu: w.lu() });
+            self.w_factors = Some(Factored { h, lu: w.lu() });
         }
-        let Some(w) = &self.w_inverse else {
+        let Some(w) = &self.w_factors else {
             unreachable!("factorised just above")
         };
         // W k = r: the stage-solved states from W's factors, the quadratures as they are
