@@ -146,15 +146,11 @@ impl Hpfc {
         y1: &State,
         rates: Option<(&State, &State)>,
     ) -> Result<(), CoreError> {
-        let meas = |y: &State| {
-            let v_2 = f.v_s - v2(y, ix::VC);
-            SVector::<f64, 4>::new(y[ix::LINE], y[ix::LINE + 1], v_2.x, v_2.y)
-        };
         // v_s is held over the step, so v_2' = -v_c'.
         let meas_rate = |d: &State| {
             SVector::<f64, 4>::new(d[ix::LINE], d[ix::LINE + 1], -d[ix::VC], -d[ix::VC + 1])
         };
-        let (w0, w1) = (meas(y0), meas(y1));
+        let (w0, w1) = (measurements(f, y0), measurements(f, y1));
         let hold = match rates {
             Some((d0, d1)) => Hold::hermite(&w0, &w1, &meas_rate(d0), &meas_rate(d1), h),
             None => Hold::linear(&w0, &w1, h),

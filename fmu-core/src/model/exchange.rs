@@ -106,10 +106,11 @@ impl Hpfc {
         let mut d = SVector::<T, N_CONTINUOUS>::zeros();
         d.fixed_rows_mut::<N>(0)
             .copy_from(&self.rate(f, &y, &v_ru, t, in_window));
-        let v_2 = f.v_s - v2(&y, ix::VC);
-        let w = SVector::<T, 4>::new(y[ix::LINE], y[ix::LINE + 1], v_2.x, v_2.y);
-        d.fixed_rows_mut::<N_OBSERVER>(N)
-            .copy_from(&packed_rate(&self.obs_gains, &observer, &w));
+        d.fixed_rows_mut::<N_OBSERVER>(N).copy_from(&packed_rate(
+            &self.obs_gains,
+            &observer,
+            &measurements(f, &y),
+        ));
         d
     }
 

@@ -384,6 +384,12 @@ fn put<T: Real, const D: usize>(y: &mut SVector<T, D>, at: usize, v: &Vector2<T>
     y[at + 1] = v.y;
 }
 
+/// The line current and node-2 voltage the observer measures, at plant-solver state `y`.
+fn measurements<T: Real>(f: &Frame<T>, y: &SVector<T, N>) -> SVector<T, 4> {
+    let v_2 = f.v_s - v2(y, ix::VC);
+    SVector::<T, 4>::new(y[ix::LINE], y[ix::LINE + 1], v_2.x, v_2.y)
+}
+
 fn arr<T: Real>(v: &Vector2<T>) -> [T; 2] {
     [v.x, v.y]
 }

@@ -209,12 +209,6 @@ fn monotone_slopes(rise: f64, h: f64, d0: f64, d1: f64) -> (f64, f64) {
     }
 }
 
-/// The line current and node-2 voltage the observer measures, at state `y`.
-fn measurements<T: Real>(f: &Frame<T>, y: &SVector<T, N>) -> SVector<T, 4> {
-    let v_2 = f.v_s - v2(y, ix::VC);
-    SVector::<T, 4>::new(y[ix::LINE], y[ix::LINE + 1], v_2.x, v_2.y)
-}
-
 impl Hpfc {
     /// One move of the stiff solver towards `t_end`: report `t_end` from a step in flight,
     /// or finish that step, or take a new one (which may pass `t_end`).
@@ -334,7 +328,7 @@ impl Hpfc {
     }
 
     /// The plant solver's states and the estimates of a stiff state.
-    fn split<T: Real>(z: &SVector<T, NZ>) -> (SVector<T, N>, SVector<T, NE>) {
+    pub(super) fn split<T: Real>(z: &SVector<T, NZ>) -> (SVector<T, N>, SVector<T, NE>) {
         let mut y = SVector::<T, N>::zeros();
         y.fixed_rows_mut::<ND>(0).copy_from(&z.fixed_rows::<ND>(0));
         y.fixed_rows_mut::<NQ>(ND)
@@ -353,11 +347,12 @@ impl Hpfc {
     ) -> SVector<T, NZ> {
         let (y, e) = Self::split(z);
         let p = &self.params;
-        let v_ru = match (p.observer, p.tau_f > 0.0) {
-            (false, _) => f.v_r,
-            (true, true) => Vector2::new(e[4], e[5]),
-            (true, false) => Vector2::new(e[2], e[3]),
+        // Without the filter v_r^u is theta_hat.
+        let filtered = match p.tau_f > 0.0 {
+            true => Vector2::new(e[4], e[5]),
+            false => Vector2::new(e[2], e[3]),
         };
+        let v_ru = self.v_ru_with(f, &filtered);
         let dy = self.rate(f, &y, &v_ru, t, in_window);
         let mut de = self
             .observer

@@ -264,3 +264,31 @@ fn the_measures_read_inside_steps_never_fall() {
         .unwrap();
     }
 }
+
+/// Without the observer's filter (tau_f = 0) v_r^u is theta_hat itself: the stiff system
+/// carries it as a copy of theta_hat's ODE, and the references see theta_hat. (In a run
+/// the loop then chatters at microseconds for both solvers, 213,000 Dormand-Prince steps in
+/// 0.3 s, and the implicit method is never accepted: this checks the right-hand side.)
+#[test]
+fn without_the_filter_v_ru_is_theta_hat_in_the_stiff_system() {
+    let mut m = Hpfc::new(Parameters {
+        tau_f: 0.0,
+        ..params(SolverKind::Rosenbrock, true)
+    });
+    m.initialize(0.0).unwrap();
+    m.advance_to(2e-3).unwrap();
+    assert!(m.observer.is_frozen());
+    let f = m.frame();
+    let mut e = m.observer.estimates();
+    // A filtered value that differs from theta_hat must not be what the references see.
+    e[4] += 0.01;
+    e[5] -= 0.01;
+    let z = Hpfc::stiff_state(&m.y, &e);
+    let d = m.stiff_rate(&f, &z, m.time(), false);
+    let (dy, de) = Hpfc::split(&d);
+    assert_eq!((de[4], de[5]), (de[2], de[3]));
+    let theta = Vector2::new(e[2], e[3]);
+    let filtered = Vector2::new(e[4], e[5]);
+    assert_eq!(dy, m.rate(&f, &m.y, &theta, m.time(), false));
+    assert_ne!(dy, m.rate(&f, &m.y, &filtered, m.time(), false));
+}
