@@ -256,12 +256,6 @@ impl AdaptiveObserver {
         Ok(())
     }
 
-    /// Time derivative of [`AdaptiveObserver::packed`] for measurements
-    /// `w = [i_d, i_q, v_2d, v_2q]`.
-    pub fn rate(&self, g: &ObserverGains, w: &SVector<f64, NW>) -> Packed {
-        packed_rate(g, &self.pack(), w)
-    }
-
     /// z_hat, theta_hat and v_r^u, stacked.
     pub fn estimates(&self) -> Estimates {
         let mut e = Estimates::zeros();
@@ -290,11 +284,6 @@ impl AdaptiveObserver {
         // The matrices are this observer's, constants: their gains once, in f64.
         let (k1, k2) = self.gains(g);
         estimate_rates(g, &k1.map(T::from), &k2.map(T::from), e, w)
-    }
-
-    /// Time derivative of [`AdaptiveObserver::estimates`] for measurements `w`.
-    pub fn estimates_rate(&self, g: &ObserverGains, w: &SVector<f64, NW>) -> Estimates {
-        self.rate(g, w).fixed_rows::<NO>(12).into()
     }
 
     /// Typical magnitudes of the packed states, for a variable-step solver's error control:
