@@ -116,6 +116,17 @@ fn do_step_checks_its_time_arguments() {
 }
 
 #[test]
+fn steps_beyond_the_time_horizon_are_refused() {
+    generic::steps_beyond_the_time_horizon_are_refused(&HPFC);
+}
+
+/// The finding of an independent probe: 0xdeadbeef as an FMU state crashed three calls.
+#[test]
+fn state_pointers_never_issued_or_freed_are_refused_without_being_read() {
+    generic::state_pointers_never_issued_or_freed_are_refused_without_being_read(&HPFC);
+}
+
+#[test]
 fn a_mismatching_guid_or_an_unknown_fmu_type_is_refused_at_instantiation() {
     generic::a_mismatching_guid_or_an_unknown_fmu_type_is_refused_at_instantiation(&HPFC);
 }

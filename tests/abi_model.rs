@@ -1147,7 +1147,8 @@ impl Harness {
         let mut reals = Vec::new();
         let mut ints: Vec<c_int> = Vec::new();
         // After initialisation a fixed parameter takes only the value it holds: fmi2OK with a
-        // warning line, nothing written (OpenModelica's import does this); else fmi2Error.
+        // debug line of status fmi2OK, nothing written (OpenModelica's import does this);
+        // else fmi2Error.
         let late = !matches!(state, Some(St::Instantiated | St::Init));
         let mut plan: Vec<(Vr, Val, Status, bool, bool)> = Vec::new();
         for &(p, kind, u) in items {
@@ -1295,17 +1296,17 @@ impl Harness {
             return Ok(());
         }
         let Target::Live(k) = t else { return Ok(()) };
-        if self.live[k].enabled[0] {
+        if self.live[k].debug && self.live[k].enabled[4] {
             let new = self.live[k].log.lock().unwrap()[before..].to_vec();
             let applied = plan.iter().take_while(|p| p.2 != ERROR);
             for p in applied.filter(|p| p.4) {
                 let name = api.vrs.iter().find(|v| *v.1 == p.0).unwrap().0;
                 if !new
                     .iter()
-                    .any(|m| m.0 == WARNING && m.2.contains(&format!("'{name}'")))
+                    .any(|m| m.0 == OK && m.2.contains(&format!("'{name}'")))
                 {
                     return Err(self.fail(format!(
-                        "{f:?}: {name} set late to the value it holds, without a warning line naming it: {new:?}"
+                        "{f:?}: {name} set late to the value it holds, without a debug line naming it: {new:?}"
                     )));
                 }
             }

@@ -77,6 +77,17 @@ fn do_step_checks_its_time_arguments() {
 }
 
 #[test]
+fn steps_beyond_the_time_horizon_are_refused() {
+    generic::steps_beyond_the_time_horizon_are_refused(setup());
+}
+
+/// The finding of an independent probe: 0xdeadbeef as an FMU state crashed three calls.
+#[test]
+fn state_pointers_never_issued_or_freed_are_refused_without_being_read() {
+    generic::state_pointers_never_issued_or_freed_are_refused_without_being_read(setup());
+}
+
+#[test]
 fn a_mismatching_guid_or_an_unknown_fmu_type_is_refused_at_instantiation() {
     generic::a_mismatching_guid_or_an_unknown_fmu_type_is_refused_at_instantiation(setup());
 }
@@ -134,4 +145,17 @@ fn the_serialized_state_is_tagged_as_twobus_and_refused_by_hpfc_layout() {
         s.last_message()
     );
     assert_eq!(unsafe { (api().free_fmu_state)(s.c, &mut st) }, OK);
+}
+
+/// The finding of an independent probe: twobus stepped to t = 1e308 with fmi2OK, and then
+/// took steps that could not move the time. Far out, a step below the resolution of
+/// doubles is refused.
+#[test]
+fn a_step_too_short_to_move_the_time_is_refused() {
+    setup();
+    let s = generic::in_state(generic::STEP_COMPLETE);
+    assert_eq!(s.step(0.0, 4e9), OK, "{}", s.last_message());
+    assert_eq!(s.step(4e9, 1e-7), ERROR);
+    let msg = s.last_message();
+    assert!(msg.contains("would not move the time"), "{msg}");
 }

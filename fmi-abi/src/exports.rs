@@ -8,7 +8,7 @@
 use crate::ffi::*;
 use crate::instance::{INSTANCE_TAG, Instance, MasterLog, StatusAnswer};
 use crate::model_exchange::fmi2EventInfo;
-use crate::snapshot::{Registry, SNAPSHOT_TAG, Snapshot};
+use crate::snapshot::{Registry, Snapshot};
 use crate::state::Call;
 use model_description::FmuModel;
 use std::ffi::{CStr, CString};
@@ -136,24 +136,32 @@ fn non_null<'a, M: FmuModel, T>(
     Ok(unsafe { &mut *p })
 }
 
-/// A snapshot pointer handed back by the master, checked to be one of ours.
+/// A snapshot pointer handed back by the master, looked up among the library's live states
+/// before it is read: NULL, a pointer never handed out, a freed state and a state of
+/// another model are refused without being dereferenced.
 fn snapshot<'a, M: FmuModel>(
     inst: &mut Inst<M>,
     call: Call,
     state: fmi2FMUstate,
 ) -> Result<&'a mut Snap<M>, fmi2Status> {
     let p = state as *mut Snap<M>;
-    // SAFETY: by the FMI contract a non-null FMUstate came from fmi2GetFMUstate or
-    // fmi2DeSerializeFMUstate of this library; the tag catches freed or foreign pointers.
-    if p.is_null() || unsafe { (*p).tag } != SNAPSHOT_TAG {
+    if p.is_null() {
+        return Err(inst.fail(
+            fmi2Status::fmi2Error,
+            &format!("{}: FMUstate is NULL", call.name()),
+        ));
+    }
+    if !Registry::is_live(p) {
         return Err(inst.fail(
             fmi2Status::fmi2Error,
             &format!(
-                "{}: FMUstate is NULL or not a state of this FMU",
+                "{}: FMUstate {p:p} is not a live state of this FMU (not handed out by fmi2GetFMUstate or fmi2DeSerializeFMUstate, or already freed)",
                 call.name()
             ),
         ));
     }
+    // SAFETY: `p` is a live `Snapshot<M>` allocated by `Registry::adopt` (checked above),
+    // and a master uses an instance and its states from one thread at a time (FMI 2.0).
     Ok(unsafe { &mut *p })
 }
 

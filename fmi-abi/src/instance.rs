@@ -3,7 +3,7 @@
 //! exported functions in [`crate::exports`] only turn pointers into these types.
 
 use crate::ffi::*;
-use crate::snapshot::{self, Registry, SNAPSHOT_TAG, Snapshot, interface_name};
+use crate::snapshot::{self, Registry, Snapshot, interface_name};
 use crate::state::{Call, FmiState};
 use model_description::xml::LOG_CATEGORIES;
 use model_description::{
@@ -454,7 +454,10 @@ impl<M: FmuModel> Instance<M> {
                 v.name,
                 self.state.name()
             );
-            self.log(fmi2Status::fmi2Warning, &msg);
+            // fmi2OK, and logged as fmi2OK (a debug line): the returned and the logged
+            // status agree, and OMSimulator takes any other status of a set for an error
+            // (docs/reliability.md).
+            self.log(fmi2Status::fmi2OK, &msg);
             return Ok(false);
         }
         let msg = format!(
@@ -578,6 +581,20 @@ impl<M: FmuModel> Instance<M> {
                 );
                 return Err(self.fail(fmi2Status::fmi2Error, &msg));
             }
+            let end = t + h;
+            let horizon = self.model.time_horizon();
+            if end.abs() > horizon {
+                let msg = format!(
+                    "fmi2DoStep: the step would end at t = {end:?} s, beyond {horizon:?} s, the largest time this model can step to"
+                );
+                return Err(self.fail(fmi2Status::fmi2Error, &msg));
+            }
+            if end == t {
+                let msg = format!(
+                    "fmi2DoStep: communicationStepSize = {h} s is below the resolution of doubles at t = {t} s: the step would not move the time"
+                );
+                return Err(self.fail(fmi2Status::fmi2Error, &msg));
+            }
             if let Some(stop) = self.stop_time
                 && t + h > stop + 1e-9 * stop.abs().max(1.0)
             {
@@ -599,7 +616,6 @@ impl<M: FmuModel> Instance<M> {
 
     pub fn snapshot(&self) -> Snapshot<M> {
         Snapshot {
-            tag: SNAPSHOT_TAG,
             state: self.state,
             model_exchange: self.model_exchange,
             start_time: self.start_time,

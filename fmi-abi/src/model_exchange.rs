@@ -92,6 +92,15 @@ impl<M: FmuModel> Instance<M> {
                     &format!("fmi2SetTime: time = {t} is not finite"),
                 ));
             }
+            let horizon = self.model.time_horizon();
+            if t.abs() > horizon {
+                return Err(self.fail(
+                    fmi2Status::fmi2Error,
+                    &format!(
+                        "fmi2SetTime: time = {t:?} s is beyond {horizon:?} s, the largest time this model can reach"
+                    ),
+                ));
+            }
             self.model.set_time(t);
             Ok(())
         })())

@@ -8,12 +8,16 @@
 //! saying which check failed.
 //!
 //! A live state belongs to the instance that made it ([`Registry`]): fmi2FreeInstance
-//! frees the states the master did not free.
+//! frees the states the master did not free. Every live state of the library is also
+//! listed by address ([`Registry::is_live`]): a pointer the master hands back is looked up
+//! there before it is read, so a foreign, freed or unreadable pointer is refused, not
+//! dereferenced.
 
 use crate::state::FmiState;
 use model_description::FmuModel;
 use serde::{Deserialize, Serialize};
-use std::collections::HashSet;
+use std::any::TypeId;
+use std::collections::{BTreeMap, HashSet};
 use std::sync::{Arc, Mutex, MutexGuard};
 
 /// The first 8 bytes of a serialised state of model `M`: the first four bytes of its
@@ -30,14 +34,19 @@ pub fn magic<M: FmuModel>() -> [u8; 8] {
     m
 }
 const FORMAT_VERSION: u16 = 4;
-/// Marks a live [`Snapshot`] so that a foreign or freed pointer is likely to be caught.
-pub const SNAPSHOT_TAG: u64 = 0x6870_6663_5354_4154;
+
+/// Every live state of this library by address, with the model type it holds: the one
+/// place that decides whether a pointer from the master may be dereferenced.
+static LIVE: Mutex<BTreeMap<usize, TypeId>> = Mutex::new(BTreeMap::new());
+
+fn live_states() -> MutexGuard<'static, BTreeMap<usize, TypeId>> {
+    // Plain addresses: a panic elsewhere cannot leave the map inconsistent.
+    LIVE.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
 
 /// What fmi2GetFMUstate hands out: everything needed to continue as if nothing happened.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Snapshot<M> {
-    #[serde(skip, default = "live_tag")]
-    pub tag: u64,
     pub state: FmiState,
     /// Taken from a Model Exchange instance (true) or a Co-Simulation one: the FMI states
     /// of the two differ, so a state restores only into an instance of its own type.
@@ -80,11 +89,18 @@ impl Registry {
     }
 
     /// Moves `snap` to the heap as a state owned by this registry.
-    pub fn adopt<M>(&self, mut snap: Snapshot<M>) -> *mut Snapshot<M> {
+    pub fn adopt<M: 'static>(&self, mut snap: Snapshot<M>) -> *mut Snapshot<M> {
         snap.owner = Some(self.clone());
         let p = Box::into_raw(Box::new(snap));
         self.live().insert(p as usize);
+        live_states().insert(p as usize, TypeId::of::<M>());
         p
+    }
+
+    /// Whether `p` is a live state of model `M` that this library handed out. Only the
+    /// address is compared: `p` is not read.
+    pub fn is_live<M: 'static>(p: *const Snapshot<M>) -> bool {
+        live_states().get(&(p as usize)) == Some(&TypeId::of::<M>())
     }
 
     /// Frees one state, wherever it was made.
@@ -92,13 +108,12 @@ impl Registry {
     /// # Safety
     /// `p` came from [`Registry::adopt`] and has not been freed.
     pub unsafe fn release<M>(p: *mut Snapshot<M>) {
+        live_states().remove(&(p as usize));
         // SAFETY: guaranteed by the caller.
-        let snap = unsafe { &mut *p };
+        let snap = unsafe { Box::from_raw(p) };
         if let Some(owner) = &snap.owner {
             owner.live().remove(&(p as usize));
         }
-        snap.tag = 0;
-        drop(unsafe { Box::from_raw(p) });
     }
 
     /// Frees every state still registered (the instance is going away).
@@ -107,13 +122,11 @@ impl Registry {
     /// Every registered address is a live `Snapshot<M>` from [`Registry::adopt`].
     pub unsafe fn release_all<M>(&self) {
         let addresses = std::mem::take(&mut *self.live());
+        let mut live = live_states();
         for a in addresses {
-            let p = a as *mut Snapshot<M>;
+            live.remove(&a);
             // SAFETY: guaranteed by the caller; taken out of the set, so freed once.
-            unsafe {
-                (*p).tag = 0;
-                drop(Box::from_raw(p));
-            }
+            drop(unsafe { Box::from_raw(a as *mut Snapshot<M>) });
         }
     }
 
@@ -125,10 +138,6 @@ impl Registry {
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
-}
-
-fn live_tag() -> u64 {
-    SNAPSHOT_TAG
 }
 
 fn fnv1a(bytes: &[u8]) -> u64 {
@@ -226,7 +235,6 @@ mod tests {
         m.initialize(0.0).unwrap();
         m.advance_to(1e-3).unwrap();
         let snap = Snapshot {
-            tag: SNAPSHOT_TAG,
             state: FmiState::StepComplete,
             model_exchange: false,
             start_time: 0.0,
@@ -251,7 +259,6 @@ mod tests {
             original.initialize(0.0).unwrap();
             original.advance_to(1.234e-3).unwrap();
             let snap = Snapshot {
-                tag: SNAPSHOT_TAG,
                 state: FmiState::StepComplete,
                 model_exchange: false,
                 start_time: 0.0,
@@ -283,7 +290,8 @@ mod tests {
         // Freed through whichever instance: it leaves its owner's list.
         unsafe { Registry::release(freed) };
         assert_eq!(mine.len(), 1);
-        assert_eq!(unsafe { (*kept).tag }, SNAPSHOT_TAG);
+        assert!(Registry::is_live(kept));
+        assert!(!Registry::is_live(freed));
         unsafe { mine.release_all::<Hpfc>() };
         assert!(mine.is_empty());
         assert_eq!(other.len(), 1);

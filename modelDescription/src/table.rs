@@ -191,6 +191,9 @@ pub struct ModelDocs {
     pub capability_notes: &'static str,
 }
 
+/// [`FmuModel::time_horizon`]'s default: 2^52 us, where the spacing of doubles reaches 1 us.
+pub const DEFAULT_TIME_HORIZON: f64 = 4_503_599_627.370_496;
+
 /// What the FMI plumbing needs of a model, and nothing more. The plumbing holds no physics;
 /// the model knows nothing of C.
 pub trait FmuModel: Clone + Send + Serialize + DeserializeOwned + Sized + 'static {
@@ -223,6 +226,12 @@ pub trait FmuModel: Clone + Send + Serialize + DeserializeOwned + Sized + 'stati
     fn advance_to(&mut self, t_end: f64) -> Result<(), Self::Error>;
     /// Current simulation time.
     fn time(&self) -> f64;
+    /// The largest |time| the model can step to and still make progress afterwards: the FMI
+    /// layer refuses a step or a time beyond it. The default is where doubles stop
+    /// resolving a microsecond (2^52 us, about 143 years).
+    fn time_horizon(&self) -> f64 {
+        DEFAULT_TIME_HORIZON
+    }
     /// Brings the outputs up to date with inputs, parameters and state; the getters read
     /// what this computed.
     fn refresh_outputs(&mut self) -> Result<(), Self::Error>;

@@ -338,6 +338,98 @@ pub fn do_step_checks_its_time_arguments(_p: &Probe) {
     assert!((now - (t + 1e-4)).abs() < 1e-12, "{now} vs {}", t + 1e-4);
 }
 
+/// A step that would end beyond the model's time horizon (1e308 s), or that would not move
+/// the time at all, is fmi2Error with a line saying why, and the time does not move.
+pub fn steps_beyond_the_time_horizon_are_refused(_p: &Probe) {
+    let s = in_state(STEP_COMPLETE);
+    assert_eq!(s.step(0.0, 1e-3), OK);
+    let before = s.messages().len();
+    assert_eq!(s.step(1e-3, 1e308), ERROR);
+    let new = s.messages()[before..].to_vec();
+    assert!(
+        new.iter()
+            .any(|m| m.0 == ERROR && m.2.contains("t = 1e308 s") && m.2.contains("largest time")),
+        "{new:?}"
+    );
+}
+
+/// The pointers a master could hand back that the FMU never issued, or freed, are
+/// refused with an error line by every call that takes a state - without being read: an
+/// unmapped address (0xdeadbeef), one in the kernel's half of the address space, one just
+/// above NULL, and a freed state.
+pub fn state_pointers_never_issued_or_freed_are_refused_without_being_read(_p: &Probe) {
+    let a = api();
+    let s = in_state(STEP_COMPLETE);
+    let mut freed: *mut c_void = ptr::null_mut();
+    assert_eq!(unsafe { (a.get_fmu_state)(s.c, &mut freed) }, OK);
+    let stale = freed;
+    assert_eq!(unsafe { (a.free_fmu_state)(s.c, &mut freed) }, OK);
+    let bad: [*mut c_void; 4] = [
+        0xdead_beef_usize as *mut c_void,
+        (usize::MAX - 0xfff) as *mut c_void,
+        0x18_usize as *mut c_void,
+        stale,
+    ];
+    let refused = |s: &Slave, status: Status, f: &str, p: *mut c_void| {
+        assert_eq!(status, ERROR, "{f}({p:p})");
+        let msg = s.last_message();
+        assert!(
+            msg.contains(f) && msg.contains("not a live state"),
+            "{f}({p:p}): {msg}"
+        );
+    };
+    for p in bad {
+        // Each call on a fresh instance: an error ends the instance's use.
+        let s = in_state(STEP_COMPLETE);
+        refused(
+            &s,
+            unsafe { (a.set_fmu_state)(s.c, p) },
+            "fmi2SetFMUstate",
+            p,
+        );
+        let s = in_state(STEP_COMPLETE);
+        let mut slot = p;
+        refused(
+            &s,
+            unsafe { (a.free_fmu_state)(s.c, &mut slot) },
+            "fmi2FreeFMUstate",
+            p,
+        );
+        assert_eq!(slot, p, "a refused free leaves the slot alone");
+        let s = in_state(STEP_COMPLETE);
+        let mut slot = p;
+        refused(
+            &s,
+            unsafe { (a.get_fmu_state)(s.c, &mut slot) },
+            "fmi2GetFMUstate",
+            p,
+        );
+        let s = in_state(STEP_COMPLETE);
+        let mut size = 0usize;
+        let status = unsafe { (a.serialized_fmu_state_size)(s.c, p, &mut size) };
+        refused(&s, status, "fmi2SerializedFMUstateSize", p);
+        let s = in_state(STEP_COMPLETE);
+        let mut buf = [0u8; 64];
+        let status = unsafe { (a.serialize_fmu_state)(s.c, p, buf.as_mut_ptr().cast(), buf.len()) };
+        refused(&s, status, "fmi2SerializeFMUstate", p);
+        let s = in_state(STEP_COMPLETE);
+        let mut slot = p;
+        let blob = serialize_fresh();
+        let status =
+            unsafe { (a.deserialize_fmu_state)(s.c, blob.as_ptr().cast(), blob.len(), &mut slot) };
+        refused(&s, status, "fmi2DeSerializeFMUstate", p);
+    }
+}
+
+/// A serialised state of a fresh instance.
+fn serialize_fresh() -> Vec<u8> {
+    let (keeper, saved) = foreign_state();
+    let bytes = serialize(&keeper, saved).expect("a state serialises");
+    let mut saved = saved;
+    assert_eq!(unsafe { (api().free_fmu_state)(keeper.c, &mut saved) }, OK);
+    bytes
+}
+
 pub fn a_mismatching_guid_or_an_unknown_fmu_type_is_refused_at_instantiation(_p: &Probe) {
     let (c, log, _cb) = Slave::instantiate_with("{00000000-0000-0000-0000-000000000000}", 1, false);
     assert!(c.is_null());
@@ -541,28 +633,36 @@ pub struct FixedParameters<'a> {
     pub booleans: &'a [&'static str],
 }
 
+/// Debug logging on, every category.
+fn debug_on(s: &Slave) {
+    assert_eq!(
+        unsafe { (api().set_debug_logging)(s.c, 1, 0, ptr::null()) },
+        OK
+    );
+}
+
 /// The lines `s` logged since the first `n`.
 fn logged_since(s: &Slave, n: usize) -> Vec<(Status, String, String)> {
     s.messages()[n..].to_vec()
 }
 
-/// One line, with status fmi2Warning under logStatusWarning (a category modelDescription.xml
-/// declares), that names `name` and says the value was unchanged.
-fn assert_accepted_as_unchanged(lines: &[(Status, String, String)], name: &str) {
-    assert_eq!(lines.len(), 1, "{name}: {lines:?}");
-    let (status, category, msg) = &lines[0];
-    assert_eq!(*status, WARNING, "{msg}");
-    assert_eq!(category, "logStatusWarning", "{msg}");
-    assert!(
-        api()
-            .xml
-            .contains(&format!("<Category name=\"{category}\"")),
-        "{category} is not declared"
-    );
-    assert!(
-        msg.contains(&format!("'{name}'")) && msg.contains("unchanged"),
-        "{msg}"
-    );
+/// `sets` lines, each with status fmi2OK - the status the set returns - under logCalls (a
+/// category modelDescription.xml declares), that name `name` and say the value was
+/// unchanged; the calls' own trace lines aside.
+fn assert_accepted_as_unchanged(lines: &[(Status, String, String)], name: &str, sets: usize) {
+    let said: Vec<_> = lines.iter().filter(|m| m.2.contains("unchanged")).collect();
+    assert_eq!(said.len(), sets, "{name}: {lines:?}");
+    for (status, category, msg) in said {
+        assert_eq!(*status, OK, "{msg}");
+        assert_eq!(category, "logCalls", "{msg}");
+        assert!(
+            api()
+                .xml
+                .contains(&format!("<Category name=\"{category}\"")),
+            "{category} is not declared"
+        );
+        assert!(msg.contains(&format!("'{name}'")), "{msg}");
+    }
 }
 
 /// In every instance `make` returns (one past fmi2ExitInitializationMode, in a state where
@@ -585,14 +685,13 @@ pub fn fixed_parameters_take_only_the_value_they_hold(
     };
     for &(name, other) in fixed.reals {
         let s = make();
+        debug_on(&s);
         let held = s.real(name);
         let n = s.messages().len();
         for _ in 0..2 {
             assert_eq!(s.set_reals(&[(name, held)]), OK, "{}", s.last_message());
         }
-        let lines = logged_since(&s, n);
-        assert_accepted_as_unchanged(&lines[..1], name);
-        assert_accepted_as_unchanged(&lines[1..], name);
+        assert_accepted_as_unchanged(&logged_since(&s, n), name, 2);
         assert_eq!(s.real(name).to_bits(), held.to_bits());
         let ulp_off = f64::from_bits(held.to_bits() + 1);
         let sign_off = if held == 0.0 { -held } else { other };
@@ -604,17 +703,19 @@ pub fn fixed_parameters_take_only_the_value_they_hold(
     }
     for &(name, other) in fixed.integers {
         let s = make();
+        debug_on(&s);
         let held = s.integer(name);
         assert_ne!(held, other);
         let n = s.messages().len();
         assert_eq!(s.set_integer(name, held), OK, "{}", s.last_message());
-        assert_accepted_as_unchanged(&logged_since(&s, n), name);
+        assert_accepted_as_unchanged(&logged_since(&s, n), name, 1);
         let s = make();
         refused(&s, s.set_integer(name, other), name);
         assert_eq!(s.integer(name), held);
     }
     for &name in fixed.booleans {
         let s = make();
+        debug_on(&s);
         let held = s.boolean(name);
         let n = s.messages().len();
         // fmi2True is any value but fmi2False.
@@ -625,7 +726,7 @@ pub fn fixed_parameters_take_only_the_value_they_hold(
             "{}",
             s.last_message()
         );
-        assert_accepted_as_unchanged(&logged_since(&s, n), name);
+        assert_accepted_as_unchanged(&logged_since(&s, n), name, 1);
         let s = make();
         refused(&s, s.set_boolean(name, !held), name);
         assert_eq!(s.boolean(name), held);
@@ -634,8 +735,8 @@ pub fn fixed_parameters_take_only_the_value_they_hold(
 
 /// What OpenModelica's FMU import does (its issue 12893): it writes the fixed parameters
 /// again after fmi2ExitInitializationMode. The value they hold is accepted there and after
-/// steps, changes nothing in what follows, and its line goes with logStatusWarning; a
-/// set in Terminated stays an illegal call.
+/// steps, changes nothing in what follows, and its line goes with logCalls; a set in
+/// Terminated stays an illegal call.
 pub fn fixed_parameters_set_again_after_initialisation_are_accepted_unchanged(p: &Probe) {
     let (integer, other) = p.fixed_integer;
     let fixed = FixedParameters {
@@ -668,13 +769,15 @@ pub fn fixed_parameters_set_again_after_initialisation_are_accepted_unchanged(p:
 
     // The master may switch the line off; the set is still accepted.
     let s = in_state(STEP_COMPLETE);
-    let cat = c"logStatusWarning";
+    debug_on(&s);
+    let cat = c"logCalls";
     assert_eq!(
         unsafe { (api().set_debug_logging)(s.c, 0, 1, &cat.as_ptr()) },
         OK
     );
+    let n = s.messages().len();
     assert_eq!(s.set_reals(&[(p.fixed, s.real(p.fixed))]), OK);
-    assert!(s.messages().is_empty(), "{:?}", s.messages());
+    assert!(logged_since(&s, n).is_empty(), "{:?}", s.messages());
 
     // Terminated allows no set at all.
     let s = in_state(TERMINATED);
