@@ -11,6 +11,7 @@
 //!     hpfc-bench [--quick] [--out DIR]
 //!     hpfc-bench --time-scenario ftc_cen    # one configuration's best wall and CPU seconds
 //!     hpfc-bench --scenario2                # only the scenario-2 table
+//!     hpfc-bench --step-cost                # only the cost of a step against its length
 //!
 //! Run it through `scripts/bench`, which builds it with the release profile.
 
@@ -287,6 +288,12 @@ fn main() {
         print!("{md}");
         return;
     }
+    if args.iter().any(|a| a == "--step-cost") {
+        let (mut fig, mut md) = (Figures::default(), String::new());
+        step_cost_table(&cfg, &mut fig, &mut md);
+        print!("{md}");
+        return;
+    }
     if args.iter().any(|a| a == "--scenario2") {
         let api = Api::load(
             std::path::Path::new(hpfc_fmu::FMU_PATH),
@@ -313,6 +320,11 @@ fn main() {
     solver_table(&cfg, &mut fig, &mut md);
     eprintln!(
         "hpfc-bench: solver comparison done ({:.1} s)",
+        run_t0.elapsed().as_secs_f64()
+    );
+    step_cost_table(&cfg, &mut fig, &mut md);
+    eprintln!(
+        "hpfc-bench: step cost against its length done ({:.1} s)",
         run_t0.elapsed().as_secs_f64()
     );
     tolerance_sweep_table(&cfg, &mut fig, &mut md);
@@ -364,6 +376,73 @@ fn at_rest(p: &Parameters) -> Hpfc {
     }
     black_box(m.outputs().p_r);
     m
+}
+
+/// Issue 22: the cost of one call against the communication step, at t = 0.5 s of
+/// scenario 1 (FT-C, decentralised), for both error-controlled solvers. An independent
+/// probe had found Dormand-Prince 20-40x dearer at steps off the observer's ladder
+/// (1e-6 .. 8e-6 s) than at 1e-5 s. Target: the dearest step length at most 4x the
+/// cheapest per call (a step that integrates more costs more, but never a fresh
+/// propagator per call).
+fn step_cost_table(cfg: &Config, fig: &mut Figures, md: &mut String) {
+    const STEPS: [f64; 8] = [1e-7, 1e-6, 2e-6, 3e-6, 4.9e-6, 6e-6, 8e-6, 1e-5];
+    let mut rows = String::new();
+    let mut verdicts = String::new();
+    for solver in [SolverKind::DormandPrince, SolverKind::Rosenbrock] {
+        let mut m = Hpfc::new(Parameters {
+            solver,
+            ..Parameters::default()
+        });
+        m.set_inputs(|i| *i = scenario1_inputs(0.0)).unwrap();
+        m.initialize(0.0).unwrap();
+        for k in 0..5000 {
+            m.set_inputs(|i| *i = scenario1_inputs(k as f64 * MASTER_STEP + 1e-12))
+                .unwrap();
+            m.advance_to((k + 1) as f64 * MASTER_STEP).unwrap();
+        }
+        let costs: Vec<f64> = STEPS
+            .iter()
+            .map(|&h| {
+                let calls = cfg.batch / 5;
+                let (d, _) = best(cfg.reps, || {
+                    let mut c = m.clone();
+                    let mut t = c.time();
+                    for _ in 0..calls {
+                        t += h;
+                        c.advance_to(t).unwrap();
+                    }
+                    black_box(c.outputs().p_r)
+                });
+                d.as_secs_f64() * 1e6 / calls as f64
+            })
+            .collect();
+        let name = match solver {
+            SolverKind::DormandPrince => "1 (Dormand-Prince)",
+            SolverKind::Rosenbrock => "2 (stiff)",
+        };
+        let cells: Vec<String> = costs.iter().map(|c| format!("{c:.2}")).collect();
+        let _ = writeln!(rows, "| {name} | {} |", cells.join(" | "));
+        let (lo, hi) = costs
+            .iter()
+            .fold((f64::MAX, 0.0f64), |(lo, hi), &c| (lo.min(c), hi.max(c)));
+        fig.put(format!("step_cost_ratio_solver{}", solver as i32), hi / lo);
+        let _ = writeln!(
+            verdicts,
+            "- solver {name}: dearest / cheapest {:.1}x (target <= 4x): {}",
+            hi / lo,
+            verdict(hi / lo <= 4.0)
+        );
+    }
+    let heads: Vec<String> = STEPS.iter().map(|h| format!("{h:e} s")).collect();
+    let _ = writeln!(
+        md,
+        "\n### The cost of one call against the communication step (us per call, t = 0.5 s)\n"
+    );
+    let _ = writeln!(md, "| solver | {} |", heads.join(" | "));
+    let _ = writeln!(md, "|---|{}", "---|".repeat(STEPS.len()));
+    md.push_str(&rows);
+    md.push('\n');
+    md.push_str(&verdicts);
 }
 
 /// Issue 18: the stiff solver (ROS34PW2, `solver = 2`) against Dormand-Prince (`solver = 1`,

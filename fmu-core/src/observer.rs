@@ -137,6 +137,16 @@ pub struct AdaptiveObserver {
     partial: Option<Propagator>,
 }
 
+#[cfg(test)]
+thread_local! {
+    /// How many propagators (matrix exponentials) this thread has computed.
+    pub(crate) static EXPONENTIALS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
+/// The longest sliver `|F| dt` by which a cached remainder's propagator may fall short of
+/// (or overshoot) the remainder asked for; an RK4 step of the frozen observer makes it up.
+const SLIVER: f64 = 1e-2;
+
 /// Largest norm of `F h` whose exponential is taken (2^40: 40 squarings).
 const MAX_EXP_NORM: f64 = 1.1e12;
 
@@ -472,7 +482,17 @@ impl AdaptiveObserver {
         }
         let rest = h - whole * base;
         if !multiple && rest > 0.0 {
-            let prop = match self.partial.filter(|p| (p.h - rest).abs() <= slack) {
+            // A master's clock makes the remainders of equal steps differ by a few ulp of t
+            // (1e-15 s at t = 0.5 s). The cached remainder's propagator serves a remainder
+            // that long give or take a sliver, and one RK4 step of the frozen observer makes
+            // up the sliver: with |F| sliver <= 1e-2 its error is 1e-12 of the state's
+            // fast part. A fresh exponential per call cost 50 us.
+            let (f, gm) = self.linear_system(g);
+            let reach = SLIVER / f.norm();
+            let prop = match self
+                .partial
+                .filter(|p| (p.h - rest).abs() <= reach.max(slack))
+            {
                 Some(p) => p,
                 None => {
                     let p = self.propagator(g, rest)?;
@@ -481,6 +501,12 @@ impl AdaptiveObserver {
                 }
             };
             apply(&mut o, &prop);
+            let sliver = rest - prop.h;
+            if sliver != 0.0 {
+                let at = done;
+                let rate = |s: f64, o: &SVector<f64, NO>| f * o + gm * hold.at(at + s);
+                o = crate::solver::rk4_step_t(&rate, &o, sliver);
+            }
         }
         self.z_hat = o.fixed_rows::<2>(0).into();
         self.theta_hat = o.fixed_rows::<2>(2).into();
@@ -500,7 +526,8 @@ impl AdaptiveObserver {
 
     /// Exact discretisation of the frozen observer `o' = F o + G w` for `w` linear in time;
     /// an error with the stiffness if the matrix exponential cannot be taken.
-    fn propagator(&self, g: &ObserverGains, h: f64) -> Result<Propagator, f64> {
+    /// The frozen observer as the linear system `o' = F o + G w`: (F, G).
+    fn linear_system(&self, g: &ObserverGains) -> (SMatrix<f64, NO, NO>, SMatrix<f64, NO, NW>) {
         let (k1, k2) = self.gains(g);
         let mut f = SMatrix::<f64, NO, NO>::zeros();
         let mut gm = SMatrix::<f64, NO, NW>::zeros();
@@ -516,6 +543,13 @@ impl AdaptiveObserver {
         gm.fixed_view_mut::<2, 2>(0, 2)
             .copy_from(&(g.inv_l * Matrix2::identity()));
         gm.fixed_view_mut::<2, 2>(2, 0).copy_from(&k2);
+        (f, gm)
+    }
+
+    fn propagator(&self, g: &ObserverGains, h: f64) -> Result<Propagator, f64> {
+        #[cfg(test)]
+        EXPONENTIALS.with(|n| n.set(n.get() + 1));
+        let (f, gm) = self.linear_system(g);
         let mut aug = SMatrix::<f64, NAUG, NAUG>::zeros();
         aug.fixed_view_mut::<NO, NO>(0, 0).copy_from(&(f * h));
         aug.fixed_view_mut::<NO, NW>(0, NO).copy_from(&(gm * h));

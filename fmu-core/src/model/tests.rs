@@ -569,3 +569,55 @@ fn a_restored_state_beyond_the_domains_is_refused() {
     bad.time = f64::NAN;
     assert!(bad.check_restored().is_err());
 }
+
+/// An independent probe found Dormand-Prince (solver = 1) 20-40x dearer per call at
+/// communication steps off the observer's ladder (1e-6 .. 8e-6 s): the remainders of equal
+/// steps differ by the master clock's ulps, and each took a fresh matrix exponential. Now a
+/// few exponentials serve any number of calls, and the result does not depend on the step.
+#[test]
+fn off_ladder_communication_steps_reuse_the_observers_propagators() {
+    use crate::observer::EXPONENTIALS;
+    use crate::scenario::scenario1_inputs;
+    let p = Parameters {
+        solver: SolverKind::DormandPrince,
+        ..Parameters::default()
+    };
+    let mut m = Hpfc::new(p);
+    m.set_inputs(|i| *i = scenario1_inputs(0.0)).unwrap();
+    m.initialize(0.0).unwrap();
+    for k in 0..5000 {
+        m.set_inputs(|i| *i = scenario1_inputs(k as f64 * 1e-4 + 1e-12))
+            .unwrap();
+        m.advance_to((k + 1) as f64 * 1e-4).unwrap();
+    }
+    let span = 5e-3;
+    let run = |h: f64| {
+        let mut c = m.clone();
+        let before = EXPONENTIALS.with(|n| n.get());
+        // As a master's clock: the time accumulated in doubles.
+        let mut t = c.time();
+        let calls = (span / h).round() as usize;
+        for _ in 0..calls {
+            t += h;
+            c.advance_to(t).unwrap();
+        }
+        (
+            EXPONENTIALS.with(|n| n.get()) - before,
+            calls,
+            c.outputs().p_r,
+        )
+    };
+    let (_, _, reference) = run(1e-4);
+    for h in [1e-7, 1e-6, 2e-6, 3e-6, 4.9e-6, 6e-6, 8e-6, 1e-5] {
+        let (exponentials, calls, p_r) = run(h);
+        // Measured: at most 3 (the ladder's rungs the pieces need, and one remainder).
+        assert!(
+            exponentials <= 4,
+            "h = {h:e}: {exponentials} exponentials in {calls} calls"
+        );
+        assert!(
+            (p_r - reference).abs() < 1e-6,
+            "h = {h:e}: P_r {p_r} against {reference}"
+        );
+    }
+}
