@@ -246,36 +246,58 @@ mod tests {
 
     /// The decoded model continues exactly as the original, never-serialised one: a field
     /// lost on decoding would show here (comparing two decoded copies would not see it).
+    /// Every controller, both modes, both converter models and both solvers: a field that
+    /// only one of them moves (DFT-C's sampled signs, the stiff solver's step in flight)
+    /// stays at its default in the others. Saved at 1.234 ms, off the 5 us grid, and after
+    /// the step in P_ref at 1 ms, so that the controllers and the solvers are mid-way.
     #[test]
     fn round_trip_restores_the_model_exactly() {
+        use fmu_core::{ControllerKind, ConverterModel, SolverKind};
         let guid = model_description::guid::<Hpfc>();
-        for three_level in [false, true] {
-            let mut original = Hpfc::default();
-            if three_level {
-                original
-                    .set_params(|p| p.converter_model = fmu_core::ConverterModel::ThreeLevel)
-                    .unwrap();
+        let mut configurations = 0;
+        for converter_model in [ConverterModel::Average, ConverterModel::ThreeLevel] {
+            for controller in ControllerKind::ALL {
+                for observer in [false, true] {
+                    for solver in [SolverKind::DormandPrince, SolverKind::Rosenbrock] {
+                        let what = format!(
+                            "{converter_model:?} {controller:?} observer {observer} {solver:?}"
+                        );
+                        let mut original = Hpfc::default();
+                        original
+                            .set_params(|p| {
+                                p.converter_model = converter_model;
+                                p.controller = controller;
+                                p.observer = observer;
+                                p.solver = solver;
+                            })
+                            .unwrap();
+                        original.initialize(0.0).unwrap();
+                        original.advance_to(1e-3).unwrap();
+                        original.set_inputs(|i| i.p_ref = 0.9).unwrap();
+                        original.advance_to(1.234e-3).unwrap();
+                        let snap = Snapshot {
+                            state: FmiState::StepComplete,
+                            model_exchange: false,
+                            start_time: 0.0,
+                            model: original.clone(),
+                            owner: None,
+                        };
+                        let mut decoded =
+                            from_bytes::<Hpfc>(&to_bytes(&snap, &guid).unwrap(), &guid)
+                                .unwrap()
+                                .model;
+                        original.advance_to(3e-3).unwrap();
+                        decoded.advance_to(3e-3).unwrap();
+                        let (a, b) = (original.outputs().p_r, decoded.outputs().p_r);
+                        assert_eq!(a.to_bits(), b.to_bits(), "{what}: P_r {a} against {b}");
+                        // Every field, P_r aside (a Debug dump of a model is 40 KB).
+                        assert!(original == decoded, "{what}: the models differ");
+                        configurations += 1;
+                    }
+                }
             }
-            original.initialize(0.0).unwrap();
-            original.advance_to(1.234e-3).unwrap();
-            let snap = Snapshot {
-                state: FmiState::StepComplete,
-                model_exchange: false,
-                start_time: 0.0,
-                model: original.clone(),
-                owner: None,
-            };
-            let mut decoded = from_bytes::<Hpfc>(&to_bytes(&snap, &guid).unwrap(), &guid)
-                .unwrap()
-                .model;
-            original.advance_to(3e-3).unwrap();
-            decoded.advance_to(3e-3).unwrap();
-            assert_eq!(original, decoded, "three-level {three_level}");
-            assert_eq!(
-                original.outputs().p_r.to_bits(),
-                decoded.outputs().p_r.to_bits()
-            );
         }
+        assert_eq!(configurations, 32);
     }
 
     #[test]
