@@ -74,30 +74,23 @@ class Hpfc:
 
     def __init__(self, fmu_path=FMU_PATH, start_values=None, instance="hpfc"):
         from fmpy import extract, read_model_description
-        from fmpy.fmi2 import (FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE,
-                               fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE)
-        from fmpy.fmi2 import calloc, free
+        from fmpy.fmi2 import FMU2Slave
+        from hpfc_grid.fmu import fmi2_callbacks
 
         self.path = Path(fmu_path)
         if not self.path.is_file():
             raise FileNotFoundError(f"{self.path} not found; build it with `cargo build --release`")
         self.md = md = read_model_description(str(self.path))
         self.vars = {v.name: v for v in md.modelVariables}
-        self.messages = []
+        self.messages = self.log = []
         self._dir = extract(str(self.path))
         self._failed = False
-        callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
-        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        try:
-            from fmpy.logging import addLoggerProxy
-            from ctypes import byref
-
-            addLoggerProxy(byref(callbacks))
-        except Exception:  # pragma: no cover - fmpy without its varargs proxy
-            pass
-        self._callbacks = callbacks  # keep the ctypes callbacks alive
+        # fmpy's varargs proxy keeps one logger for the whole process, the last one given: a
+        # logger of this instance's own would be called after the instance is gone (a use
+        # after free that crashed fmpy's next fmi2Instantiate). hpfc_grid's is never freed
+        # and files each line under its instance.
+        callbacks = fmi2_callbacks(self)
+        self._callbacks = callbacks
         self.slave = FMU2Slave(guid=md.guid, unzipDirectory=self._dir,
                                modelIdentifier=md.coSimulation.modelIdentifier,
                                instanceName=instance)
@@ -106,12 +99,6 @@ class Hpfc:
         self._guard("fmi2EnterInitializationMode", self.slave.enterInitializationMode)
         self.set(start_values or {})
         self._in = [self.vars[n].valueReference for n in INPUTS]
-
-    def _log(self, env, instance, status, category, message):
-        text = message.decode("utf-8", "replace") if isinstance(message, bytes) else str(message)
-        label = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"][status] \
-            if 0 <= status < 6 else str(status)
-        self.messages.append(f"[{label}] {text}")
 
     def _guard(self, what, fn, *args, **kwargs):
         try:

@@ -330,3 +330,29 @@ def test_twobus_refuses_model_exchange_at_instantiation():
                       instanceName="me")
     with pytest.raises(Exception):
         model.instantiate(loggingOn=True)
+
+
+def test_a_collected_fmu_wrapper_leaves_fmpys_logger_proxy_alive(capfd):
+    """fmpy's varargs logger proxy keeps one target for the whole process, the last one
+    given. master.py's wrapper used to give it a callback of its own instance: once that
+    instance was collected, the next FMU that logged called freed memory. That crashed this
+    file's Model Exchange refusal above with SIGSEGV inside fmi2Instantiate on a loaded
+    machine; here other callbacks take the freed memory, so the line would go to them."""
+    import gc
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Model, fmi2CallbackLoggerTYPE
+
+    with TwoBusSlave() as fmu:
+        fmu.exit_initialization()
+    del fmu
+    gc.collect()
+    strays = []
+    others = [fmi2CallbackLoggerTYPE(lambda *args: strays.append(args)) for _ in range(64)]
+    md = read_model_description(str(_need(TWOBUS)))
+    model = FMU2Model(guid=md.guid, unzipDirectory=extract(str(TWOBUS)),
+                      modelIdentifier="twobus", instanceName="me")
+    with pytest.raises(Exception):
+        model.instantiate(loggingOn=True)
+    assert strays == [], "the FMU's line went to another, later callback"
+    assert "has no Model Exchange interface" in capfd.readouterr().out
+    del others

@@ -98,6 +98,11 @@ def _callbacks(fmu):
     return cb
 
 
+# For other fmpy wrappers in the process (examples/scenario2/master.py): `owner.log` is a
+# list that receives the owner's lines.
+fmi2_callbacks = _callbacks
+
+
 class HpfcFmu:
     """One instance of the hpfc FMU in Co-Simulation, from instantiation to
     `exit_initialization()`, then `step()`; `close()` (or a with block) frees it."""
