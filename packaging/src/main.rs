@@ -1,0 +1,210 @@
+//! # fmu-packager: the FMUs and the system of scenario 2 as files
+//!
+//! Writes `hpfc.fmu`, `twobus.fmu` and `scenario2.ssp` into an output directory from the
+//! FMUs' shared libraries: modelDescription.xml and the documentation generated from each
+//! model's variable table, the model's resources, the library as
+//! `binaries/linux64/<modelIdentifier>.so`; then scenario 2's SystemStructure.ssd with both
+//! FMUs. The root package's build script builds it together with the libraries (one
+//! compilation of the physics serves both) and runs it:
+//!
+//!     fmu-packager <directory of libhpfc.so and libtwobus_fmu.so> <output directory>
+
+use model_description::FmuModel;
+use std::fs;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// The library file cargo writes for each FMU.
+const HPFC_LIBRARY: &str = "libhpfc.so";
+const TWOBUS_LIBRARY: &str = "libtwobus_fmu.so";
+
+fn main() -> ExitCode {
+    let args: Vec<PathBuf> = std::env::args_os().skip(1).map(PathBuf::from).collect();
+    let [libraries, out] = args.as_slice() else {
+        eprintln!("usage: fmu-packager <directory of the FMU libraries> <output directory>");
+        return ExitCode::from(2);
+    };
+    match run(libraries, out) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("fmu-packager: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(libraries: &Path, out: &Path) -> Result<(), String> {
+    let hpfc = out.join("hpfc.fmu");
+    package::<fmu_core::Hpfc>(&libraries.join(HPFC_LIBRARY), &hpfc)
+        .map_err(|e| format!("packaging {} failed: {e}", hpfc.display()))?;
+    let twobus = out.join("twobus.fmu");
+    package::<twobus::TwoBus>(&libraries.join(TWOBUS_LIBRARY), &twobus)
+        .map_err(|e| format!("packaging {} failed: {e}", twobus.display()))?;
+    let ssp = out.join("scenario2.ssp");
+    scenario2_ssp(&hpfc, &twobus, &ssp)
+        .map_err(|e| format!("packaging {} failed: {e}", ssp.display()))?;
+    Ok(())
+}
+
+type Zip = zip::ZipWriter<fs::File>;
+
+/// Writes `path` through a `.partial` file renamed at the end, so that a failed build
+/// leaves no half archive under the final name.
+fn write_zip(
+    path: &Path,
+    fill: impl FnOnce(&mut Zip) -> Result<(), Box<dyn std::error::Error>>,
+) -> Result<(), Box<dyn std::error::Error>> {
+    fs::create_dir_all(path.parent().unwrap())?;
+    let partial = path.with_extension(format!(
+        "{}.partial",
+        path.extension().unwrap().to_string_lossy()
+    ));
+    let mut zip = zip::ZipWriter::new(fs::File::create(&partial)?);
+    fill(&mut zip)?;
+    zip.finish()?;
+    fs::rename(&partial, path)?;
+    Ok(())
+}
+
+fn add(zip: &mut Zip, name: &str, bytes: &[u8]) -> zip::result::ZipResult<()> {
+    use zip::write::SimpleFileOptions;
+    let opts = SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+    zip.start_file(name, opts)?;
+    zip.write_all(bytes)?;
+    Ok(())
+}
+
+/// One FMU: modelDescription.xml, the library as binaries/linux64/<MODEL_IDENTIFIER>.so,
+/// documentation/index.html and the model's resources.
+fn package<M: FmuModel>(library: &Path, fmu: &Path) -> Result<(), Box<dyn std::error::Error>> {
+    let binary = fs::read(library)?;
+    write_zip(fmu, |zip| {
+        add(
+            zip,
+            "modelDescription.xml",
+            model_description::xml::model_description_xml::<M>().as_bytes(),
+        )?;
+        add(
+            zip,
+            &format!("binaries/linux64/{}.so", M::MODEL_IDENTIFIER),
+            &binary,
+        )?;
+        add(
+            zip,
+            "documentation/index.html",
+            model_description::docs::documentation_html::<M>().as_bytes(),
+        )?;
+        for (name, bytes) in M::resources() {
+            add(zip, &format!("resources/{name}"), &bytes)?;
+        }
+        Ok(())
+    })
+}
+
+/// A parameter value of the SSD: (name, SSV type element, value text).
+type Value = (&'static str, &'static str, String);
+
+/// The HPFC of scenario 2: FT-C, centralised, P* = 1, Q* = 0 (examples/scenario2/master.py)
+/// with the fault ride-through protections of docs/model.md section 5
+/// (fmu_core::scenario::with_ride_through).
+fn hpfc_scenario2() -> Vec<Value> {
+    let ride = fmu_core::scenario::with_ride_through(fmu_core::Parameters::default());
+    let real = |name, x: f64| (name, "Real", format!("{x:?}"));
+    vec![
+        ("controller", "Integer", "1".into()),
+        ("observer", "Boolean", "false".into()),
+        real("P_ref", 1.0),
+        real("Q_ref", 0.0),
+        real("Qsh1_ref", 0.0),
+        real("i_max", ride.i_max),
+        real("u_max", ride.u_max),
+        real("v_dc_min", ride.v_dc_min),
+        real("v_chopper", ride.v_chopper),
+        real("solver_tolerance", ride.solver_tolerance),
+    ]
+}
+
+/// What twobus needs of a Jacobi master (libcosim, Ecos): its defaults are scenario 2's
+/// network and paper fault; `input_lag = 1` says so explicitly.
+fn twobus_scenario2() -> Vec<Value> {
+    vec![
+        ("injection", "Integer", "1".into()),
+        ("input_lag", "Integer", "1".into()),
+    ]
+}
+
+const VOLTAGES: [&str; 4] = ["Vs_mag", "Vs_angle", "Vr_mag", "Vr_angle"];
+const POWERS: [&str; 4] = ["P_s", "Q_s", "P_r", "Q_r"];
+
+fn connectors(out: &mut String, inputs: &[&str], outputs: &[&str], params: &[Value]) {
+    out.push_str("        <ssd:Connectors>\n");
+    for (names, kind) in [(inputs, "input"), (outputs, "output")] {
+        for n in names {
+            out.push_str(&format!(
+                "          <ssd:Connector name=\"{n}\" kind=\"{kind}\"><ssc:Real/></ssd:Connector>\n"
+            ));
+        }
+    }
+    for (n, ty, _) in params {
+        out.push_str(&format!(
+            "          <ssd:Connector name=\"{n}\" kind=\"parameter\"><ssc:{ty}/></ssd:Connector>\n"
+        ));
+    }
+    out.push_str("        </ssd:Connectors>\n");
+}
+
+/// The name of both components' parameter sets: Ecos applies the sets of that name when
+/// `init(parameter_set = "scenario2")` asks for it (and none otherwise); libcosim applies
+/// every component's bindings.
+const SSP_PARAMETER_SET: &str = "scenario2";
+
+fn bindings(out: &mut String, params: &[Value]) {
+    out.push_str(&format!(
+        "        <ssd:ParameterBindings>\n          <ssd:ParameterBinding>\n            <ssd:ParameterValues>\n              <ssv:ParameterSet version=\"1.0\" name=\"{SSP_PARAMETER_SET}\">\n                <ssv:Parameters>\n"
+    ));
+    for (n, ty, v) in params {
+        out.push_str(&format!(
+            "                  <ssv:Parameter name=\"{n}\"><ssv:{ty} value=\"{v}\"/></ssv:Parameter>\n"
+        ));
+    }
+    out.push_str("                </ssv:Parameters>\n              </ssv:ParameterSet>\n            </ssd:ParameterValues>\n          </ssd:ParameterBinding>\n        </ssd:ParameterBindings>\n");
+}
+
+/// The SystemStructure.ssd of scenario 2 (SSP 1.0).
+fn scenario2_ssd() -> String {
+    let (hp, tb) = (hpfc_scenario2(), twobus_scenario2());
+    let mut s = String::from(
+        r#"<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="scenario2" generationTool="hpfc-fmu fmu-packager" description="Scenario 2 of the HPFC paper: hpfc.fmu on the first of two parallel lines of the two-bus network twobus.fmu, a fault at the middle of the second line 0.2-0.3 s">
+  <ssd:System name="scenario2">
+    <ssd:Elements>
+      <ssd:Component name="hpfc" type="application/x-fmu-sharedlibrary" source="resources/hpfc.fmu">
+"#,
+    );
+    connectors(&mut s, &VOLTAGES, &POWERS, &hp);
+    bindings(&mut s, &hp);
+    s.push_str("      </ssd:Component>\n      <ssd:Component name=\"twobus\" type=\"application/x-fmu-sharedlibrary\" source=\"resources/twobus.fmu\">\n");
+    connectors(&mut s, &POWERS, &VOLTAGES, &tb);
+    bindings(&mut s, &tb);
+    s.push_str("      </ssd:Component>\n    </ssd:Elements>\n    <ssd:Connections>\n");
+    for (from, to, names) in [("twobus", "hpfc", VOLTAGES), ("hpfc", "twobus", POWERS)] {
+        for n in names {
+            s.push_str(&format!(
+                "      <ssd:Connection startElement=\"{from}\" startConnector=\"{n}\" endElement=\"{to}\" endConnector=\"{n}\"/>\n"
+            ));
+        }
+    }
+    s.push_str("    </ssd:Connections>\n  </ssd:System>\n  <ssd:DefaultExperiment startTime=\"0.0\" stopTime=\"0.4\"/>\n</ssd:SystemStructureDescription>\n");
+    s
+}
+
+fn scenario2_ssp(hpfc: &Path, twobus: &Path, ssp: &Path) -> Result<(), Box<dyn std::error::Error>> {
+    let (a, b) = (fs::read(hpfc)?, fs::read(twobus)?);
+    write_zip(ssp, |zip| {
+        add(zip, "SystemStructure.ssd", scenario2_ssd().as_bytes())?;
+        add(zip, "resources/hpfc.fmu", &a)?;
+        add(zip, "resources/twobus.fmu", &b)?;
+        Ok(())
+    })
+}
