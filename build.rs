@@ -48,7 +48,8 @@ fn main() {
 fn build(root: &Path, target_dir: &Path) -> PathBuf {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let mut cmd = Command::new(cargo);
-    cmd.current_dir(root).args(["build", "--release", "--locked"]);
+    cmd.current_dir(root)
+        .args(["build", "--release", "--locked"]);
     for p in PACKAGES {
         cmd.args(["-p", p]);
     }

@@ -267,7 +267,9 @@ fn a_communication_step_too_long_to_compute_is_refused_not_a_hang() {
         });
         assert_eq!(status, ERROR, "h = {h:e}: {message}");
         assert!(
-            message.contains("internal steps") || message.contains("grid"),
+            message.contains("internal steps")
+                || message.contains("grid")
+                || message.contains("the largest time this model can step to"),
             "{message}"
         );
         assert_outputs_finite(&s, "after a refused step");

@@ -50,6 +50,10 @@ impl FmuModel for Hpfc {
         Hpfc::time(self)
     }
 
+    fn time_horizon(&self) -> f64 {
+        Hpfc::time_horizon(self)
+    }
+
     fn refresh_outputs(&mut self) -> Result<(), CoreError> {
         Hpfc::refresh_outputs(self)
     }

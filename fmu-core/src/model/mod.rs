@@ -456,6 +456,14 @@ impl Hpfc {
         self.time
     }
 
+    /// The largest |time| the solver grid reaches ([`Grid::horizon`]: 2^40 solver steps).
+    pub fn time_horizon(&self) -> f64 {
+        Grid {
+            h: self.params.solver_step,
+        }
+        .horizon()
+    }
+
     /// Internal steps taken since initialisation (rejected ones not counted).
     pub fn steps(&self) -> u64 {
         self.steps
