@@ -40,6 +40,51 @@ pub struct Dp5Step<const N: usize> {
     pub error: SVector<f64, N>,
 }
 
+/// Dormand-Prince 5(4)'s coefficients a_ij (row i, columns j < i); the last row is the
+/// fifth-order solution's weights b (first same as last).
+pub(crate) const DP5_A: [[f64; 6]; 7] = [
+    [0.0; 6],
+    [1.0 / 5.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+    [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
+    [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
+    [
+        19372.0 / 6561.0,
+        -25360.0 / 2187.0,
+        64448.0 / 6561.0,
+        -212.0 / 729.0,
+        0.0,
+        0.0,
+    ],
+    [
+        9017.0 / 3168.0,
+        -355.0 / 33.0,
+        46732.0 / 5247.0,
+        49.0 / 176.0,
+        -5103.0 / 18656.0,
+        0.0,
+    ],
+    [
+        35.0 / 384.0,
+        0.0,
+        500.0 / 1113.0,
+        125.0 / 192.0,
+        -2187.0 / 6784.0,
+        11.0 / 84.0,
+    ],
+];
+/// The stages' times: the row sums of [`DP5_A`].
+pub(crate) const DP5_C: [f64; 7] = [0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0];
+/// The error estimate's weights: b minus the embedded fourth-order solution's.
+pub(crate) const DP5_E: [f64; 7] = [
+    71.0 / 57600.0,
+    0.0,
+    -71.0 / 16695.0,
+    71.0 / 1920.0,
+    -17253.0 / 339200.0,
+    22.0 / 525.0,
+    -1.0 / 40.0,
+];
+
 /// A Dormand-Prince 5(4) step of `y' = f(s, y)` over `h`, `s` measured from the step's start,
 /// given the rate `k1 = f(0, y)`. `f` is called at `s = h` exactly for the last two stages, so
 /// that the end rate equals a fresh evaluation at the end point.
@@ -60,46 +105,52 @@ where
         }
         out
     };
-    let k2 = f(h / 5.0, &at(&[(1.0 / 5.0, k1)]));
-    let k3 = f(0.3 * h, &at(&[(3.0 / 40.0, k1), (9.0 / 40.0, &k2)]));
+    let a = &DP5_A;
+    let k2 = f(h / 5.0, &at(&[(a[1][0], k1)]));
+    let k3 = f(0.3 * h, &at(&[(a[2][0], k1), (a[2][1], &k2)]));
     let k4 = f(
         0.8 * h,
-        &at(&[(44.0 / 45.0, k1), (-56.0 / 15.0, &k2), (32.0 / 9.0, &k3)]),
+        &at(&[(a[3][0], k1), (a[3][1], &k2), (a[3][2], &k3)]),
     );
     let k5 = f(
         h * (8.0 / 9.0),
         &at(&[
-            (19372.0 / 6561.0, k1),
-            (-25360.0 / 2187.0, &k2),
-            (64448.0 / 6561.0, &k3),
-            (-212.0 / 729.0, &k4),
+            (a[4][0], k1),
+            (a[4][1], &k2),
+            (a[4][2], &k3),
+            (a[4][3], &k4),
         ]),
     );
     let k6 = f(
         h,
         &at(&[
-            (9017.0 / 3168.0, k1),
-            (-355.0 / 33.0, &k2),
-            (46732.0 / 5247.0, &k3),
-            (49.0 / 176.0, &k4),
-            (-5103.0 / 18656.0, &k5),
+            (a[5][0], k1),
+            (a[5][1], &k2),
+            (a[5][2], &k3),
+            (a[5][3], &k4),
+            (a[5][4], &k5),
         ]),
     );
+    // First same as last: the solution is the seventh stage's argument.
+    let b = &DP5_A[6];
     let y1 = at(&[
-        (35.0 / 384.0, k1),
-        (500.0 / 1113.0, &k3),
-        (125.0 / 192.0, &k4),
-        (-2187.0 / 6784.0, &k5),
-        (11.0 / 84.0, &k6),
+        (b[0], k1),
+        (b[2], &k3),
+        (b[3], &k4),
+        (b[4], &k5),
+        (b[5], &k6),
     ]);
     let k7 = f(h, &y1);
+    let e = &DP5_E;
     let mut error = SVector::<f64, N>::zeros();
-    for (i, e) in error.iter_mut().enumerate() {
-        *e = h
-            * (71.0 / 57600.0 * k1[i] - 71.0 / 16695.0 * k3[i] + 71.0 / 1920.0 * k4[i]
-                - 17253.0 / 339200.0 * k5[i]
-                + 22.0 / 525.0 * k6[i]
-                - 1.0 / 40.0 * k7[i]);
+    for (i, out) in error.iter_mut().enumerate() {
+        *out = h
+            * (e[0] * k1[i]
+                + e[2] * k3[i]
+                + e[3] * k4[i]
+                + e[4] * k5[i]
+                + e[5] * k6[i]
+                + e[6] * k7[i]);
     }
     Dp5Step {
         y: y1,
@@ -207,6 +258,93 @@ mod tests {
         let (e2, l2) = run(20);
         assert!((e1 / e2 - 32.0).abs() < 6.0, "global ratio {}", e1 / e2);
         assert!((l1 / l2 - 32.0).abs() < 8.0, "local ratio {}", l1 / l2);
+    }
+
+    /// The order conditions of an explicit Runge-Kutta method up to `order` (at most 5: the
+    /// 17 rooted trees), as (tree, value, 1 / its density).
+    fn rk_conditions(
+        a: &[[f64; 6]; 7],
+        b: &[f64; 7],
+        order: usize,
+    ) -> Vec<(&'static str, f64, f64)> {
+        let n = 7;
+        let c: Vec<f64> = (0..n).map(|i| a[i].iter().sum()).collect();
+        let am = |v: &[f64]| -> Vec<f64> {
+            (0..n)
+                .map(|i| (0..i.min(6)).map(|j| a[i][j] * v[j]).sum())
+                .collect()
+        };
+        let dot = |v: &[f64]| -> f64 { (0..n).map(|i| b[i] * v[i]).sum() };
+        let mul =
+            |u: &[f64], v: &[f64]| -> Vec<f64> { u.iter().zip(v).map(|(x, y)| x * y).collect() };
+        let ones = vec![1.0; n];
+        let c2 = mul(&c, &c);
+        let c3 = mul(&c2, &c);
+        let ac = am(&c);
+        let ac2 = am(&c2);
+        let aac = am(&ac);
+        let all = [
+            (1, "b.1", dot(&ones), 1.0),
+            (2, "b.c", dot(&c), 1.0 / 2.0),
+            (3, "b.c^2", dot(&c2), 1.0 / 3.0),
+            (3, "b.Ac", dot(&ac), 1.0 / 6.0),
+            (4, "b.c^3", dot(&c3), 1.0 / 4.0),
+            (4, "b.(c Ac)", dot(&mul(&c, &ac)), 1.0 / 8.0),
+            (4, "b.Ac^2", dot(&ac2), 1.0 / 12.0),
+            (4, "b.AAc", dot(&aac), 1.0 / 24.0),
+            (5, "b.c^4", dot(&mul(&c3, &c)), 1.0 / 5.0),
+            (5, "b.(c^2 Ac)", dot(&mul(&c2, &ac)), 1.0 / 10.0),
+            (5, "b.(c Ac^2)", dot(&mul(&c, &ac2)), 1.0 / 15.0),
+            (5, "b.(c AAc)", dot(&mul(&c, &aac)), 1.0 / 30.0),
+            (5, "b.(Ac)^2", dot(&mul(&ac, &ac)), 1.0 / 20.0),
+            (5, "b.Ac^3", dot(&am(&c3)), 1.0 / 20.0),
+            (5, "b.A(c Ac)", dot(&am(&mul(&c, &ac))), 1.0 / 40.0),
+            (5, "b.AAc^2", dot(&am(&ac2)), 1.0 / 60.0),
+            (5, "b.AAAc", dot(&am(&aac)), 1.0 / 120.0),
+        ];
+        all.into_iter()
+            .filter(|t| t.0 <= order)
+            .map(|(_, name, got, want)| (name, got, want))
+            .collect()
+    }
+
+    /// The tableau the step uses meets the 17 conditions of order 5, its embedded solution
+    /// the 8 of order 4 (and not all of order 5), and its stage times are the row sums.
+    #[test]
+    fn dp5s_tableau_meets_the_order_conditions_of_5_and_4() {
+        let b = DP5_A[6];
+        let b = [b[0], b[1], b[2], b[3], b[4], b[5], 0.0];
+        for (tree, got, want) in rk_conditions(&DP5_A, &b, 5) {
+            assert!(
+                (got - want).abs() < 1e-15,
+                "order 5, {tree}: {got} for {want}"
+            );
+        }
+        let embedded: [f64; 7] = std::array::from_fn(|i| b[i] - DP5_E[i]);
+        let four = rk_conditions(&DP5_A, &embedded, 4);
+        for (tree, got, want) in &four {
+            assert!(
+                (got - want).abs() < 1e-15,
+                "order 4, {tree}: {got} for {want}"
+            );
+        }
+        let five = rk_conditions(&DP5_A, &embedded, 5);
+        assert!(
+            five[four.len()..]
+                .iter()
+                .any(|(_, g, w)| (g - w).abs() > 1e-6)
+        );
+        for i in 0..7 {
+            let row: f64 = DP5_A[i].iter().sum();
+            assert!((row - DP5_C[i]).abs() < 1e-15, "c_{i}");
+        }
+        // The step's own stage times (written as h / 5, 0.3 h, ...) are these.
+        for (c, t) in DP5_C
+            .iter()
+            .zip([0.0, 1.0 / 5.0, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0])
+        {
+            assert_eq!(*c, t);
+        }
     }
 
     #[test]
