@@ -17,8 +17,15 @@
 //! enters as the currents conj(S / V) it carried at the voltages V it held while it
 //! produced S: with `input_lag = 1` (a Jacobi master: libcosim, Ecos) those are this
 //! model's outputs of one step earlier, with `input_lag = 0` (a Gauss-Seidel master that
-//! steps the HPFC first) its current outputs. With `injection = 2` the HPFC is a constant
-//! power (Newton), which has no solution at the first step of scenario 2's faults.
+//! steps the HPFC first) its current outputs. Which of the two a master needs depends on
+//! when it reads the HPFC's powers, whose P = 1.5 v.i depends directly on the voltages:
+//! before it passes on the new voltages (libcosim, Ecos) or after (OMSimulator, which
+//! orders the transfers by the declared feedthrough). With `injection = 3` (scenario2.ssp)
+//! the HPFC enters as its branch currents instead, from its outputs `i_d` .. `i_sh2q`
+//! (plant states, no feedthrough), so that every master that steps both FMUs from the
+//! same communication point gives the same result whatever order it passes values in.
+//! With `injection = 2` the HPFC is a constant power (Newton), which has no solution at the
+//! first step of scenario 2's faults.
 //!
 //! Before the first step the outputs are the constant-power solution for the injections
 //! `P_s0` .. `Q_r0` (the HPFC's steady state at scenario 2's design point), independent of
@@ -65,10 +72,12 @@ pub struct Params {
     pub q_s0: f64,
     pub p_r0: f64,
     pub q_r0: f64,
-    /// 1: current injection, 2: constant power.
+    /// 1: current injection from the powers, 2: constant power, 3: the HPFC's branch
+    /// currents.
     pub injection: i32,
-    /// 1: the inputs were produced at the outputs of one step before the latest (Jacobi);
-    /// 0: at the latest outputs (Gauss-Seidel, the HPFC stepped first).
+    /// `injection = 1` only: 1 the inputs were produced at the outputs of one step before
+    /// the latest (Jacobi, the powers read before the voltages are passed on); 0 at the
+    /// latest outputs (Gauss-Seidel, or the powers read after the voltages are passed on).
     pub input_lag: i32,
 }
 
@@ -120,13 +129,37 @@ impl Params {
 }
 
 /// The injections: S_s drawn at bus s, S_r delivered at bus r (network pu = the HPFC's pu on
-/// 100 MVA).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// 100 MVA), and the HPFC's branch currents in its dq frame (the frame of the voltage
+/// angles; its pu, P = 1.5 v.i): the line current i (node 2 to bus r) and the converter
+/// currents i_sh1 (VSC1 into bus s), i_sh2 (VSC2 into node 2).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Inputs {
     pub p_s: f64,
     pub q_s: f64,
     pub p_r: f64,
     pub q_r: f64,
+    pub i_d: f64,
+    pub i_q: f64,
+    pub i_sh1d: f64,
+    pub i_sh1q: f64,
+    pub i_sh2d: f64,
+    pub i_sh2q: f64,
+}
+
+/// The HPFC's port power is 1.5 v.i and the network's V conj(I): its current in network pu
+/// is 1.5 times its own.
+pub const HPFC_CURRENT_FACTOR: f64 = 1.5;
+
+impl Inputs {
+    /// The network currents of the HPFC's branch: (drawn at bus s, delivered into bus r).
+    /// At bus s the branch takes the series capacitor's current i - i_sh2 less what VSC1
+    /// injects, i_sh1 (the HPFC's P_s is 1.5 v_s.(i - i_sh2 - i_sh1)).
+    pub fn branch_currents(&self) -> (C, C) {
+        let k = HPFC_CURRENT_FACTOR;
+        let i = c(self.i_d, self.i_q);
+        let i_s = i - c(self.i_sh2d, self.i_sh2q) - c(self.i_sh1d, self.i_sh1q);
+        (i_s * k, i * k)
+    }
 }
 
 /// The network model as an FMU sees it.
@@ -142,7 +175,8 @@ pub struct TwoBus {
     previous: Solution,
     /// The fault status at `time`.
     fault_on: bool,
-    /// The injections the current solution was computed with.
+    /// The injections the current solution was computed with (powers; currents with
+    /// `injection = 3`).
     used: (C, C),
 }
 
@@ -154,6 +188,7 @@ impl Default for TwoBus {
             q_s: params.q_s0,
             p_r: params.p_r0,
             q_r: params.q_r0,
+            ..Inputs::default()
         };
         TwoBus {
             params,
@@ -204,7 +239,13 @@ impl TwoBus {
         let u = self.inputs;
         let (s_s, s_r) = (c(u.p_s, u.q_s), c(u.p_r, u.q_r));
         let r_f = p.fault_at(t_end);
+        let mut used = (s_s, s_r);
         let sol = match p.injection {
+            3 => {
+                let (i_s, i_r) = u.branch_currents();
+                used = (i_s, i_r);
+                network::solve_currents(&p.data(), i_s, i_r, r_f)
+            }
             1 => {
                 let held = if p.input_lag == 1 {
                     self.previous
@@ -226,7 +267,7 @@ impl TwoBus {
         .map_err(|e| Error(format!("at t = {t_end} s: {e}")))?;
         self.previous = self.current;
         self.current = sol;
-        self.used = (s_s, s_r);
+        self.used = used;
         self.fault_on = r_f.is_some();
         self.time = t_end;
         Ok(())
@@ -297,3 +338,80 @@ fn out_of_range(name: &str, value: f64, (min, max): (f64, f64), input: bool) -> 
 }
 
 pub use table::domain;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An HPFC state near scenario 2's operating point: line current i, VSC1 and VSC2
+    /// currents (the HPFC's dq pu).
+    const I: (C, C, C) = (c(0.66, -0.05), c(-0.02, 0.04), c(0.01, -0.03));
+
+    fn stepped(params: Params, inputs: Inputs) -> Solution {
+        let mut m = TwoBus {
+            params,
+            ..TwoBus::default()
+        };
+        m.initialize(0.0).unwrap();
+        m.inputs = inputs;
+        m.advance_to(1e-4).unwrap();
+        m.current
+    }
+
+    #[test]
+    fn the_hpfc_currents_enter_as_the_currents_its_powers_carry_at_the_held_voltages() {
+        let (i, i_sh1, i_sh2) = I;
+        // The HPFC's port powers 1.5 v conj(i) at the voltages it holds (the initial
+        // solution): P_r at bus r from i, P_s at bus s from i - i_sh2 - i_sh1.
+        let mut m = TwoBus::default();
+        m.initialize(0.0).unwrap();
+        let v = m.current;
+        let s_r = v.v_r * i.conj() * 1.5;
+        let s_s = v.v_s * (i - i_sh2 - i_sh1).conj() * 1.5;
+        let powers = Inputs {
+            p_s: s_s.re,
+            q_s: s_s.im,
+            p_r: s_r.re,
+            q_r: s_r.im,
+            ..Inputs::default()
+        };
+        let currents = Inputs {
+            // Powers the currents mode must ignore.
+            p_s: 9.0,
+            q_s: -9.0,
+            p_r: 9.0,
+            q_r: 9.0,
+            i_d: i.re,
+            i_q: i.im,
+            i_sh1d: i_sh1.re,
+            i_sh1q: i_sh1.im,
+            i_sh2d: i_sh2.re,
+            i_sh2q: i_sh2.im,
+        };
+        let by_power = stepped(Params::default(), powers);
+        let by_current = stepped(
+            Params {
+                injection: 3,
+                ..Params::default()
+            },
+            currents,
+        );
+        for (a, b) in [
+            (by_power.v_s, by_current.v_s),
+            (by_power.v_r, by_current.v_r),
+            (by_power.v_m, by_current.v_m),
+        ] {
+            assert!((a - b).abs() < 1e-13, "{a:?} vs {b:?}");
+        }
+        // And the currents do move the solution (a test that would pass on ignored inputs
+        // would prove nothing).
+        let none = stepped(
+            Params {
+                injection: 3,
+                ..Params::default()
+            },
+            Inputs::default(),
+        );
+        assert!((none.v_r - by_current.v_r).abs() > 1e-2);
+    }
+}

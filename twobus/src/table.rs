@@ -12,6 +12,12 @@ const DOMAINS: &[(&str, f64, f64)] = &[
     ("Q_s", -100.0, 100.0),
     ("P_r", -100.0, 100.0),
     ("Q_r", -100.0, 100.0),
+    ("i_d", -100.0, 100.0),
+    ("i_q", -100.0, 100.0),
+    ("i_sh1d", -100.0, 100.0),
+    ("i_sh1q", -100.0, 100.0),
+    ("i_sh2d", -100.0, 100.0),
+    ("i_sh2q", -100.0, 100.0),
     ("E_s_mag", 1e-3, 10.0),
     ("E_s_angle", -PI, PI),
     ("E_r_mag", 1e-3, 10.0),
@@ -147,6 +153,36 @@ static VARIABLES: &[Variable<TwoBus>] = &[
         "Q_r",
         "Reactive power the HPFC delivers into bus r (its output Q_r), pu on 100 MVA",
         q_r
+    ),
+    input!(
+        "i_d",
+        "The HPFC's line current i (node 2 to bus r), d axis, its pu (its output i_d; used with injection = 3)",
+        i_d
+    ),
+    input!(
+        "i_q",
+        "The HPFC's line current i, q axis (its output i_q; injection = 3)",
+        i_q
+    ),
+    input!(
+        "i_sh1d",
+        "The HPFC's VSC1 current into bus s, d axis (its output i_sh1d; injection = 3)",
+        i_sh1d
+    ),
+    input!(
+        "i_sh1q",
+        "The HPFC's VSC1 current into bus s, q axis (its output i_sh1q; injection = 3)",
+        i_sh1q
+    ),
+    input!(
+        "i_sh2d",
+        "The HPFC's VSC2 current into node 2, d axis (its output i_sh2d; injection = 3)",
+        i_sh2d
+    ),
+    input!(
+        "i_sh2q",
+        "The HPFC's VSC2 current into node 2, q axis (its output i_sh2q; injection = 3)",
+        i_sh2q
     ),
     output!(
         "Vs_mag",
@@ -324,15 +360,15 @@ static VARIABLES: &[Variable<TwoBus>] = &[
         name: "injection",
         causality: Causality::Parameter,
         variability: Variability::Fixed,
-        description: "how the inputs enter a step's solve: 1 the currents conj(S / V) at the voltages they were produced at (linear), 2 constant powers (Newton)",
+        description: "how the inputs enter a step's solve: 1 the currents conj(S / V) of the powers P_s .. Q_r at the voltages they were produced at (linear; see input_lag), 2 constant powers P_s .. Q_r (Newton), 3 the HPFC's branch currents from i_d .. i_sh2q (linear; the same for every master)",
         access: Access::Integer {
             get: |m| m.params.injection,
             set: Some(|m, v| {
-                m.params.injection = choice("injection", v, 1, 2)?;
+                m.params.injection = choice("injection", v, 1, 3)?;
                 Ok(())
             }),
             min: 1,
-            max: 2,
+            max: 3,
         },
         feedthrough: Feedthrough::None,
         derivative_of: None,
@@ -341,7 +377,7 @@ static VARIABLES: &[Variable<TwoBus>] = &[
         name: "input_lag",
         causality: Causality::Parameter,
         variability: Variability::Fixed,
-        description: "at which of this FMU's outputs the HPFC produced the inputs of a step: 1 those of one step before the latest (a Jacobi master: libcosim, Ecos), 0 the latest (a Gauss-Seidel master stepping the HPFC first)",
+        description: "injection = 1 only: at which of this FMU's outputs the HPFC produced the powers of a step: 1 those of one step before the latest (a Jacobi master that reads the powers before it passes the voltages on: libcosim, Ecos), 0 the latest (a master that reads them after: OMSimulator, or a Gauss-Seidel master stepping the HPFC first)",
         access: Access::Integer {
             get: |m| m.params.input_lag,
             set: Some(|m, v| {
@@ -365,7 +401,8 @@ E_s --jX_s-- bus s ==== HPFC branch (hpfc.fmu) ==== bus r --jX_r-- E_r
                   `--- Z/2 --- m --- Z/2 ---------'     line 2, fault R_f at m
 </pre>
 <p>A phasor network per unit on 100 MVA, voltages in peak phase pu, S = V conj(I): the HPFC's
-P = 1.5 v.i is the same power, so its P_s, Q_s, P_r, Q_r connect directly. Impedances are the
+P = 1.5 v.i is the same power, so its P_s, Q_s, P_r, Q_r connect directly, and its currents
+(its outputs i_d .. i_sh2q, same names here) are 1.5 times the network's. Impedances are the
 network's (the HPFC's per unit divides them by 1.5). The fault is a shunt resistance R_f at the
 middle m of line 2, on from <code>fault_start</code> for <code>fault_duration</code> (a status change
 within 1e-9 s of a communication point counts as at it). The defaults are scenario 2's data and the
@@ -377,7 +414,16 @@ directly on the inputs: the algebraic loop with the HPFC is cut by one communica
 <code>injection = 1</code>: the HPFC enters as the currents conj(S / V) at the voltages V it held
 while producing S, which are this FMU's outputs of one step before the latest for a Jacobi master
 (<code>input_lag = 1</code>, libcosim, Ecos) or its latest outputs for a Gauss-Seidel master
-stepping the HPFC first (<code>input_lag = 0</code>). <code>injection = 2</code>: constant powers,
+stepping the HPFC first (<code>input_lag = 0</code>); the HPFC's powers depend directly on its
+voltages, so a master that reads them after it has passed the new voltages on (OMSimulator, which
+orders the transfers by the declared feedthrough) needs <code>input_lag = 0</code> too.
+<code>injection = 3</code> (scenario2.ssp): the HPFC enters as its branch currents, 1.5 i into bus r
+and 1.5 (i - i_sh2 - i_sh1) out of bus s, from its plant states i_d .. i_sh2q, which do not depend
+on its inputs: every master that steps both FMUs from the same communication point (libcosim,
+Ecos, OMSimulator) then gives the same result whatever order it passes values in, equal to
+<code>injection = 1</code> with the right <code>input_lag</code> for the average converter model
+(for the three-level model the powers are carrier-period means and the currents instantaneous).
+<code>injection = 2</code>: constant powers,
 Newton's method (no solution at the first step of scenario 2's faults). Before the first step the
 outputs are the constant-power solution for <code>P_s0</code> .. <code>Q_r0</code>. One fmi2DoStep is
 one communication step of the coupling: call it once per macro step.</p>
