@@ -155,18 +155,24 @@ fn hpfc_scenario2() -> Vec<Value> {
     ]
 }
 
-/// What twobus needs of a Jacobi master (libcosim, Ecos): its defaults are scenario 2's
-/// network and paper fault; `input_lag = 1` says so explicitly.
+/// twobus in scenario 2: its defaults are scenario 2's network and paper fault; it takes the
+/// HPFC's branch currents (`injection = 3`), which do not depend on the HPFC's inputs, so the
+/// coupling is the same in every master that steps both FMUs from the same communication
+/// point (libcosim, Ecos, OMSimulator), whatever order it passes values in.
 fn twobus_scenario2() -> Vec<Value> {
-    vec![
-        ("injection", "Integer", "1".into()),
-        ("input_lag", "Integer", "1".into()),
-    ]
+    vec![("injection", "Integer", "3".into())]
 }
 
 const VOLTAGES: [&str; 4] = ["Vs_mag", "Vs_angle", "Vr_mag", "Vr_angle"];
+/// The HPFC's outputs twobus takes with `injection = 3` (same names on both sides).
+const CURRENTS: [&str; 6] = ["i_d", "i_q", "i_sh1d", "i_sh1q", "i_sh2d", "i_sh2q"];
+/// The HPFC's powers: outputs the masters record, not connected.
 const POWERS: [&str; 4] = ["P_s", "Q_s", "P_r", "Q_r"];
+/// Inputs of the HPFC that the SSD does not connect but binds to constants (its
+/// references; the FMU declares them inputs, so the SSD does too).
+const REFERENCES: [&str; 3] = ["P_ref", "Q_ref", "Qsh1_ref"];
 
+/// The Real inputs and outputs, then the parameters of `params` that are not inputs.
 fn connectors(out: &mut String, inputs: &[&str], outputs: &[&str], params: &[Value]) {
     out.push_str("        <ssd:Connectors>\n");
     for (names, kind) in [(inputs, "input"), (outputs, "output")] {
@@ -176,12 +182,35 @@ fn connectors(out: &mut String, inputs: &[&str], outputs: &[&str], params: &[Val
             ));
         }
     }
-    for (n, ty, _) in params {
+    for (n, ty, _) in params.iter().filter(|(n, ..)| !inputs.contains(n)) {
         out.push_str(&format!(
             "          <ssd:Connector name=\"{n}\" kind=\"parameter\"><ssc:{ty}/></ssd:Connector>\n"
         ));
     }
     out.push_str("        </ssd:Connectors>\n");
+}
+
+/// The communication step OMSimulator takes from the SSD (the HPFC's default macro step).
+const MACRO_STEP: f64 = 1e-4;
+
+/// OpenModelica's vendor annotation: OMSimulator makes a system a weakly coupled one
+/// (co-simulation FMUs) only when the SSD says so in its own annotation, with its fixed-step
+/// master `oms-ma` (OMSimulator's src/OMSimulatorLib/Model.cpp, getSystemType, and
+/// SystemWC.cpp, importFromSSD_SimulationInformation); without it the import fails. SSP 1.0
+/// allows vendor annotations and other tools skip them.
+fn omsimulator_annotation() -> String {
+    format!(
+        r#"    <ssd:Annotations>
+      <ssc:Annotation type="org.openmodelica">
+        <oms:Annotations>
+          <oms:SimulationInformation>
+            <oms:FixedStepMaster description="oms-ma" stepSize="{MACRO_STEP:e}" relativeTolerance="1e-4"/>
+          </oms:SimulationInformation>
+        </oms:Annotations>
+      </ssc:Annotation>
+    </ssd:Annotations>
+"#
+    )
 }
 
 /// The name of both components' parameter sets: Ecos applies the sets of that name when
@@ -201,31 +230,58 @@ fn bindings(out: &mut String, params: &[Value]) {
     out.push_str("                </ssv:Parameters>\n              </ssv:ParameterSet>\n            </ssd:ParameterValues>\n          </ssd:ParameterBinding>\n        </ssd:ParameterBindings>\n");
 }
 
+/// The experiment: 0 to 0.4 s. OMSimulator's import warns of "wrong/deprecated content" when
+/// a DefaultExperiment lacks its annotation (Model.cpp, importFromSnapshot), so it carries one
+/// with OMSimulator's own defaults: the result file `<model>_res.mat`, every step logged,
+/// a buffer of 10 steps.
+fn default_experiment() -> String {
+    r#"  <ssd:DefaultExperiment startTime="0.0" stopTime="0.4">
+    <ssd:Annotations>
+      <ssc:Annotation type="org.openmodelica">
+        <oms:Annotations>
+          <oms:SimulationInformation resultFile="scenario2_res.mat" loggingInterval="0" bufferSize="10"/>
+        </oms:Annotations>
+      </ssc:Annotation>
+    </ssd:Annotations>
+  </ssd:DefaultExperiment>
+"#
+    .into()
+}
+
 /// The SystemStructure.ssd of scenario 2 (SSP 1.0).
 fn scenario2_ssd() -> String {
     let (hp, tb) = (hpfc_scenario2(), twobus_scenario2());
     let mut s = String::from(
         r#"<?xml version="1.0" encoding="UTF-8"?>
-<ssd:SystemStructureDescription xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="scenario2" generationTool="hpfc-fmu build.rs" description="Scenario 2 of the HPFC paper: hpfc.fmu on the first of two parallel lines of the two-bus network twobus.fmu, a fault at the middle of the second line 0.2-0.3 s">
+<ssd:SystemStructureDescription xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" xmlns:oms="https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd" version="1.0" name="scenario2" generationTool="hpfc-fmu build.rs" description="Scenario 2 of the HPFC paper: hpfc.fmu on the first of two parallel lines of the two-bus network twobus.fmu, a fault at the middle of the second line 0.2-0.3 s">
   <ssd:System name="scenario2">
     <ssd:Elements>
       <ssd:Component name="hpfc" type="application/x-fmu-sharedlibrary" source="resources/hpfc.fmu">
 "#,
     );
-    connectors(&mut s, &VOLTAGES, &POWERS, &hp);
+    let hpfc_inputs: Vec<&str> = VOLTAGES.iter().chain(&REFERENCES).copied().collect();
+    let hpfc_outputs: Vec<&str> = CURRENTS.iter().chain(&POWERS).copied().collect();
+    connectors(&mut s, &hpfc_inputs, &hpfc_outputs, &hp);
     bindings(&mut s, &hp);
     s.push_str("      </ssd:Component>\n      <ssd:Component name=\"twobus\" type=\"application/x-fmu-sharedlibrary\" source=\"resources/twobus.fmu\">\n");
-    connectors(&mut s, &POWERS, &VOLTAGES, &tb);
+    connectors(&mut s, &CURRENTS, &VOLTAGES, &tb);
     bindings(&mut s, &tb);
     s.push_str("      </ssd:Component>\n    </ssd:Elements>\n    <ssd:Connections>\n");
-    for (from, to, names) in [("twobus", "hpfc", VOLTAGES), ("hpfc", "twobus", POWERS)] {
+    for (from, to, names) in [
+        ("twobus", "hpfc", &VOLTAGES[..]),
+        ("hpfc", "twobus", &CURRENTS[..]),
+    ] {
         for n in names {
             s.push_str(&format!(
                 "      <ssd:Connection startElement=\"{from}\" startConnector=\"{n}\" endElement=\"{to}\" endConnector=\"{n}\"/>\n"
             ));
         }
     }
-    s.push_str("    </ssd:Connections>\n  </ssd:System>\n  <ssd:DefaultExperiment startTime=\"0.0\" stopTime=\"0.4\"/>\n</ssd:SystemStructureDescription>\n");
+    s.push_str("    </ssd:Connections>\n");
+    s.push_str(&omsimulator_annotation());
+    s.push_str("  </ssd:System>\n");
+    s.push_str(&default_experiment());
+    s.push_str("</ssd:SystemStructureDescription>\n");
     s
 }
 

@@ -1,10 +1,11 @@
-"""scenario2.ssp: hpfc.fmu and twobus.fmu as a system of FMUs, run by libcosim and Ecos.
+"""scenario2.ssp: hpfc.fmu and twobus.fmu as a system of FMUs, run by libcosim, Ecos and,
+when its build is present (scripts/omsimulator-check), OpenModelica's OMSimulator.
 
-Both masters load the .ssp that `cargo build --release` packages and step it with a
-fixed step (Jacobi: every FMU steps from t_k with the others' outputs at t_k). The Python
+The masters load the .ssp that `cargo build --release` packages and step it with a
+fixed step (every FMU steps from t_k with the others' outputs at t_k). The Python
 master of examples/scenario2 (network.py's network, the hpfc FMU through fmpy) in its
 Jacobi mode (`master.run_jacobi`) is the reference: the same coupling, an independent
-implementation of the network. They must agree to 1e-6 pu at every communication point.
+implementation of the network. They must agree to 1e-9 pu at every communication point.
 """
 
 import math
@@ -22,8 +23,10 @@ import pytest
 import hpfc_testlib as lib
 
 sys.path.insert(0, str(lib.REPO / "examples" / "scenario2"))
+sys.path.insert(0, str(Path(__file__).resolve().parent / "masters"))
 import master as s2  # noqa: E402
 import network as nw  # noqa: E402
+import omsimulator  # noqa: E402
 
 FMU_DIR = lib.REPO / "target" / "fmu"
 SSP = FMU_DIR / "scenario2.ssp"
@@ -31,12 +34,19 @@ TWOBUS = FMU_DIR / "twobus.fmu"
 RUNNER = Path(__file__).resolve().parent / "masters" / "run_ssp.py"
 H = 1e-4
 STOP = 0.4
-TOL = 1e-6
+TOL = 1e-9
 TIMEOUT = 120
 # docs/model.md section 5: the protections scenario 2 runs with.
 RIDE_THROUGH = {"i_max": 1.5, "u_max": 1.15, "v_dc_min": 0.75, "v_chopper": 1.1,
                 "solver_tolerance": 1e-6}
 COMPARED = ("Vs_mag", "Vr_mag", "P_r", "Q_r")
+OMS_HOME = omsimulator.find_home()
+MASTERS = ["libcosim", "ecos", pytest.param("omsimulator", marks=pytest.mark.skipif(
+    OMS_HOME is None, reason=f"no OMSimulator build: {omsimulator.where_looked()}; "
+    "scripts/omsimulator-check builds one"))]
+# Masters that read the HPFC's outputs after they have passed the new voltages on: with
+# the outputs' direct feedthrough they see the "_fed" values of the reference.
+READ_AFTER_TRANSFER = ("ecos", "omsimulator")
 
 
 def _need(path):
@@ -54,8 +64,10 @@ def ssp_runs(tmp_path_factory):
     libdir = str(Path(sys.prefix) / "lib")
     env["LD_LIBRARY_PATH"] = libdir + (os.pathsep + env["LD_LIBRARY_PATH"]
                                        if env.get("LD_LIBRARY_PATH") else "")
+    if OMS_HOME is not None:
+        env["OMSIMULATOR_HOME"] = str(OMS_HOME)
     procs = {}
-    for master in ("libcosim", "ecos"):
+    for master in ("libcosim", "ecos") + (("omsimulator",) if OMS_HOME is not None else ()):
         csv = out / f"{master}.csv"
         cmd = [sys.executable, str(RUNNER), master, str(SSP), "--step", repr(H),
                "--stop", repr(STOP), "--out", str(csv)]
@@ -90,7 +102,7 @@ def _table(ssp_runs, master):
     return table
 
 
-@pytest.mark.parametrize("master", ["libcosim", "ecos"])
+@pytest.mark.parametrize("master", MASTERS)
 def test_the_masters_apply_the_ssp_parameters(ssp_runs, master):
     table = _table(ssp_runs, master)
     for name, value in dict(RIDE_THROUGH, P_ref=1.0, Q_ref=0.0).items():
@@ -98,7 +110,7 @@ def test_the_masters_apply_the_ssp_parameters(ssp_runs, master):
         assert np.all(got == value), f"{master}: hpfc.{name} = {got[0]}, the SSP binds {value}"
 
 
-@pytest.mark.parametrize("master", ["libcosim", "ecos"])
+@pytest.mark.parametrize("master", MASTERS)
 def test_the_ssp_agrees_with_the_python_master_at_every_step(ssp_runs, reference, master):
     table = _table(ssp_runs, master)
     assert len(table) == len(reference) == round(STOP / H) + 1
@@ -106,9 +118,7 @@ def test_the_ssp_agrees_with_the_python_master_at_every_step(ssp_runs, reference
     worst = {}
     for name in COMPARED:
         instance = "twobus" if name.startswith("V") else "hpfc"
-        # Ecos reads the HPFC's outputs after it has passed the new voltages on; with their
-        # direct feedthrough they are then the "_fed" values of the reference.
-        ref = name + ("_fed" if master == "ecos" and instance == "hpfc" else "")
+        ref = name + ("_fed" if master in READ_AFTER_TRANSFER and instance == "hpfc" else "")
         diff = np.abs(table[f"{instance}.{name}"].to_numpy() - reference[ref].to_numpy())
         k = int(np.argmax(diff))
         worst[name] = (float(diff[k]), float(table["time"][k]))
@@ -167,21 +177,54 @@ def test_the_ssd_is_valid_ssp_1_0():
     assert not schema.is_valid(broken)
 
 
-def test_the_ssd_connects_voltages_to_the_hpfc_and_powers_to_the_network():
+def test_the_ssd_connects_voltages_to_the_hpfc_and_its_currents_to_the_network():
     import xml.etree.ElementTree as ET
 
-    ns = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription"}
+    ns = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+          "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+          "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues"}
     root = ET.fromstring(_ssd_text())
     got = {(c.get("startElement"), c.get("startConnector"), c.get("endElement"),
             c.get("endConnector")) for c in root.iterfind(".//ssd:Connection", ns)}
     want = {("twobus", v, "hpfc", v) for v in ("Vs_mag", "Vs_angle", "Vr_mag", "Vr_angle")}
-    want |= {("hpfc", p, "twobus", p) for p in ("P_s", "Q_s", "P_r", "Q_r")}
+    want |= {("hpfc", i, "twobus", i) for i in HPFC_CURRENTS}
     assert got == want
     sources = {c.get("name"): c.get("source") for c in root.iterfind(".//ssd:Component", ns)}
     assert sources == {"hpfc": "resources/hpfc.fmu", "twobus": "resources/twobus.fmu"}
     with zipfile.ZipFile(SSP) as z:
         for name, src in sources.items():
             assert z.read(src) == (FMU_DIR / f"{name}.fmu").read_bytes(), src
+    # Every connector has the causality the FMU gives the variable (P_ref, Q_ref, Qsh1_ref
+    # are inputs, bound to constants), and twobus takes the currents (injection = 3).
+    from fmpy import read_model_description
+
+    for comp in root.iterfind(".//ssd:Component", ns):
+        md = read_model_description(str(FMU_DIR / f"{comp.get('name')}.fmu"))
+        causality = {v.name: v.causality for v in md.modelVariables}
+        for conn in comp.iterfind("ssd:Connectors/ssd:Connector", ns):
+            assert conn.get("kind") == causality[conn.get("name")], (comp.get("name"), conn.get("name"))
+    bound = {(comp.get("name"), p.get("name")): p[0].get("value")
+             for comp in root.iterfind(".//ssd:Component", ns)
+             for p in comp.iterfind(".//ssv:Parameter", ns)}
+    assert bound[("twobus", "injection")] == "3"
+    assert bound[("hpfc", "P_ref")] == "1.0"
+
+
+def test_the_ssd_carries_omsimulators_fixed_step_master_at_the_macro_step():
+    """OMSimulator takes a system's type only from its own annotation; without it the
+    import fails ("[NewSystem] internal error")."""
+    import xml.etree.ElementTree as ET
+
+    ns = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+          "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+          "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"}
+    root = ET.fromstring(_ssd_text())
+    ann = root.findall("ssd:System/ssd:Annotations/ssc:Annotation", ns)
+    assert [a.get("type") for a in ann] == ["org.openmodelica"]
+    master = ann[0].find("oms:Annotations/oms:SimulationInformation/oms:FixedStepMaster", ns)
+    assert master is not None
+    assert master.get("description") == "oms-ma"
+    assert float(master.get("stepSize")) == H
 
 
 # ---------------------------------------------------------------- twobus.fmu
@@ -330,3 +373,65 @@ def test_twobus_refuses_model_exchange_at_instantiation():
                       instanceName="me")
     with pytest.raises(Exception):
         model.instantiate(loggingOn=True)
+
+
+# ---------------------------------------------------------------- the coupling's order
+
+HPFC_CURRENTS = ("i_d", "i_q", "i_sh1d", "i_sh1q", "i_sh2d", "i_sh2q")
+POWERS = ("P_s", "Q_s", "P_r", "Q_r")
+
+
+def _hand_master(read_after_transfer, twobus_values, inputs, stop=0.22):
+    """hpfc.fmu and twobus.fmu through fmpy, both stepped from t_k, then values passed on
+    in one of the two orders the SSP masters use: every output read before any input is
+    set (libcosim, Ecos), or twobus's voltages passed to the HPFC first and the HPFC's
+    outputs read after that (OMSimulator, which orders by the declared feedthrough).
+    Returns twobus's |v_s| and the HPFC's P_r at every communication point."""
+    values = dict(RIDE_THROUGH, controller=1, observer=False, P_ref=1.0, Q_ref=0.0,
+                  Qsh1_ref=0.0)
+    hpfc = s2.Hpfc(_need(lib.FMU_PATH), start_values=values, instance="hpfc-order")
+    twobus = TwoBusSlave(start_values=twobus_values)
+    try:
+        voltages = twobus.phasors
+        feed = hpfc.real_reader(list(inputs))
+        hpfc.set_voltages(voltages())
+        twobus.set(dict(zip(inputs, feed())))
+        hpfc.exit_initialization()
+        twobus.exit_initialization()
+        hpfc.set_voltages(voltages())
+        twobus.set(dict(zip(inputs, feed())))
+        out = []
+        for k in range(round(stop / H)):
+            t = k * H
+            hpfc.do_step(t, H)
+            twobus.do_step(t, H)
+            if read_after_transfer:
+                hpfc.set_voltages(voltages())
+                twobus.set(dict(zip(inputs, feed())))
+            else:
+                v, y = voltages(), feed()
+                hpfc.set_voltages(v)
+                twobus.set(dict(zip(inputs, y)))
+            out.append((twobus.get("Vs_mag"), hpfc.get("P_r")))
+        return np.array(out)
+    finally:
+        hpfc.close()
+        twobus.close()
+
+
+def test_the_ssp_coupling_does_not_depend_on_the_order_values_are_passed_in():
+    """twobus in the SSP takes the HPFC's branch currents (injection = 3): plant states,
+    with no feedthrough, so a master that reads the HPFC after passing the voltages on
+    (OMSimulator) computes what one that reads first (libcosim, Ecos) does. The powers
+    (injection = 1) depend on the order: with input_lag = 1 the two orders part at the
+    fault, which is why the SSP no longer couples through them."""
+    ssp_twobus = {"injection": 3}
+    first = _hand_master(False, ssp_twobus, HPFC_CURRENTS)
+    after = _hand_master(True, ssp_twobus, HPFC_CURRENTS)
+    assert np.array_equal(first, after), np.abs(first - after).max()
+    powers_first = _hand_master(False, {"injection": 1, "input_lag": 1}, POWERS)
+    powers_after = _hand_master(True, {"injection": 1, "input_lag": 1}, POWERS)
+    assert np.abs(powers_first - powers_after).max() > 1e-2
+    # The currents reproduce the powers' coupling where its lag is right (the average
+    # converter model: P = 1.5 v.i exactly), to rounding.
+    assert np.abs(first - powers_first).max() < 1e-9, np.abs(first - powers_first).max()

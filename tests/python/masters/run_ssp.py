@@ -1,10 +1,14 @@
 #!/usr/bin/env python3
-"""Run scenario2.ssp (hpfc.fmu + twobus.fmu) with libcosim or Ecos and record the coupling.
+"""Run scenario2.ssp (hpfc.fmu + twobus.fmu) with libcosim, Ecos or OMSimulator and record
+the coupling.
 
-    python run_ssp.py {libcosim,ecos} SSP --step H --stop T --out OUT.csv
+    python run_ssp.py {libcosim,ecos,omsimulator} SSP --step H --stop T --out OUT.csv
 
-Both masters load the .ssp archive as it is and apply its parameter bindings: libcosim
-all of them, Ecos those of the parameter set named "scenario2" (passed to its init).
+The masters load the .ssp archive as it is and apply its parameter bindings: libcosim and
+OMSimulator all of them, Ecos those of the parameter set named "scenario2" (passed to its
+init). OMSimulator (its C library, found as omsimulator.py says: $OMSIMULATOR_HOME or the
+cache of scripts/omsimulator-check) takes its fixed communication step from the SSD's
+OpenModelica annotation; the run fails if that is not H.
 OUT.csv gets "time,<instance>.<variable>,..." with one row per communication point
 0, H, ..., T: twobus's Vs_mag, Vs_angle, Vr_mag, Vr_angle (the phasors the HPFC holds over
 the next step) and the HPFC's P_s, Q_s, P_r, Q_r, v_dc, plus the HPFC parameters read back
@@ -126,9 +130,53 @@ def run_ecos(ssp, h, n):
     return rows, params
 
 
+def run_omsimulator(ssp, h, n):
+    import tempfile
+    import xml.etree.ElementTree as ET
+    import zipfile
+
+    import omsimulator
+
+    home = omsimulator.find_home()
+    if home is None:
+        raise Failure(f"no OMSimulator build: looked at {omsimulator.where_looked()}; "
+                      "build it with scripts/omsimulator-check")
+    with zipfile.ZipFile(ssp) as z:
+        root = ET.fromstring(z.read("SystemStructure.ssd"))
+    ns = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription"}
+    system = root.find("ssd:System", ns).get("name")
+    try:
+        with omsimulator.Oms(home) as oms, tempfile.TemporaryDirectory(prefix="oms-") as tmp:
+            # hpfc.fmu has both interfaces; OMSimulator takes Model Exchange unless told.
+            oms.option("--mode=cs")
+            oms.temp_directory(tmp)
+            model = oms.import_file(os.path.abspath(ssp))
+            top = f"{model}.{system}"
+            step = oms.fixed_step_size(top)
+            if abs(step - h) > 1e-12 * h:
+                raise Failure(f"OMSimulator: the SSD's communication step is {step}, not --step {h}")
+            oms.no_result_file(model)
+            oms.instantiate(model)
+            oms.initialize(model)
+
+            def read(pairs):
+                return [oms.get_real(f"{top}.{s}.{v}") for s, v in pairs]
+
+            rows = [read(RECORD)]
+            params = read(PARAMS)
+            for k in range(n):
+                omsimulator.step_once(oms, model, k * h, h, k)
+                rows.append(read(RECORD))
+            oms.terminate(model)
+            oms.delete(model)
+    except omsimulator.OmsError as e:
+        raise Failure(f"OMSimulator: {e}")
+    return rows, params
+
+
 def main(argv):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("master", choices=["libcosim", "ecos"])
+    ap.add_argument("master", choices=["libcosim", "ecos", "omsimulator"])
     ap.add_argument("ssp")
     ap.add_argument("--step", type=float, required=True)
     ap.add_argument("--stop", type=float, required=True)
@@ -136,7 +184,8 @@ def main(argv):
     a = ap.parse_args(argv)
     try:
         n = steps(a.step, a.stop)
-        rows, params = (run_libcosim if a.master == "libcosim" else run_ecos)(a.ssp, a.step, n)
+        run = {"libcosim": run_libcosim, "ecos": run_ecos, "omsimulator": run_omsimulator}
+        rows, params = run[a.master](a.ssp, a.step, n)
     except Failure as e:
         print(f"run_ssp {a.master}: {e}", file=sys.stderr)
         return 1
