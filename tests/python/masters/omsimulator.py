@@ -18,7 +18,7 @@ OK, WARNING, DISCARD, ERROR, FATAL, PENDING = range(6)
 STATUS = {OK: "ok", WARNING: "warning", DISCARD: "discard", ERROR: "error", FATAL: "fatal",
           PENDING: "pending"}
 # oms_system_enu_t
-SYSTEM_WC = 1
+SYSTEM_WC, SYSTEM_SC = 1, 2
 # oms_message_type_enu_t
 MESSAGE = {0: "info", 1: "warning", 2: "error", 3: "debug", 4: "trace"}
 
@@ -200,14 +200,18 @@ class Oms:
         self.call("oms_newModel", name.encode())
         self._models.append(name)
 
-    def add_system(self, cref):
-        self.call("oms_addSystem", cref.encode(), SYSTEM_WC)
+    def add_system(self, cref, kind=SYSTEM_WC):
+        self.call("oms_addSystem", cref.encode(), kind)
 
     def add_sub_model(self, cref, path):
         self.call("oms_addSubModel", cref.encode(), str(path).encode())
 
     def set_fixed_step_size(self, system, h):
         self.call("oms_setFixedStepSize", system.encode(), h)
+
+    def set_variable_step_size(self, system, initial, minimum, maximum):
+        self.call("oms_setVariableStepSize", system.encode(), ctypes.c_double(initial),
+                  ctypes.c_double(minimum), ctypes.c_double(maximum))
 
     def set_stop_time(self, model, t):
         self.call("oms_setStopTime", model.encode(), t)

@@ -147,10 +147,18 @@ def run_omsimulator(ssp, h, n):
     system = root.find("ssd:System", ns).get("name")
     try:
         with omsimulator.Oms(home) as oms, tempfile.TemporaryDirectory(prefix="oms-") as tmp:
-            # hpfc.fmu has both interfaces; OMSimulator takes Model Exchange unless told.
-            oms.option("--mode=cs")
             oms.temp_directory(tmp)
             model = oms.import_file(os.path.abspath(ssp))
+            # The file must import without complaint ("without hand edits"); only a missing
+            # schema (an install whose share/OMSimulator/schema is absent, so it could not
+            # validate) is let through, with a note.
+            warned = [t for k, t in oms.messages if k == "warning"]
+            unvalidated = [t for t in warned if "could not load the ssd schema" in t]
+            if len(warned) > len(unvalidated):
+                raise Failure("OMSimulator warned on importing the SSP: "
+                              + " | ".join(t for t in warned if t not in unvalidated))
+            for t in unvalidated:
+                print(f"run_ssp omsimulator: note: {t}", file=sys.stderr)
             top = f"{model}.{system}"
             step = oms.fixed_step_size(top)
             if abs(step - h) > 1e-12 * h:
