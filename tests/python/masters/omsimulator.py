@@ -22,8 +22,8 @@ SYSTEM_WC, SYSTEM_SC = 1, 2
 # oms_message_type_enu_t
 MESSAGE = {0: "info", 1: "warning", 2: "error", 3: "debug", 4: "trace"}
 
-LIB_NAMES = ("lib/libOMSimulator.so", "lib/x86_64-linux-gnu/libOMSimulator.so",
-             "lib64/libOMSimulator.so")
+# Where an install prefix has the library (Debian's multiarch layout: lib/<triplet>/).
+LIB_NAMES = ("lib/libOMSimulator.so", "lib/*/libOMSimulator.so", "lib64/libOMSimulator.so")
 
 
 class OmsError(Exception):
@@ -37,9 +37,9 @@ def cache_dir():
 
 def library_in(home):
     for name in LIB_NAMES:
-        p = Path(home) / name
-        if p.is_file():
-            return p
+        for p in sorted(Path(home).glob(name)):
+            if p.is_file():
+                return p
     return None
 
 
