@@ -197,7 +197,8 @@ const MACRO_STEP: f64 = 1e-4;
 /// (co-simulation FMUs) only when the SSD says so in its own annotation, with its fixed-step
 /// master `oms-ma` (OMSimulator's src/OMSimulatorLib/Model.cpp, getSystemType, and
 /// SystemWC.cpp, importFromSSD_SimulationInformation); without it the import fails. SSP 1.0
-/// allows vendor annotations and other tools skip them.
+/// allows vendor annotations and other tools skip them. `relativeTolerance` is OMSimulator's
+/// default; it passes it on to fmi2SetupExperiment (neither FMU uses a tolerance from there).
 fn omsimulator_annotation() -> String {
     format!(
         r#"    <ssd:Annotations>

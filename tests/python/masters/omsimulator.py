@@ -1,8 +1,9 @@
 """OpenModelica's OMSimulator through its C API (libOMSimulator.so, by ctypes).
 
-At the commit this project checks (v3.0.0.post114, acb56d9d) the Lua scripting is gone and
-the Python package has no importFile, so the C library is the interface that can import an
-SSP: `oms_importFile`, `oms_instantiate`, `oms_initialize`, `oms_stepUntil`, `oms_getReal`.
+At the commit this project checks (v3.0.0.post114, acb56d9d) the Python package has no
+importFile, and the Lua scripting that still works there is removed on OMSimulator's master
+(2940ef11), so the C library is the interface used to import an SSP: `oms_importFile`,
+`oms_instantiate`, `oms_initialize`, `oms_stepUntil`, `oms_getReal`.
 
 Where the build is: `$OMSIMULATOR_HOME` (its install prefix, with lib/libOMSimulator.so),
 else `scripts/omsimulator-check`'s cache, ~/.cache/hpfc-fmu/omsimulator/install
