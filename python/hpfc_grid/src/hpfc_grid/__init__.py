@@ -17,22 +17,24 @@ power-flow per unit (`FMU_Z_FACTOR`).
 from importlib import resources as _resources
 from pathlib import Path as _Path
 
-from .errors import (FmuError, HpfcGridError, ParameterRangeError, PowerFlowError,
-                     UnknownLineError, FederationError)
-from .fmu import FMU_Z_FACTOR, S_BASE_MVA, HpfcFmu
+from .errors import (FederationError, FmuError, FmuFileError, HpfcGridError,
+                     ParameterRangeError, PowerFlowError, UnknownHpfcError, UnknownLineError)
+from .fmu import FMU_Z_FACTOR, PLANTS, S_BASE_MVA, HpfcFmu, Plant, plant_start_values
 
 __version__ = "0.1.0"
 
-__all__ = ["fmu_path", "HpfcFmu", "FMU_Z_FACTOR", "S_BASE_MVA", "HpfcGridError",
-           "FmuError", "ParameterRangeError", "PowerFlowError", "UnknownLineError",
+__all__ = ["fmu_path", "HpfcFmu", "FMU_Z_FACTOR", "S_BASE_MVA", "PLANTS", "Plant",
+           "plant_start_values", "HpfcGridError", "FmuError", "FmuFileError",
+           "ParameterRangeError", "PowerFlowError", "UnknownLineError", "UnknownHpfcError",
            "FederationError"]
 
 
 def fmu_path() -> _Path:
-    """Path of the hpfc.fmu that this package carries."""
+    """Path of the hpfc.fmu that this package carries (FmuFileError if it was installed
+    without one)."""
     path = _Path(str(_resources.files(__name__) / "data" / "hpfc.fmu"))
     if not path.is_file():
-        raise FileNotFoundError(
+        raise FmuFileError(
             f"{path} is missing: this hpfc_grid was installed without its FMU. Build it "
             f"(`cargo build --release` in the repository) and reinstall the package.")
     return path

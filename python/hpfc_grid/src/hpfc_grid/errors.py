@@ -1,12 +1,20 @@
 """The exceptions of hpfc_grid: each names its cause, so a user can act on it."""
 
+from __future__ import annotations
+
+from collections.abc import Iterable
+
 
 class HpfcGridError(Exception):
     """Base class of the errors raised by hpfc_grid."""
 
 
 class UnknownLineError(HpfcGridError, LookupError):
-    """A line index that the net does not have (or that cannot carry an HPFC)."""
+    """A line (index or name) that the net does not have, or that cannot carry an HPFC."""
+
+
+class UnknownHpfcError(HpfcGridError, LookupError):
+    """An HPFC name that the coupling does not have."""
 
 
 class ParameterRangeError(HpfcGridError, ValueError):
@@ -21,11 +29,16 @@ class PowerFlowError(HpfcGridError, RuntimeError):
 class FmuError(HpfcGridError, RuntimeError):
     """An FMI call failed; the message carries the FMU's log lines."""
 
-    def __init__(self, message, log=()):
+    def __init__(self, message: str, log: Iterable[str] = ()) -> None:
         self.log = list(log)
         if self.log:
             message += "\nFMU log:\n" + "\n".join(f"  {line}" for line in self.log)
         super().__init__(message)
+
+
+class FmuFileError(FmuError):
+    """The FMU file is missing, or is not an FMU (not a zip archive with a readable
+    modelDescription.xml)."""
 
 
 class FederationError(HpfcGridError, RuntimeError):

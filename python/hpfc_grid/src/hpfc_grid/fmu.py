@@ -5,19 +5,34 @@ min/max, the variable's type) and turns a refused set (fmi2Discard) or a failed 
 `ParameterRangeError` or `FmuError` quoting the FMU's own log message.
 """
 
+from __future__ import annotations
+
 import atexit
 import itertools
 import math
-import weakref
+import os
 import shutil
+import weakref
+import zipfile
+from collections.abc import Mapping
 from ctypes import byref
 from functools import lru_cache
 from pathlib import Path
+from typing import Any, Literal, Union
 
-from .errors import FmuError, ParameterRangeError
+from .errors import FmuError, FmuFileError, ParameterRangeError
 
 S_BASE_MVA = 100.0  # the FMU's power base (MODEL.md section 1)
 FMU_Z_FACTOR = 1.5  # FMU per-unit impedance / power-flow per-unit impedance (P = 1.5 v.i)
+PathLike = Union[str, "os.PathLike[str]"]
+#: The plant an HPFC's FMU simulates (`plant_start_values`): "nominal", the converters of
+#: the controllers' own model (FT-C tracks without a steady offset), or "paper", the FMU's
+#: default, every converter parameter 10 % off that model (the paper's robustness test).
+Plant = Literal["nominal", "paper"]
+PLANTS = ("nominal", "paper")
+# The plant parameters that the FMU's default sets 10 % off nominal (R_line and X_line are
+# the replaced line's, set to both by the couplers).
+PLANT_PARAMETERS = ("R_sh1", "X_sh1", "R_sh2", "X_sh2", "X_dc", "C_series")
 VOLTAGE_INPUTS = ("Vs_mag", "Vs_angle", "Vr_mag", "Vr_angle")
 REFERENCE_INPUTS = ("P_ref", "Q_ref", "Qsh1_ref")
 # What the couplers read after each step: the port powers first (in this order), then the
@@ -26,27 +41,46 @@ OUTPUTS = ("P_s", "Q_s", "P_r", "Q_r", "v_dc", "i_d", "i_q", "i_sh1d", "i_sh1q",
            "i_sh2q")
 
 
-def _default_path():
+def _default_path() -> Path:
     from . import fmu_path
 
     return fmu_path()
 
 
+def resolve_fmu(fmu: PathLike | None) -> str:
+    """The absolute path of an FMU file (None: the packaged one); FmuFileError unless it
+    is a file."""
+    path = Path(fmu) if fmu is not None else _default_path()
+    if not path.exists():
+        raise FmuFileError(f"no FMU at {path}: the file does not exist")
+    if not path.is_file():
+        raise FmuFileError(f"{path} is not an FMU: it is a directory, not a file")
+    return str(path.resolve())
+
+
 @lru_cache(maxsize=None)
-def _model(path):
-    """(modelDescription, variables by name, unzip directory) of an FMU, once per process."""
+def _model(path: str) -> tuple[Any, dict[str, Any], str]:
+    """(modelDescription, variables by name, unzip directory) of an FMU, once per process;
+    FmuFileError if the file is not an FMU."""
     from fmpy import extract, read_model_description
 
-    md = read_model_description(path)
+    if not zipfile.is_zipfile(path):
+        raise FmuFileError(f"{path} is not an FMU: an FMU is a zip archive, this file is not one")
+    try:
+        md = read_model_description(path)
+    except Exception as exc:
+        raise FmuFileError(f"{path} is not an FMU: its modelDescription.xml cannot be read "
+                           f"({type(exc).__name__}: {exc})") from None
+    if md.coSimulation is None:
+        raise FmuFileError(f"{path} is an FMU without Co-Simulation, which hpfc_grid needs")
     directory = extract(path)
     atexit.register(shutil.rmtree, directory, ignore_errors=True)
     return md, {v.name: v for v in md.modelVariables}, directory
 
 
-def variable_range(fmu, name):
-    """(min, max) that the FMU's modelDescription.xml declares for a variable (None where it
-    declares none)."""
-    _, variables, _ = _model(str(Path(fmu or _default_path()).resolve()))
+@lru_cache(maxsize=None)
+def _range(path: str, name: str) -> tuple[Any, Any]:
+    _, variables, _ = _model(path)
     try:
         var = variables[name]
     except KeyError:
@@ -55,6 +89,32 @@ def variable_range(fmu, name):
     lo = conv(var.min) if var.min is not None else None
     hi = conv(var.max) if var.max is not None else None
     return lo, hi
+
+
+def variable_range(fmu: PathLike | None, name: str) -> tuple[Any, Any]:
+    """(min, max) that the FMU's modelDescription.xml declares for a variable (None where it
+    declares none)."""
+    return _range(resolve_fmu(fmu), name)
+
+
+def start_value(fmu: PathLike | None, name: str) -> float:
+    """The start value modelDescription.xml declares for a Real variable."""
+    _, variables, _ = _model(resolve_fmu(fmu))
+    try:
+        return float(variables[name].start)
+    except KeyError:
+        raise ParameterRangeError(f"the FMU has no variable named {name!r}") from None
+
+
+def plant_start_values(plant: Plant, fmu: PathLike | None = None) -> dict[str, float]:
+    """The start values that select a plant: "nominal" sets every `plant.*` converter
+    parameter to its `nominal.*` value (the controllers' model, so FT-C has no steady
+    offset); "paper" leaves the FMU's defaults, 10 % off (the paper's robustness test)."""
+    if plant not in PLANTS:
+        raise ParameterRangeError(f"plant must be one of {PLANTS}, not {plant!r}")
+    if plant == "paper":
+        return {}
+    return {f"plant.{n}": start_value(fmu, f"nominal.{n}") for n in PLANT_PARAMETERS}
 
 
 _LOGS = weakref.WeakValueDictionary()  # componentEnvironment id -> HpfcFmu
@@ -102,13 +162,14 @@ class HpfcFmu:
     """One instance of the hpfc FMU in Co-Simulation, from instantiation to
     `exit_initialization()`, then `step()`; `close()` (or a with block) frees it."""
 
-    def __init__(self, fmu_path=None, start_values=None, name="hpfc"):
+    def __init__(self, fmu_path: PathLike | None = None,
+                 start_values: Mapping[str, Any] | None = None, name: str = "hpfc") -> None:
         from fmpy.fmi2 import FMU2Slave
 
-        self.path = str(Path(fmu_path or _default_path()).resolve())
+        self.path = resolve_fmu(fmu_path)
         self.name = name
         self.md, self.vars, directory = _model(self.path)
-        self.log = []
+        self.log: list[str] = []
         self._failed = False
         self._closed = False
         self._running = False  # after exitInitializationMode: fmi2Terminate is allowed
@@ -144,7 +205,7 @@ class HpfcFmu:
             raise FmuError(f"{self.name}: {what} failed {detail}", self.log[mark:]) from None
 
     # -- values ---------------------------------------------------------------------------
-    def check(self, name, value):
+    def check(self, name: str, value: Any) -> Any:
         """Raise ParameterRangeError unless `value` fits variable `name`'s declared type
         and range; returns the value converted to that type."""
         var = self.vars.get(name)
@@ -162,14 +223,14 @@ class HpfcFmu:
             raise ParameterRangeError(f"{self.name}: {name} = {value!r} is not an integer")
         if not math.isfinite(v):
             raise ParameterRangeError(f"{self.name}: {name} = {value!r} is not finite")
-        lo, hi = variable_range(self.path, name)
+        lo, hi = _range(self.path, name)
         if (lo is not None and v < lo) or (hi is not None and v > hi):
             raise ParameterRangeError(
                 f"{self.name}: {name} = {value!r} is outside the range [{lo}, {hi}] that "
                 f"the FMU's modelDescription.xml declares")
         return v
 
-    def set(self, values):
+    def set(self, values: Mapping[str, Any]) -> None:
         for name, value in values.items():
             v = self.check(name, value)
             var = self.vars[name]
@@ -187,20 +248,23 @@ class HpfcFmu:
                 raise ParameterRangeError(f"{self.name}: the FMU refused {name} = {value!r}: "
                                           f"{msg}") from None
 
-    def get(self, name):
-        var = self.vars[name]
+    def get(self, name: str) -> Any:
+        var = self.vars.get(name)
+        if var is None:
+            raise ParameterRangeError(f"{self.name}: the FMU has no variable {name!r}")
         getter = {"Real": self.slave.getReal, "Integer": self.slave.getInteger,
                   "Boolean": self.slave.getBoolean}[var.type]
         return getter([var.valueReference])[0]
 
-    def set_voltages(self, vs_mag, vs_angle, vr_mag, vr_angle):
+    def set_voltages(self, vs_mag: float, vs_angle: float, vr_mag: float,
+                     vr_angle: float) -> None:
         """Bus phasors (pu, rad; angles in the dq frame, bus s's angle is its reference)."""
         values = (vs_mag, vs_angle, vr_mag, vr_angle)
         if not all(math.isfinite(v) for v in values):
             raise FmuError(f"{self.name}: non-finite bus voltage {values}")
         self._call("fmi2SetReal", self.slave.setReal, self._vin, list(map(float, values)))
 
-    def set_references(self, P_ref, Q_ref, Qsh1_ref):
+    def set_references(self, P_ref: float, Q_ref: float, Qsh1_ref: float) -> None:
         for name, value in zip(REFERENCE_INPUTS, (P_ref, Q_ref, Qsh1_ref)):
             self.check(name, value)
         mark = len(self.log)
@@ -211,20 +275,20 @@ class HpfcFmu:
                                       f"P_ref={P_ref}, Q_ref={Q_ref}, Qsh1_ref={Qsh1_ref}: "
                                       + "; ".join(self.log[mark:])) from None
 
-    def exit_initialization(self):
+    def exit_initialization(self) -> None:
         self._call("fmi2ExitInitializationMode", self.slave.exitInitializationMode)
         self._running = True
 
-    def step(self, t, h):
+    def step(self, t: float, h: float) -> None:
         self._call(f"fmi2DoStep(t = {t:.9g} s, h = {h:.9g} s)", self.slave.doStep,
                    currentCommunicationPoint=t, communicationStepSize=h)
 
-    def outputs(self):
+    def outputs(self) -> tuple[float, ...]:
         """The OUTPUTS as a tuple (P_s, Q_s, P_r, Q_r, v_dc, currents)."""
         return tuple(self._call("fmi2GetReal", self.slave.getReal, self._vout))
 
     # -- lifetime -------------------------------------------------------------------------
-    def close(self):
+    def close(self) -> None:
         if self._closed:
             return
         self._closed = True
@@ -238,8 +302,8 @@ class HpfcFmu:
             if getattr(self.slave, "component", None) is not None:
                 self.slave.freeInstance()
 
-    def __enter__(self):
+    def __enter__(self) -> HpfcFmu:
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> None:
         self.close()
