@@ -205,16 +205,18 @@ def test_fmu_error_carries_the_fmu_log(fmu_path):
 def test_power_flow_recycling_sees_what_a_hook_changes(fmu_path):
     """Only PQ changes are recycled; a generator set-point or a switched line gets a full
     power flow (pandapower's recycle would ignore both)."""
-    from hpfc_grid.pandapower import _structure
+    from hpfc_grid._tables import Fingerprint
+    from hpfc_grid.pandapower import _IGNORED, _SKIP
 
     net = pn.case14()
     pp.runpp(net, numba=False)
-    assert _structure(net) == _structure(net)  # stable while nothing changes: recycled
-    before = _structure(net)
+    fp = Fingerprint(_SKIP, _IGNORED)
+    fp.take(net)
+    assert fp.changed(net) is None  # stable while nothing changes: recycled
     net.load.loc[0, "p_mw"] += 1.0
-    assert _structure(net) == before  # a PQ value: recycle handles it
+    assert fp.changed(net) is None  # a PQ value: recycle handles it
     net.gen.loc[0, "vm_pu"] += 0.01
-    assert _structure(net) != before
+    assert fp.changed(net) == "gen"
     c = GridCoupling(pn.case14(), H, fmu_path=fmu_path)
     c.add_hpfc(LINE_A, 0.5, 0.0, name="a")
     gen_bus = int(c.net.gen.bus[0])

@@ -1,21 +1,29 @@
 """Replace lines of a pandapower net by HPFCs and co-simulate them with a fixed macro step.
 
     from hpfc_grid.pandapower import GridCoupling
-    coupling = GridCoupling(net, macro_step=0.01)
+    coupling = GridCoupling(net, macro_step=0.01)            # plant="nominal"
     coupling.add_hpfc(line=0, P_ref=1.722, Q_ref=-0.326)   # pu on 100 MVA, into bus r
     table = coupling.run(5.0, hook=lambda c, t: ...)         # pandas DataFrame
+    net.res_hpfc                                             # MW, Mvar, beside net.res_line
 
 What `add_hpfc` does to the net (the FMU's conventions, MODEL.md sections 1 and 9):
 
-- the line goes out of service; its from-bus becomes the HPFC's sending bus s, its
-  to-bus the receiving bus r (`reverse=True` swaps them);
+- the line (its index, or its unique name) goes out of service; its from-bus becomes the
+  HPFC's sending bus s, its to-bus the receiving bus r (`reverse=True` swaps them);
 - its series R, X (ohm) become the FMU's `plant.*` and `nominal.*` `R_line`, `X_line` in
   the FMU's per unit: z_base = vn_kv^2 / 100 MVA, times `FMU_Z_FACTOR` = 1.5, because the
   FMU's port power is 1.5 v.i (its current base is 1.5 times the power flow's). The line's
   charging has no counterpart in the FMU: it is dropped (`line_charging="neglect"`) or kept
   as two shunts of B/2 (`"shunts"`);
 - the FMU's P_s, Q_s (drawn from bus s) become a load at bus s, its P_r, Q_r (delivered
-  into bus r) a static generator at bus r.
+  into bus r) a static generator at bus r; `net.res_hpfc` (index: the line) gives them
+  in MW and Mvar at the line's from- and to-end, with the losses, v_dc and a status.
+
+The plant (`plant=`): "nominal" (the default) makes the FMU's converters those of its
+controllers' own model, so FT-C holds a schedule without a steady offset; "paper" keeps
+the FMU's own default, every converter parameter 10 % off that model (the paper's
+robustness test), which leaves a steady offset of a few 1e-3 pu (the package README
+gives the measured figures).
 
 The loop (one-step lag; the power flow is algebraic and always uses the newest outputs):
 
@@ -27,21 +35,61 @@ The loop (one-step lag; the power flow is algebraic and always uses the newest o
 
 Each HPFC keeps its line's flow at its schedule whatever the rest of the grid does, which
 is what makes this explicit scheme stable (examples/ieee30/README.md measures the loop gain).
+
+The power flow of a step reuses what the previous one built (admittance matrix, bus
+types) as long as nothing but the loads' and sgens' p_mw, q_mvar and scaling changed: a
+fingerprint of every element table (`_tables.Fingerprint`) tells, and any other change a
+hook makes (an element in or out of service, a set-point, a line's or transformer's data,
+a switch, a shunt, a new element) gets a full pandapower power flow. `power_flow=`:
+
+- "pandapower" (default): `pandapower.runpp` every step (pandapower's own Newton), with
+  its `recycle` while the fingerprint holds; every `res_*` table is current each step;
+- "lightsim2grid": a full `runpp` only when the fingerprint changes; between, lightsim2grid's
+  Newton (KLU) on pandapower's own admittance matrix with the new bus powers, about ten
+  times faster on IEEE 30. `res_bus` (vm_pu, va_degree), `res_ext_grid` (p_mw, q_mvar) and
+  `res_hpfc` are current each step; the other `res_*` tables are those of the last full
+  power flow, and `update_results()` (a full one) refreshes them; `run` ends with one.
 """
 
+from __future__ import annotations
+
 import math
+import sys
 import time as _time
 import warnings
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import IO, Any, Literal, Protocol, Union
 
 import numpy as np
 import pandas as pd
 
-from .errors import PowerFlowError, UnknownLineError
-from .fmu import FMU_Z_FACTOR, OUTPUTS, S_BASE_MVA, HpfcFmu
+from . import _tables
+from .errors import (HpfcGridError, ParameterRangeError, PowerFlowError, UnknownHpfcError,
+                     UnknownLineError)
+from .fmu import (FMU_Z_FACTOR, OUTPUTS, S_BASE_MVA, HpfcFmu, PathLike, Plant,
+                  plant_start_values)
 
 INIT_TOLERANCE_PU = 1e-10
 INIT_ITERATIONS = 10
+#: res_hpfc's status is "on schedule" while P_r, Q_r are within this of P_ref, Q_ref (pu)
+ON_SCHEDULE_PU = 0.01
+PowerFlow = Literal["pandapower", "lightsim2grid"]
+Hook = Callable[["GridCoupling", float], Any]
+Sample = Callable[["GridCoupling"], Union[Mapping[str, Any], None]]
+Progress = Union[bool, IO[str]]
+Phasors = tuple[float, float, float, float]
+
+RES_HPFC_FLOATS = ("p_from_mw", "q_from_mvar", "p_to_mw", "q_to_mvar", "pl_mw", "ql_mvar",
+                   "p_ref_mw", "q_ref_mvar", "v_dc_pu")
+RES_HPFC_COLUMNS = ("name",) + RES_HPFC_FLOATS + ("status",)
+# What a reused power flow reads every step: the other columns of these tables, and every
+# other table, count in the fingerprint.
+_PQ_COLUMNS = frozenset({"p_mw", "q_mvar", "scaling"})
+_SKIP = {"load": _PQ_COLUMNS, "sgen": _PQ_COLUMNS}
+_IGNORED = frozenset({"poly_cost", "pwl_cost", "controller", "measurement", "group",
+                      "characteristic", "bus_geodata", "line_geodata", "std_types",
+                      "user_pf_options", "hpfc"})
 
 
 @dataclass
@@ -57,18 +105,32 @@ class Hpfc:
     Qsh1_ref: float
     r_pu: float  # the line's series R, X in power-flow per unit on 100 MVA
     x_pu: float
-    start_values: dict
+    start_values: dict[str, Any]
     load: int = -1  # pandapower indices of the injections
     sgen: int = -1
-    shunts: tuple = ()
-    outputs: dict = field(default_factory=dict)  # the newest FMU outputs
+    shunts: tuple[int, ...] = ()
+    reverse: bool = False
+    outputs: dict[str, float] = field(default_factory=dict)  # the newest FMU outputs
 
     @property
-    def references(self):
+    def references(self) -> tuple[float, float, float]:
         return self.P_ref, self.Q_ref, self.Qsh1_ref
 
 
-def line_impedance_pu(net, line):
+class Bank(Protocol):
+    """Where the HPFCs' FMUs run: `LocalBank` (this process) or `helics.HelicsBank`."""
+
+    def start(self, hpfcs: Sequence[Hpfc], voltages: Sequence[Sequence[float]],
+              steps: int | None = None, macro_step: float | None = None
+              ) -> list[tuple[float, ...]]: ...
+
+    def step(self, t: float, h: float, voltages: Sequence[Sequence[float]],
+             hpfcs: Sequence[Hpfc]) -> list[tuple[float, ...]]: ...
+
+    def close(self) -> None: ...
+
+
+def line_impedance_pu(net: Any, line: int) -> tuple[float, float, float]:
     """(R, X, B) of a pandapower line in power-flow per unit on 100 MVA and the line's
     voltage level (B: the total charging susceptance)."""
     row = net.line.loc[line]
@@ -80,13 +142,20 @@ def line_impedance_pu(net, line):
     return float(r), float(x), float(b)
 
 
-def fmu_start_values(r_pu, x_pu, P_ref, Q_ref, Qsh1_ref=0.0, controller=1, observer=False,
-                     z_factor=FMU_Z_FACTOR, start_values=None):
-    """The FMU start values of an HPFC on a line of power-flow impedance r_pu + j x_pu."""
+def fmu_start_values(r_pu: float, x_pu: float, P_ref: float, Q_ref: float,
+                     Qsh1_ref: float = 0.0, controller: int = 1, observer: bool = False,
+                     z_factor: float = FMU_Z_FACTOR,
+                     start_values: Mapping[str, Any] | None = None, *,
+                     plant: Plant = "nominal", fmu_path: PathLike | None = None
+                     ) -> dict[str, Any]:
+    """The FMU start values of an HPFC on a line of power-flow impedance r_pu + j x_pu,
+    with the plant `plant` ("nominal" or "paper"); `start_values` overrides any of them."""
     R, X = r_pu * z_factor, x_pu * z_factor
-    values = {"plant.R_line": R, "nominal.R_line": R, "plant.X_line": X,
-              "nominal.X_line": X, "controller": controller, "observer": observer,
-              "P_ref": P_ref, "Q_ref": Q_ref, "Qsh1_ref": Qsh1_ref}
+    values: dict[str, Any] = {"plant.R_line": R, "nominal.R_line": R, "plant.X_line": X,
+                              "nominal.X_line": X, "controller": controller,
+                              "observer": observer, "P_ref": P_ref, "Q_ref": Q_ref,
+                              "Qsh1_ref": Qsh1_ref}
+    values.update(plant_start_values(plant, fmu_path))
     values.update(start_values or {})
     return values
 
@@ -94,11 +163,13 @@ def fmu_start_values(r_pu, x_pu, P_ref, Q_ref, Qsh1_ref=0.0, controller=1, obser
 class LocalBank:
     """The HPFCs' FMU instances in this process (the default of `GridCoupling`)."""
 
-    def __init__(self, fmu_path=None):
+    def __init__(self, fmu_path: PathLike | None = None) -> None:
         self.fmu_path = fmu_path
-        self.fmus = []
+        self.fmus: list[HpfcFmu] = []
 
-    def start(self, hpfcs, voltages, steps=None, macro_step=None):
+    def start(self, hpfcs: Sequence[Hpfc], voltages: Sequence[Sequence[float]],
+              steps: int | None = None, macro_step: float | None = None
+              ) -> list[tuple[float, ...]]:
         self.close()
         for hpfc, v in zip(hpfcs, voltages):
             fmu = HpfcFmu(self.fmu_path, hpfc.start_values, name=hpfc.name)
@@ -107,20 +178,22 @@ class LocalBank:
             fmu.exit_initialization()
         return [fmu.outputs() for fmu in self.fmus]
 
-    def step(self, t, h, voltages, hpfcs):
+    def step(self, t: float, h: float, voltages: Sequence[Sequence[float]],
+             hpfcs: Sequence[Hpfc]) -> list[tuple[float, ...]]:
         for fmu, hpfc, v in zip(self.fmus, hpfcs, voltages):
             fmu.set_references(*hpfc.references)
             fmu.set_voltages(*v)
             fmu.step(t, h)
         return [fmu.outputs() for fmu in self.fmus]
 
-    def close(self):
+    def close(self) -> None:
         fmus, self.fmus = self.fmus, []
         for fmu in fmus:
             fmu.close()
 
 
-def probe_outputs(fmu_path, hpfc, voltage):
+def probe_outputs(fmu_path: PathLike | None, hpfc: Hpfc,
+                  voltage: Sequence[float]) -> tuple[float, ...]:
     """The outputs an HPFC's FMU starts with at bus voltages `voltage` (a throw-away
     instance): what a consistent t = 0 needs before the real instances exist."""
     with HpfcFmu(fmu_path, hpfc.start_values, name=f"{hpfc.name} (probe)") as fmu:
@@ -129,8 +202,8 @@ def probe_outputs(fmu_path, hpfc, voltage):
         return fmu.outputs()
 
 
-def time_grid(duration, macro_step):
-    n = round(duration / macro_step)
+def time_grid(duration: float, macro_step: float) -> tuple[int, np.ndarray]:
+    n = round(duration / macro_step) if macro_step > 0 else 0
     if macro_step <= 0 or n < 1 or abs(n * macro_step - duration) > 1e-9 * max(1.0, duration):
         raise ValueError(f"duration {duration} s is not a whole number (>= 1) of macro "
                          f"steps {macro_step} s")
@@ -141,34 +214,74 @@ class GridCoupling:
     """A pandapower net with HPFCs in place of some of its lines, and the loop that
     co-simulates them (module docstring)."""
 
-    def __init__(self, net, macro_step=0.01, fmu_path=None, z_factor=FMU_Z_FACTOR,
-                 line_charging="neglect", bank=None, runpp_options=None):
+    def __init__(self, net: Any, macro_step: float = 0.01, fmu_path: PathLike | None = None,
+                 z_factor: float = FMU_Z_FACTOR, line_charging: str = "neglect",
+                 bank: Bank | None = None, runpp_options: Mapping[str, Any] | None = None,
+                 plant: Plant = "nominal", power_flow: PowerFlow = "pandapower") -> None:
         if line_charging not in ("neglect", "shunts"):
             raise ValueError(f"line_charging must be 'neglect' or 'shunts', not "
                              f"{line_charging!r}")
         if not macro_step > 0:
             raise ValueError(f"macro step must be > 0 s, not {macro_step}")
+        if power_flow not in ("pandapower", "lightsim2grid"):
+            raise ValueError(f"power_flow must be 'pandapower' or 'lightsim2grid', not "
+                             f"{power_flow!r}")
+        plant_start_values(plant, fmu_path)  # refuses an unknown plant, or a bad FMU, now
+        if power_flow == "lightsim2grid":
+            _lightsim2grid()
         self.net = net
         self.macro_step = float(macro_step)
         self.fmu_path = fmu_path
         self.z_factor = z_factor
         self.line_charging = line_charging
-        self.bank = bank if bank is not None else LocalBank(fmu_path)
+        self.plant = plant
+        self.power_flow = power_flow
+        self.bank: Bank = bank if bank is not None else LocalBank(fmu_path)
         self.runpp_options = dict(numba=False, **(runpp_options or {}))
-        self.hpfcs = {}
+        self.hpfcs: dict[str, Hpfc] = {}
         self.time = 0.0
+        self.runtime_s = 0.0
+        #: seconds spent per part over the last `run`'s macro steps (see `run`)
+        self.timing: dict[str, float] = {}
+        self.full_power_flows = 0  # how many power flows rebuilt everything
         self._solved = False
-        self._signature = None
+        self._fingerprint = _tables.Fingerprint(_SKIP, _IGNORED)
+        self._direct: _DirectPowerFlow | None = None
+        self._vm = np.zeros(0)
+        self._va = np.zeros(0)
+        self._bus_pos: dict[int, int] = {}
+        self._slack = (0.0, 0.0)
+        self._tables_stale = False  # fast path: HPFC injections not yet in net.load/sgen
+        self._status: list[str] = []
 
     # -- set-up ---------------------------------------------------------------------------
-    def add_hpfc(self, line, P_ref, Q_ref, Qsh1_ref=0.0, name=None, controller=1,
-                 observer=False, reverse=False, start_values=None):
-        """Replace pandapower line `line` by an HPFC that delivers P_ref + j Q_ref (pu on
-        100 MVA) into its receiving bus. Returns the `Hpfc`."""
+    def line_index(self, line: int | str) -> int:
+        """The pandapower index of `line`: an index of net.line, or a name that exactly one
+        line has. UnknownLineError otherwise."""
         net = self.net
-        if line not in net.line.index:
-            raise UnknownLineError(f"the net has no line {line!r} (lines: "
-                                   f"{list(net.line.index[:20])}{' ...' if len(net.line) > 20 else ''})")
+        if isinstance(line, (int, np.integer)) and not isinstance(line, bool):
+            if line in net.line.index:
+                return int(line)
+        elif isinstance(line, str):
+            hits = net.line.index[net.line["name"].astype(str) == line]
+            if len(hits) == 1:
+                return int(hits[0])
+            if len(hits) > 1:
+                raise UnknownLineError(f"{len(hits)} lines are named {line!r} (indices "
+                                       f"{list(hits)}): give the index")
+        names = [n for n in net.line["name"].tolist()[:20] if isinstance(n, str)]
+        raise UnknownLineError(
+            f"the net has no line {line!r} (indices: {list(net.line.index[:20])}"
+            f"{' ...' if len(net.line) > 20 else ''}; names: {names or 'none'})")
+
+    def add_hpfc(self, line: int | str, P_ref: float, Q_ref: float, Qsh1_ref: float = 0.0,
+                 name: str | None = None, controller: int = 1, observer: bool = False,
+                 reverse: bool = False, start_values: Mapping[str, Any] | None = None
+                 ) -> Hpfc:
+        """Replace pandapower line `line` (index or unique name) by an HPFC that delivers
+        P_ref + j Q_ref (pu on 100 MVA) into its receiving bus. Returns the `Hpfc`."""
+        net = self.net
+        line = self.line_index(line)
         if any(h.line == line for h in self.hpfcs.values()):
             raise ValueError(f"line {line} already carries an HPFC")
         row = net.line.loc[line]
@@ -186,11 +299,12 @@ class GridCoupling:
             raise ValueError(f"an HPFC named {name!r} exists already")
         r, x, b = line_impedance_pu(net, line)
         values = fmu_start_values(r, x, P_ref, Q_ref, Qsh1_ref, controller, observer,
-                                  self.z_factor, start_values)
+                                  self.z_factor, start_values, plant=self.plant,
+                                  fmu_path=self.fmu_path)
         # Let the FMU judge the data now (declared ranges and its own checks), not at t = 0.
         HpfcFmu(self.fmu_path, values, name=name).close()
         hpfc = Hpfc(name, int(line), bus_s, bus_r, float(P_ref), float(Q_ref),
-                    float(Qsh1_ref), r, x, values)
+                    float(Qsh1_ref), r, x, values, reverse=bool(reverse))
         import pandapower as pp
 
         net.line.loc[line, "in_service"] = False
@@ -204,68 +318,182 @@ class GridCoupling:
                 for bus in (bus_s, bus_r))
         self.hpfcs[name] = hpfc
         self._solved = False
+        self._new_res_hpfc()
         return hpfc
 
-    def set_reference(self, name, P_ref=None, Q_ref=None, Qsh1_ref=None):
-        """Change an HPFC's schedule (from a hook: it acts from the next macro step)."""
-        hpfc = self.hpfcs[name]
-        if P_ref is not None:
-            hpfc.P_ref = float(P_ref)
-        if Q_ref is not None:
-            hpfc.Q_ref = float(Q_ref)
-        if Qsh1_ref is not None:
-            hpfc.Qsh1_ref = float(Qsh1_ref)
+    def set_reference(self, name: str, P_ref: float | None = None, Q_ref: float | None = None,
+                      Qsh1_ref: float | None = None) -> None:
+        """Change an HPFC's schedule (from a hook: it acts from the next macro step).
+        UnknownHpfcError for a name the coupling does not have, ParameterRangeError for a
+        value the FMU would not accept."""
+        hpfc = self.hpfcs.get(name)
+        if hpfc is None:
+            raise UnknownHpfcError(f"no HPFC named {name!r} (HPFCs: {sorted(self.hpfcs)})")
+        new = {}
+        for key, value in (("P_ref", P_ref), ("Q_ref", Q_ref), ("Qsh1_ref", Qsh1_ref)):
+            if value is not None:
+                try:
+                    v = float(value)
+                except (TypeError, ValueError):
+                    raise ParameterRangeError(f"{name}: {key} = {value!r} is not a number") from None
+                from .fmu import variable_range
+
+                lo, hi = variable_range(self.fmu_path, key)
+                if not math.isfinite(v) or (lo is not None and v < lo) or (hi is not None and v > hi):
+                    raise ParameterRangeError(f"{name}: {key} = {value!r} is outside the range "
+                                              f"[{lo}, {hi}] that the FMU's "
+                                              "modelDescription.xml declares")
+                new[key] = v
+        for key, v in new.items():
+            setattr(hpfc, key, v)
 
     # -- the grid side ----------------------------------------------------------------------
-    def solve(self):
-        """One power flow; PowerFlowError if it fails or leaves an HPFC bus unsupplied."""
-        import pandapower as pp
+    def _write_injections(self) -> None:
+        """The HPFCs' newest powers into their load and sgen rows of the net."""
+        net = self.net
+        for h in self.hpfcs.values():
+            o = h.outputs
+            if not o:
+                continue
+            net.load.at[h.load, "p_mw"] = o["P_s"] * S_BASE_MVA
+            net.load.at[h.load, "q_mvar"] = o["Q_s"] * S_BASE_MVA
+            net.sgen.at[h.sgen, "p_mw"] = o["P_r"] * S_BASE_MVA
+            net.sgen.at[h.sgen, "q_mvar"] = o["Q_r"] * S_BASE_MVA
+        self._tables_stale = False
 
-        opts = dict(self.runpp_options)
-        signature = _structure(self.net)
-        if self._solved and signature == self._signature:
-            # only PQ injections changed: reuse Ybus and the gen data (the same results,
-            # a third of the time)
-            opts.update(init="results", check_connectivity=False,
-                        recycle=dict(trafo=False, gen=False, bus_pq=True))
-        self._signature = signature
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                pp.runpp(self.net, **opts)
-        except Exception as exc:
-            self._solved = False
-            raise PowerFlowError(f"power flow failed at t = {self.time:.6g} s: "
-                                 f"{type(exc).__name__}: {exc}") from exc
-        res = self.net.res_bus
+    def solve(self) -> None:
+        """One power flow; PowerFlowError if it fails or leaves an HPFC bus unsupplied."""
+        changed = self._fingerprint.changed(self.net) if self._solved else "first"
+        if self.power_flow == "lightsim2grid" and not changed and self._direct is not None:
+            self._solve_direct()
+        else:
+            self._solve_pandapower(full=bool(changed))
         for h in self.hpfcs.values():
             for bus in (h.bus_s, h.bus_r):
-                if not np.isfinite(res.vm_pu[bus]):
+                if not np.isfinite(self._vm[self._bus_pos[bus]]):
+                    self._solved = False
                     raise PowerFlowError(
                         f"bus {bus} of {h.name} has no voltage at t = {self.time:.6g} s: "
                         f"without line {h.line} it is cut off from every slack (an HPFC "
                         "cannot replace a radial line in this injection model)")
         self._solved = True
 
-    def phasors(self, hpfc):
+    def _solve_pandapower(self, full: bool) -> None:
+        import pandapower as pp
+
+        if self._tables_stale:
+            self._write_injections()
+        opts = dict(self.runpp_options)
+        if not full:
+            # only PQ set-points changed: reuse Ybus and the gen data (the same results,
+            # a third of the time)
+            opts.update(init="results", check_connectivity=False,
+                        recycle=dict(trafo=False, gen=False, bus_pq=True))
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                pp.runpp(self.net, **opts)
+        except Exception as exc:
+            self._solved = False
+            self._fingerprint.forget()
+            raise PowerFlowError(f"power flow failed at t = {self.time:.6g} s: "
+                                 f"{type(exc).__name__}: {exc}") from exc
+        net = self.net
+        res = net.res_bus
+        if full:
+            self.full_power_flows += 1
+            self._fingerprint.take(net)
+            self._bus_pos = {int(b): i for i, b in enumerate(res.index)}
+            self._direct = None
+            if self.power_flow == "lightsim2grid":
+                hpfcs = list(self.hpfcs.values())
+                self._direct = _DirectPowerFlow(net, hpfcs, self.runpp_options)
+        self._vm = _tables.column(res, "vm_pu").copy()
+        self._va = _tables.column(res, "va_degree").copy()
+        ext = net.res_ext_grid
+        self._slack = (float(_tables.column(ext, "p_mw").sum()),
+                       float(_tables.column(ext, "q_mvar").sum()))
+
+    def _solve_direct(self) -> None:
+        assert self._direct is not None
+        try:
+            vm, va, slack = self._direct.solve(self.net, list(self.hpfcs.values()))
+        except PowerFlowError as exc:
+            self._solved = False
+            self._fingerprint.forget()
+            raise PowerFlowError(f"power flow failed at t = {self.time:.6g} s: {exc}") from None
+        self._vm, self._va, self._slack = vm, va, slack
+        net = self.net
+        _tables.set_column(net.res_bus, "vm_pu", vm)
+        _tables.set_column(net.res_bus, "va_degree", va)
+        self._direct.write_ext_grid(net)
+        self._tables_stale = True
+
+    def update_results(self) -> None:
+        """A full pandapower power flow now: every `res_*` table current (what the
+        "lightsim2grid" power flow leaves to the end of `run`)."""
+        self._solved = False
+        self._solve_pandapower(full=True)
+        self._solved = True
+
+    def phasors(self, hpfc: Hpfc) -> Phasors:
         """(Vs_mag, Vs_angle, Vr_mag, Vr_angle) of the last power flow, angles in rad
         relative to bus s."""
-        res = self.net.res_bus
-        va_s = res.va_degree[hpfc.bus_s]
-        return (float(res.vm_pu[hpfc.bus_s]), 0.0, float(res.vm_pu[hpfc.bus_r]),
-                math.radians(res.va_degree[hpfc.bus_r] - va_s))
+        i, j = self._bus_pos[hpfc.bus_s], self._bus_pos[hpfc.bus_r]
+        return (float(self._vm[i]), 0.0, float(self._vm[j]),
+                math.radians(self._va[j] - self._va[i]))
 
-    def inject(self, hpfc, P_s, Q_s, P_r, Q_r):
-        net = self.net
-        net.load.loc[hpfc.load, ["p_mw", "q_mvar"]] = (P_s * S_BASE_MVA, Q_s * S_BASE_MVA)
-        net.sgen.loc[hpfc.sgen, ["p_mw", "q_mvar"]] = (P_r * S_BASE_MVA, Q_r * S_BASE_MVA)
+    def inject(self, hpfc: Hpfc, P_s: float, Q_s: float, P_r: float, Q_r: float) -> None:
+        hpfc.outputs = {**hpfc.outputs, "P_s": P_s, "Q_s": Q_s, "P_r": P_r, "Q_r": Q_r}
+        self._tables_stale = True
+        if self.power_flow == "pandapower":
+            self._write_injections()
 
-    def _take(self, outputs):
+    def _take(self, outputs: Iterable[Sequence[float]]) -> None:
         for hpfc, out in zip(self.hpfcs.values(), outputs):
             hpfc.outputs = dict(zip(OUTPUTS, out))
-            self.inject(hpfc, *out[:4])
+        self._tables_stale = True
+        if self.power_flow == "pandapower":
+            self._write_injections()
+        self._update_res_hpfc()
 
-    def initial_voltages(self, hook=None):
+    # -- res_hpfc ---------------------------------------------------------------------------
+    def _new_res_hpfc(self) -> None:
+        hp = list(self.hpfcs.values())
+        df = pd.DataFrame({"name": [h.name for h in hp],
+                           **{c: np.full(len(hp), np.nan) for c in RES_HPFC_FLOATS},
+                           "status": ["not started"] * len(hp)},
+                          index=pd.Index([h.line for h in hp], name="line"))
+        self.net["res_hpfc"] = df
+        self._status = list(df["status"])
+
+    def _update_res_hpfc(self) -> None:
+        hp = list(self.hpfcs.values())
+        df = self.net.get("res_hpfc")
+        if not isinstance(df, pd.DataFrame) or len(df) != len(hp):
+            self._new_res_hpfc()
+            df = self.net["res_hpfc"]
+        S = S_BASE_MVA
+        rows = np.empty((len(hp), len(RES_HPFC_FLOATS)))
+        status = []
+        for k, h in enumerate(hp):
+            o = h.outputs
+            s_end = (o["P_s"] * S, o["Q_s"] * S)  # into the line at bus s
+            r_end = (-o["P_r"] * S, -o["Q_r"] * S)  # into the line at bus r
+            frm, to = (r_end, s_end) if h.reverse else (s_end, r_end)
+            rows[k] = (*frm, *to, (o["P_s"] - o["P_r"]) * S, (o["Q_s"] - o["Q_r"]) * S,
+                       h.P_ref * S, h.Q_ref * S, o.get("v_dc", math.nan))
+            held = abs(o["P_r"] - h.P_ref) <= ON_SCHEDULE_PU and \
+                abs(o["Q_r"] - h.Q_ref) <= ON_SCHEDULE_PU
+            status.append("on schedule" if held else "off schedule")
+        for c, col in enumerate(RES_HPFC_FLOATS):
+            _tables.set_column(df, col, rows[:, c])
+        if status != self._status:
+            df["status"] = status
+            self._status = status
+
+    # -- the loop ---------------------------------------------------------------------------
+    def initial_voltages(self, hook: Hook | None = None) -> list[Phasors]:
         """The consistent start (module docstring): the bus phasors at t = 0 for every HPFC."""
         hpfcs = list(self.hpfcs.values())
         self.time = 0.0
@@ -285,80 +513,256 @@ class GridCoupling:
                 break
         return voltages
 
-    def row(self, sample=None):
+    def row(self, sample: Sample | None = None) -> dict[str, Any]:
         """One result row: time, per HPFC its references, bus phasors and FMU outputs, the
         slack's P, Q (pu on 100 MVA) and what `sample(coupling)` returns."""
-        out = {"time": self.time}
+        out: dict[str, Any] = {"time": self.time}
         for h in self.hpfcs.values():
             vs, _, vr, ang = self.phasors(h)
-            out.update({f"{h.name}.P_ref": h.P_ref, f"{h.name}.Q_ref": h.Q_ref,
-                        f"{h.name}.Vs_mag": vs, f"{h.name}.Vr_mag": vr,
-                        f"{h.name}.Vr_angle": ang})
-            out.update({f"{h.name}.{k}": v for k, v in h.outputs.items()})
-        ext = self.net.res_ext_grid
-        out["slack_p"] = float(ext.p_mw.sum()) / S_BASE_MVA
-        out["slack_q"] = float(ext.q_mvar.sum()) / S_BASE_MVA
+            n = h.name
+            out[f"{n}.P_ref"] = h.P_ref
+            out[f"{n}.Q_ref"] = h.Q_ref
+            out[f"{n}.Vs_mag"] = vs
+            out[f"{n}.Vr_mag"] = vr
+            out[f"{n}.Vr_angle"] = ang
+            for k, v in h.outputs.items():
+                out[f"{n}.{k}"] = v
+        out["slack_p"] = self._slack[0] / S_BASE_MVA
+        out["slack_q"] = self._slack[1] / S_BASE_MVA
         if sample is not None:
             out.update(sample(self) or {})
         return out
 
-    # -- the loop ---------------------------------------------------------------------------
-    def run(self, duration, hook=None, sample=None, progress=False):
+    def run(self, duration: float, hook: Hook | None = None, sample: Sample | None = None,
+            progress: Progress = False) -> pd.DataFrame:
         """Co-simulate `duration` s in macro steps. hook(coupling, t) makes the user's
-        changes for time t (loads, sgens, `set_reference`) before that time's power flow;
-        sample(coupling) -> dict adds columns to each row; progress: a tqdm bar (True, or a
-        file to draw it on). Returns a DataFrame, one row per macro step from t = 0;
-        `self.runtime_s` is the wall time."""
+        changes for time t (loads, sgens, any element, `set_reference`) before that time's
+        power flow; sample(coupling) -> dict adds columns to each row; progress: a bar on
+        stderr (True) or on a file; on a terminal a tqdm bar, elsewhere a plain line per
+        tenth of the run. Returns a DataFrame, one row per macro step from t = 0;
+        `self.runtime_s` is the wall time and `self.timing` the seconds per part of the
+        macro steps: "fmu" (the bank's step), "power_flow" (change check, solve, results),
+        "user" (hook and sample), "glue" (the rest)."""
         if not self.hpfcs:
             raise ValueError("no HPFC added: call add_hpfc first")
         n, times = time_grid(duration, self.macro_step)
         h = self.macro_step
         hpfcs = list(self.hpfcs.values())
-        started = _time.perf_counter()
+        clock = _time.perf_counter
+        started = clock()
+        t_fmu = t_pf = t_user = 0.0
         try:
+            opener = getattr(self.bank, "open", None)
+            if opener is not None:  # a federation: join before the consistent start
+                opener(hpfcs)
             voltages = self.initial_voltages(hook)
             self._take(self.bank.start(hpfcs, voltages, n, h))
             self.solve()
             rows = [self.row(sample)]
-            for k in _progress(n, progress, f"HPFC x{len(hpfcs)} + pandapower"):
+            loop_started = clock()
+            for k in _progress(n, progress, f"HPFC x{len(hpfcs)} + {self.power_flow}"):
                 voltages = [self.phasors(x) for x in hpfcs]
-                self._take(self.bank.step(times[k], h, voltages, hpfcs))
+                a = clock()
+                outputs = self.bank.step(times[k], h, voltages, hpfcs)
+                b = clock()
+                self._take(outputs)
                 self.time = times[k + 1]
+                c = clock()
                 if hook is not None:
                     hook(self, self.time)
+                d = clock()
                 self.solve()
-                rows.append(self.row(sample))
+                e = clock()
+                rows.append(self.row(sample) if sample is None else self._row_timed(sample))
+                t_fmu += b - a
+                t_user += d - c + self._sample_s
+                t_pf += e - d
+            loop_s = clock() - loop_started
+            if self.power_flow == "lightsim2grid":
+                self.update_results()
         finally:
             self.bank.close()
-        self.runtime_s = _time.perf_counter() - started
+        self.runtime_s = clock() - started
+        self.timing = dict(steps=n, loop=loop_s, fmu=t_fmu, power_flow=t_pf, user=t_user,
+                           glue=loop_s - t_fmu - t_pf - t_user)
         return pd.DataFrame(rows)
 
+    _sample_s = 0.0
 
-_COUNTED = ("bus", "line", "trafo", "trafo3w", "gen", "ext_grid", "sgen", "load", "shunt",
-            "impedance", "ward", "xward", "switch", "storage", "dcline")
-_WATCHED = {"gen": ("p_mw", "vm_pu", "in_service"), "ext_grid": ("vm_pu", "va_degree", "in_service"),
-            "line": ("in_service",), "trafo": ("in_service", "tap_pos"), "switch": ("closed",),
-            "shunt": ("q_mvar", "p_mw", "in_service"), "bus": ("in_service",)}
-
-
-def _structure(net):
-    """What pandapower's recycle would not notice: element counts, generator set-points,
-    switching states. A hook that changes any of these gets a full power flow."""
-    parts = [tuple(len(net[t]) for t in _COUNTED if t in net)]
-    for table, cols in _WATCHED.items():
-        if table in net and len(net[table]):
-            # column by column as floats: a mixed frame would give an object array, whose
-            # bytes are pointers, not values
-            parts.extend(net[table][c].to_numpy(dtype=float).tobytes()
-                         for c in cols if c in net[table])
-    return tuple(parts)
+    def _row_timed(self, sample: Sample) -> dict[str, Any]:
+        a = _time.perf_counter()
+        extra = sample(self) or {}
+        self._sample_s = _time.perf_counter() - a
+        out = self.row()
+        out.update(extra)
+        return out
 
 
-def _progress(n, progress, desc):
-    """tqdm over range(n) if progress (True: on stderr; a file object: on that file)."""
+class _DirectPowerFlow:
+    """The "lightsim2grid" power flow between two full pandapower ones: pandapower's own
+    admittance matrix and bus types (net._ppc["internal"] of the last full runpp), the bus
+    powers of that run updated by what the loads, sgens and HPFCs changed since, and
+    lightsim2grid's Newton-Raphson (KLU) from the last voltages."""
+
+    def __init__(self, net: Any, hpfcs: Sequence[Hpfc], options: Mapping[str, Any]) -> None:
+        algorithm = _lightsim2grid()
+        unsupported = [k for k in ("distributed_slack", "enforce_q_lims", "enforce_p_lims",
+                                   "tdpf") if options.get(k)]
+        if options.get("algorithm", "nr") != "nr":
+            unsupported.append(f"algorithm={options['algorithm']!r}")
+        for table in ("svc", "tcsc", "ssc", "vsc", "motor", "asymmetric_load",
+                      "asymmetric_sgen"):
+            if table in net and len(net[table]) and net[table]["in_service"].any():
+                unsupported.append(f"{table} elements")
+        load = net.load
+        for c in ("const_z_p_percent", "const_z_q_percent", "const_i_p_percent",
+                  "const_i_q_percent", "const_z_percent", "const_i_percent"):
+            if c in load and len(load) and np.any(load[c].to_numpy(dtype=float) != 0):
+                unsupported.append("voltage-dependent loads")
+                break
+        eg = net.ext_grid[net.ext_grid.in_service.astype(bool)]
+        if eg.bus.duplicated().any():
+            unsupported.append("two ext_grids at one bus")
+        if len(net.gen) and np.isin(net.gen.bus[net.gen.in_service.astype(bool)], eg.bus).any():
+            unsupported.append("a gen at an ext_grid's bus")
+        if unsupported:
+            raise PowerFlowError("power_flow='lightsim2grid' does not handle "
+                                 + ", ".join(unsupported) + "; use power_flow='pandapower'")
+        from pandapower.pypower.idx_bus import SL_FAC
+
+        internal = net._ppc["internal"]
+        self.Ybus = internal["Ybus"].tocsc()
+        self.V = np.array(internal["V"], dtype=complex)
+        self.n = len(self.V)
+        self.ref = np.asarray(internal["ref"], dtype=np.int32)
+        self.pv = np.asarray(internal["pv"], dtype=np.int32)
+        self.pq = np.asarray(internal["pq"], dtype=np.int32)
+        self.base = float(internal["baseMVA"])
+        self.weights = np.asarray(internal["bus"][:, SL_FAC], dtype=float)
+        self.Sbus0 = np.array(internal["Sbus"], dtype=complex)
+        self.tol = float(options.get("tolerance_mva", 1e-8))
+        self.max_it = int(options.get("max_iteration", 10) if options.get("max_iteration",
+                                                                          "auto") != "auto" else 10)
+        lookup = np.asarray(net._pd2ppc_lookups["bus"])
+        hp_loads = {h.load for h in hpfcs}
+        hp_sgens = {h.sgen for h in hpfcs}
+        self.load_bus = lookup[net.load.bus.to_numpy(dtype=np.int64)]
+        self.load_w = np.asarray(net._is_elements["load"], dtype=float) * \
+            ~net.load.index.isin(list(hp_loads))
+        self.sgen_bus = lookup[net.sgen.bus.to_numpy(dtype=np.int64)]
+        self.sgen_w = -np.asarray(net._is_elements["sgen"], dtype=float) * \
+            ~net.sgen.index.isin(list(hp_sgens))
+        self.s_bus = lookup[[h.bus_s for h in hpfcs]]
+        self.r_bus = lookup[[h.bus_r for h in hpfcs]]
+        self.pq0 = self._demand(net, hpfcs)
+        pos = lookup[net.bus.index.to_numpy(dtype=np.int64)]
+        self.bus_ok = (pos >= 0) & (pos < self.n)
+        self.bus_pos = np.where(self.bus_ok, pos, 0)
+        self.eg_rows = net.ext_grid.index[net.ext_grid.in_service.astype(bool)]
+        self.eg_bus = lookup[eg.bus.to_numpy(dtype=np.int64)]
+        self.eg_s0 = (net.res_ext_grid.p_mw[self.eg_rows].to_numpy(dtype=float)
+                      + 1j * net.res_ext_grid.q_mvar[self.eg_rows].to_numpy(dtype=float))
+        self.Y_eg = self.Ybus[self.eg_bus, :].tocsr()
+        self.eg_calc0 = self._calc(self.V)
+        self.eg_pq0 = self.pq0[self.eg_bus]
+        self.eg_s = self.eg_s0.copy()
+        if not self.Ybus.has_canonical_format:
+            self.Ybus.sum_duplicates()
+        # single slack, as pandapower's own use of lightsim2grid without distributed slack
+        self.solver = (algorithm.NRSing_KLU() if hasattr(algorithm, "NRSing_KLU")
+                       else algorithm.NRSing_SparseLU())
+
+    def _calc(self, V: np.ndarray) -> np.ndarray:
+        """The power the ext_grids' buses send into the network (MVA)."""
+        return np.asarray(V[self.eg_bus] * np.conj(self.Y_eg @ V)) * self.base
+
+    def _demand(self, net: Any, hpfcs: Sequence[Hpfc]) -> np.ndarray:
+        """The loads' less the sgens' power per internal bus (MVA), HPFCs included."""
+        load, sgen = net.load, net.sgen
+        c = _tables.column
+        lw = c(load, "scaling") * self.load_w
+        sw = c(sgen, "scaling") * self.sgen_w
+        p = np.bincount(self.load_bus, c(load, "p_mw") * lw, self.n) \
+            + np.bincount(self.sgen_bus, c(sgen, "p_mw") * sw, self.n)
+        q = np.bincount(self.load_bus, c(load, "q_mvar") * lw, self.n) \
+            + np.bincount(self.sgen_bus, c(sgen, "q_mvar") * sw, self.n)
+        s = p + 1j * q
+        for h, bs, br in zip(hpfcs, self.s_bus, self.r_bus):
+            o = h.outputs
+            s[bs] += (o["P_s"] + 1j * o["Q_s"]) * S_BASE_MVA
+            s[br] -= (o["P_r"] + 1j * o["Q_r"]) * S_BASE_MVA
+        return s
+
+    def solve(self, net: Any, hpfcs: Sequence[Hpfc]) -> tuple[np.ndarray, np.ndarray,
+                                                            tuple[float, float]]:
+        demand = self._demand(net, hpfcs)
+        Sbus = self.Sbus0 - (demand - self.pq0) / self.base
+        s = self.solver
+        s.solve(self.Ybus, self.V, Sbus, self.ref, self.weights, self.pv, self.pq,
+                self.max_it, self.tol)
+        if not s.converged():
+            raise PowerFlowError(f"lightsim2grid's Newton did not converge in {self.max_it} "
+                                 f"iterations ({s.get_error()})")
+        V = s.get_Vm() * np.exp(1j * s.get_Va())
+        if not np.all(np.isfinite(V)):
+            raise PowerFlowError("lightsim2grid's Newton gave non-finite voltages")
+        self.V = V
+        vm = np.where(self.bus_ok, np.abs(V[self.bus_pos]), np.nan)
+        va = np.where(self.bus_ok, np.degrees(np.angle(V[self.bus_pos])), np.nan)
+        self.eg_s = self.eg_s0 + (self._calc(V) - self.eg_calc0) + (demand[self.eg_bus]
+                                                                    - self.eg_pq0)
+        return vm, va, (float(self.eg_s.real.sum()), float(self.eg_s.imag.sum()))
+
+    def write_ext_grid(self, net: Any) -> None:
+        res = net.res_ext_grid
+        if len(res) == len(self.eg_rows):
+            _tables.set_column(res, "p_mw", self.eg_s.real)
+            _tables.set_column(res, "q_mvar", self.eg_s.imag)
+        else:
+            res.loc[self.eg_rows, "p_mw"] = self.eg_s.real
+            res.loc[self.eg_rows, "q_mvar"] = self.eg_s.imag
+
+
+def _lightsim2grid() -> Any:
+    try:
+        import lightsim2grid.algorithm as algorithm
+    except ImportError:
+        raise HpfcGridError("power_flow='lightsim2grid' needs the lightsim2grid package "
+                            "(pip install lightsim2grid; the version this repository tests "
+                            "is pinned in requirements.txt)") from None
+    return algorithm
+
+
+class _LineProgress:
+    """Progress for a file that is not a terminal: one plain line per tenth of the run
+    (a tqdm bar there would be a line of carriage returns per update)."""
+
+    def __init__(self, n: int, desc: str, out: IO[str]) -> None:
+        self.n, self.desc, self.out = n, desc, out
+
+    def __iter__(self) -> Iterator[int]:
+        marks = {round(self.n * k / 10) for k in range(11)}
+        started = _time.perf_counter()
+        for k in range(self.n):
+            if k in marks:
+                self._line(k, started)
+            yield k
+        self._line(self.n, started)
+
+    def _line(self, k: int, started: float) -> None:
+        print(f"{self.desc}: {k}/{self.n} steps ({100 * k // max(self.n, 1)} %, "
+              f"{_time.perf_counter() - started:.1f} s)", file=self.out, flush=True)
+
+
+def _progress(n: int, progress: Progress, desc: str) -> Iterable[int]:
+    """range(n) with progress (True: on stderr; a file object: on that file): a tqdm bar
+    on a terminal, else `_LineProgress`."""
     if not progress:
         return range(n)
+    out: IO[str] = sys.stderr if progress is True else progress  # type: ignore[assignment]
+    isatty = getattr(out, "isatty", None)
+    if not (callable(isatty) and isatty()):
+        return _LineProgress(n, desc, out)
     from tqdm import tqdm
 
-    out = None if progress is True else progress
     return tqdm(range(n), desc=desc, unit="step", leave=False, file=out)
