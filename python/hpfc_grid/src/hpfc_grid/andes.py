@@ -9,7 +9,8 @@
 What it does to the case (before ANDES's setup): the line goes out of service (u = 0), its
 r, x (system per unit, 100 MVA) become the FMU's R_line, X_line times 1.5 (MODEL.md
 section 1), and two PQ devices carry the HPFC's powers: one at bus s drawing P_s + j Q_s,
-one at bus r drawing -(P_r + j Q_r). Toggles in the case are disabled unless kept.
+one at bus r drawing -(P_r + j Q_r). Toggles in the case are disabled unless kept. The
+plant (`plant=`) is "nominal" by default, or "paper" (`hpfc_grid.pandapower`'s choice).
 
 The injection. ANDES turns every PQ into a constant impedance for the time domain
 (`p2z = q2z = 1`, its default); a constant-power PQ (`p2p = 1`, a setting of the whole PQ
@@ -19,7 +20,9 @@ to zero"). So the two HPFC PQs stay constant-impedance devices and the coupler s
 admittances, `Req = P / V^2`, `Xeq = Q / V^2`, from the FMU's held powers and the bus
 voltage V of the moment:
 
-- `refresh="tds"` (default): before every ANDES step (`tds_step`, 1 ms): the injection is
+- `refresh="tds"` (the default, the more accurate: on Kundur's system with a fault, 4.45e-5
+  rad of inter-area angle from the 1 ms-macro-step run against 1.77e-3 for "macro"):
+  before every ANDES step (`tds_step`, 1 ms): the injection is
   the FMU's P, Q at the voltage of the step's start, a constant-power source with one ANDES
   step of lag. Within a step Newton sees an impedance, which is why it converges through
   the fault; the HPFC's controller (MODEL.md Eq. 6 divides by |v_r|^2) is what holds its
@@ -80,7 +83,7 @@ class AndesCoupling:
     def __init__(self, case, line=None, P_ref=None, Q_ref=None, Qsh1_ref=0.0,
                  macro_step=0.01, tds_step=None, controller=1, observer=False,
                  start_values=None, fmu_path=None, keep_toggles=False, z_factor=FMU_Z_FACTOR,
-                 refresh="macro"):
+                 refresh="tds", plant="nominal"):
         if refresh not in ("macro", "tds"):
             raise ValueError(f"refresh must be 'macro' or 'tds', not {refresh!r}")
         self.refresh = refresh
@@ -104,7 +107,8 @@ class AndesCoupling:
             self.bus_s, self.bus_r = ss.Line.bus1.v[i], ss.Line.bus2.v[i]
             r, x = float(ss.Line.r.v[i]), float(ss.Line.x.v[i])
             self.start_values = fmu_start_values(r, x, P_ref, Q_ref, Qsh1_ref, controller,
-                                                 observer, z_factor, start_values)
+                                                 observer, z_factor, start_values,
+                                                 plant=plant, fmu_path=fmu_path)
             HpfcFmu(fmu_path, self.start_values, name="hpfc").close()  # judge the data now
             self.refs = (float(P_ref), float(Q_ref), float(Qsh1_ref))
             ss.Line.u.v[i] = 0

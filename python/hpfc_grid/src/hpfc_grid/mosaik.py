@@ -3,7 +3,8 @@
 Model `HPFC`, one FMU instance per entity. Parameters: `r_pu`, `x_pu` (the replaced line's
 series impedance in power-flow per unit on 100 MVA; the simulator applies the factor 1.5
 of the FMU's per unit), `P_ref`, `Q_ref`, `Qsh1_ref` (pu), `controller`, `observer`,
-`start_values` (any further FMU start values). Sim parameters (`world.start`):
+`start_values` (any further FMU start values), `plant` ("nominal", the default, or
+"paper": `hpfc_grid.pandapower`'s plant choice). Sim parameters (`world.start`):
 `step_size` (in mosaik time units) and `fmu_path` (default: the packaged FMU).
 
 Inputs, in the units of mosaik-pandapower-2's `Bus`: `Vm_s[pu]`, `Va_s[deg]`, `Vm_r[pu]`,
@@ -38,7 +39,7 @@ META = {
         "HPFC": {
             "public": True,
             "params": ["r_pu", "x_pu", "P_ref", "Q_ref", "Qsh1_ref", "controller",
-                       "observer", "start_values"],
+                       "observer", "start_values", "plant"],
             "attrs": list(INPUTS + OUTPUTS),
         },
     },
@@ -61,12 +62,13 @@ class HpfcSimulator(mosaik_api_v3.Simulator):
         return self.meta
 
     def create(self, num, model, r_pu, x_pu, P_ref, Q_ref, Qsh1_ref=0.0, controller=1,
-               observer=False, start_values=None):
+               observer=False, start_values=None, plant="nominal"):
         out = []
         for _ in range(num):
             eid = f"HPFC-{len(self.entities)}"
             values = fmu_start_values(r_pu, x_pu, P_ref, Q_ref, Qsh1_ref, controller,
-                                      observer, start_values=start_values)
+                                      observer, start_values=start_values, plant=plant,
+                                      fmu_path=self.fmu_path)
             self.entities[eid] = _Entity(HpfcFmu(self.fmu_path, values, name=eid),
                                          [float(P_ref), float(Q_ref), float(Qsh1_ref)])
             out.append({"eid": eid, "type": model})
@@ -163,7 +165,8 @@ def consistent_start(net, line, P_ref, Q_ref, hook=None, **hpfc_options):
     GridCoupling.run."""
     from .pandapower import GridCoupling
 
-    coupling = GridCoupling(net, fmu_path=hpfc_options.pop("fmu_path", None))
+    coupling = GridCoupling(net, fmu_path=hpfc_options.pop("fmu_path", None),
+                            plant=hpfc_options.pop("plant", "nominal"))
     hpfc = coupling.add_hpfc(line, P_ref, Q_ref, **hpfc_options)
     coupling.initial_voltages(hook)
     res = net.res_bus
