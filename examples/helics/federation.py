@@ -26,7 +26,7 @@ sys.path.insert(0, str(HERE))
 import grid_federate  # noqa: E402
 
 
-def run(duration=1.5, macro_step=0.01, fmu_path=None, timeout_s=120.0, fed_timeout_s=30.0,
+def run(duration=1.5, macro_step=0.01, fmu_path=None, timeout_s=300.0, fed_timeout_s=30.0,
         env=None, progress=False):
     """(the grid federate's table, wall time, {process: (return code, stderr)})."""
     from hpfc_grid import FederationError
@@ -36,7 +36,7 @@ def run(duration=1.5, macro_step=0.01, fmu_path=None, timeout_s=120.0, fed_timeo
         out = Path(tmp) / "grid.csv"
         cmd = [sys.executable, str(HERE / "grid_federate.py"), "--duration", str(duration),
                "--macro-step", str(macro_step), "--out", str(out),
-               "--timeout", str(fed_timeout_s)]
+               "--timeout", str(fed_timeout_s), "--start-timeout", str(timeout_s)]
         if fmu_path:
             cmd += ["--fmu", str(fmu_path)]
         if progress:

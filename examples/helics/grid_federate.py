@@ -45,19 +45,24 @@ def coupling(bank=None, macro_step=0.01, fmu_path=None, wind=None):
 
 
 def main(argv=None):
-    from hpfc_grid.helics import DEFAULT_TIMEOUT_S, LOOPBACK, HelicsBank
+    from hpfc_grid.helics import (DEFAULT_START_TIMEOUT_S, DEFAULT_TIMEOUT_S, LOOPBACK,
+                                  HelicsBank, finish)
 
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--broker-address", default=None)
     p.add_argument("--interface", default=LOOPBACK)
     p.add_argument("--duration", type=float, default=5.0)
     p.add_argument("--macro-step", type=float, default=0.01)
-    p.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT_S)
+    p.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT_S,
+                   help="wall-clock bound of every wait after the start, s")
+    p.add_argument("--start-timeout", type=float, default=DEFAULT_START_TIMEOUT_S,
+                   help="wall-clock bound of the wait for the other federates to join, s")
     p.add_argument("--fmu", default=None, help="FMU for the consistent start's probes")
     p.add_argument("--out", type=Path, default=None, help="CSV of the results")
     p.add_argument("--progress", action="store_true")
     args = p.parse_args(argv)
-    bank = HelicsBank("grid", args.broker_address, args.interface, args.timeout)
+    bank = HelicsBank("grid", args.broker_address, args.interface, args.timeout,
+                      args.start_timeout)
     c, hook, sample = coupling(bank, args.macro_step, args.fmu)
     try:
         # the bar on stdout: the federation runner keeps stderr for error messages
@@ -65,7 +70,7 @@ def main(argv=None):
                       progress=sys.stdout if args.progress else False)
     except Exception as exc:
         print(f"grid federate: {type(exc).__name__}: {exc}", file=sys.stderr)
-        return 1
+        return finish(1)
     if args.out:
         table.to_csv(args.out, index=False, float_format="%.17g")
     n = len(table) - 1

@@ -35,20 +35,33 @@ def test_federation_reproduces_the_single_process_loop(fmu_path):
     assert np.ptp(fed.wind_p) > 0.02  # 0.026 pu over the first 0.5 s of the profile
 
 
-def test_a_dying_hpfc_federate_ends_the_federation_with_a_clear_error(fmu_path):
-    env = dict(os.environ, HPFC_HELICS_DIE_AT_STEP="20")
+# (side that dies, where): before the initialising mode (joined), in it, and while stepping
+DEATHS = [("hpfc", "joined"), ("hpfc", "initializing"), ("hpfc", "step:20"),
+          ("grid", "joined"), ("grid", "initializing"), ("grid", "step:20")]
+
+
+@pytest.mark.parametrize("side,point", DEATHS, ids=[f"{s}-{p}" for s, p in DEATHS])
+def test_a_dying_federate_ends_the_federation_with_a_federation_error(fmu_path, side, point):
+    """A federate killed (SIGKILL) at any point: the other one ends with FederationError
+    naming a stopped peer, the broker ends by itself, nothing has to be killed, and it
+    all ends well within the bounds (generous, for a loaded machine: the start waits up
+    to the start timeout, every later wait up to 20 s)."""
+    from hpfc_grid.helics import DIE_VARIABLE
+
+    env = dict(os.environ, **{DIE_VARIABLE: f"{side}:{point}"})
+    other = "grid" if side == "hpfc" else "hpfc"
     started = time.monotonic()
     with pytest.raises(FederationError) as err:
-        federation.run(DURATION, 0.01, fmu_path=fmu_path, timeout_s=90, fed_timeout_s=20,
+        federation.run(DURATION, 0.01, fmu_path=fmu_path, timeout_s=240, fed_timeout_s=20,
                        env=env)
     elapsed = time.monotonic() - started
     msg = str(err.value)
-    assert "hpfc exited with -9" in msg, msg  # the HPFC federate was killed (SIGKILL)
-    assert "grid exited with 1" in msg and "FederationError" in msg, msg
-    assert "a peer federate" in msg, msg
-    # every process ended by itself (none had to be killed), and well within the bound
+    assert f"{side} exited with -9" in msg, msg  # killed, as a crash would end it
+    assert f"{other} exited with 1" in msg and "FederationError" in msg, msg
+    assert "peer federate" in msg, msg
+    # every process ended by itself (none had to be killed), and within the bound
     assert "killed after" not in msg, msg
-    assert elapsed < 60, elapsed
+    assert elapsed < 200, elapsed
 
 
 def test_no_broker_is_an_error_not_a_hang(fmu_path):
@@ -64,39 +77,3 @@ def test_no_broker_is_an_error_not_a_hang(fmu_path):
     assert time.monotonic() - started < 30
 
 
-def test_a_dying_grid_federate_ends_the_hpfc_federate_and_the_broker(fmu_path):
-    from hpfc_grid.helics import LOOPBACK, broker_command, free_port
-
-    port = free_port()
-    address = f"{LOOPBACK}:{port}"
-    procs = {}
-    try:
-        procs["broker"] = subprocess.Popen(broker_command(2, port, max_duration_s=60),
-                                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                                           text=True)
-        procs["hpfc"] = subprocess.Popen(
-            [sys.executable, "-m", "hpfc_grid.helics", "hpfc", "--name", "hpfc",
-             "--broker-address", address, "--timeout", "10", "--fmu", str(fmu_path)],
-            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-        procs["grid"] = subprocess.Popen(
-            [sys.executable, str(Path(grid_federate.__file__)), "--duration", "60",
-             "--timeout", "10", "--fmu", str(fmu_path), "--broker-address", address,
-             "--progress"], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
-        # wait until the grid federate is stepping (its progress bar), then kill it
-        deadline = time.monotonic() + 60
-        seen = ""
-        while "step" not in seen and time.monotonic() < deadline:
-            seen += procs["grid"].stdout.read(1)
-        assert "step" in seen, "the grid federate never started stepping"
-        procs["grid"].kill()
-        killed = time.monotonic()
-        _, err = procs["hpfc"].communicate(timeout=30)
-        assert procs["hpfc"].returncode == 1, err
-        assert "FederationError" in err and "a peer federate" in err, err
-        procs["broker"].communicate(timeout=30)
-        assert time.monotonic() - killed < 30
-    finally:
-        for p in procs.values():
-            if p.poll() is None:
-                p.kill()
-                p.wait()
