@@ -117,7 +117,7 @@ def plant_start_values(plant: Plant, fmu: PathLike | None = None) -> dict[str, f
     return {f"plant.{n}": start_value(fmu, f"nominal.{n}") for n in PLANT_PARAMETERS}
 
 
-_LOGS = weakref.WeakValueDictionary()  # componentEnvironment id -> HpfcFmu
+_LOGS: weakref.WeakValueDictionary[int, HpfcFmu] = weakref.WeakValueDictionary()  # env id -> owner
 _IDS = itertools.count(1)
 _LOGGER = None
 
@@ -200,7 +200,7 @@ class HpfcFmu:
             if status is None or status >= 3:  # error, fatal: only freeInstance is allowed
                 self._failed = True
             label = ["ok", "warning", "discard", "error", "fatal", "pending"][status] \
-                if status in range(6) else None
+                if isinstance(status, int) and 0 <= status < 6 else None
             detail = f"with status {label}" if label else f"({exc})"
             raise FmuError(f"{self.name}: {what} failed {detail}", self.log[mark:]) from None
 

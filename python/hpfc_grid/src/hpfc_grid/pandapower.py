@@ -759,7 +759,7 @@ def _progress(n: int, progress: Progress, desc: str) -> Iterable[int]:
     on a terminal, else `_LineProgress`."""
     if not progress:
         return range(n)
-    out: IO[str] = sys.stderr if progress is True else progress  # type: ignore[assignment]
+    out = sys.stderr if progress is True else progress
     isatty = getattr(out, "isatty", None)
     if not (callable(isatty) and isatty()):
         return _LineProgress(n, desc, out)
