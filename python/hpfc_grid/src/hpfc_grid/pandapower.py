@@ -22,8 +22,8 @@ What `add_hpfc` does to the net (the FMU's conventions, MODEL.md sections 1 and 
 The plant (`plant=`): "nominal" (the default) makes the FMU's converters those of its
 controllers' own model, so FT-C holds a schedule without a steady offset; "paper" keeps
 the FMU's own default, every converter parameter 10 % off that model (the paper's
-robustness test), which leaves a steady offset of a few 1e-3 pu (the package README
-gives the measured figures).
+robustness test), which leaves a steady offset (case14: 8.9e-4 pu of Q, 7.6e-6 of P;
+the package README gives the measured figures).
 
 The loop (one-step lag; the power flow is algebraic and always uses the newest outputs):
 
@@ -45,8 +45,8 @@ a switch, a shunt, a new element) gets a full pandapower power flow. `power_flow
 - "pandapower" (default): `pandapower.runpp` every step (pandapower's own Newton), with
   its `recycle` while the fingerprint holds; every `res_*` table is current each step;
 - "lightsim2grid": a full `runpp` only when the fingerprint changes; between, lightsim2grid's
-  Newton (KLU) on pandapower's own admittance matrix with the new bus powers, about ten
-  times faster on IEEE 30. `res_bus` (vm_pu, va_degree), `res_ext_grid` (p_mw, q_mvar) and
+  Newton (KLU) on pandapower's own admittance matrix with the new bus powers (IEEE 30:
+  a step 12.6 times faster, docs/benchmarks.md). `res_bus` (vm_pu, va_degree), `res_ext_grid` (p_mw, q_mvar) and
   `res_hpfc` are current each step; the other `res_*` tables are those of the last full
   power flow, and `update_results()` (a full one) refreshes them; `run` ends with one.
 """
