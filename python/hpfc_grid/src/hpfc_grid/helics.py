@@ -25,9 +25,14 @@ HELICS's own mode changes wait until every federate has joined and asked for the
 mode. Every wait is bounded all the same: the start (the first mode change, which waits
 for the slowest peer's Python start-up and the grid's consistent start) by `start_timeout_s`
 (default 300 s), each later wait (mode change, time grant) by `timeout_s` (default 30 s).
-A peer that dies, at any point, is noticed by the broker (heartbeat every 500 ms); the
-others then fail with `FederationError` naming it, and a global error ends the federation,
-never a hang. Any error HELICS raises becomes a `FederationError` too.
+A peer that dies ends the others with `FederationError`, never a hang: `run_federation`
+sees its process exit and tells the survivors (SIGUSR1, a handshake of the runner); without
+a runner (federates started by hand) the bounded waits end them. In the executing mode the
+survivor's global error ends the federation and the broker; before it, HELICS would wait
+for the federation to form even to end it, so the survivor leaves its federate alone and
+exits (`finish`), and the runner stops the broker left waiting (5 s after the federates
+ended; the broker's --maxcosimduration bounds it otherwise). Any error HELICS raises
+becomes a `FederationError` too.
 """
 
 from __future__ import annotations
