@@ -83,7 +83,12 @@ def test_a_change_between_steps_is_seen(fmu_path, kind, power_flow):
             CHANGES[kind](cp.net)
             done.append(t)
 
+    before = []
+
     def sample(cp):
+        if not done:
+            before.append((cp.net.res_bus.vm_pu.to_numpy().copy(),
+                           cp.net.res_bus.va_degree.to_numpy().copy()))
         if done:
             ref = fresh(cp)
             a, b = cp.net.res_bus, ref.res_bus
@@ -97,18 +102,8 @@ def test_a_change_between_steps_is_seen(fmu_path, kind, power_flow):
     assert done and len(devs) == round((DURATION - CHANGE_AT) / H) + 1
     dvm, dva, dp = (max(d[i] for d in devs) for i in range(3))
     assert dvm < 1e-6 and dva < 1e-5 and dp < 1e-4, (kind, dvm, dva, dp)
-
-
-def test_the_changes_do_change_the_grid(fmu_path):
-    """Each change moves the plain power flow (else the test above could not fail)."""
-    base = case()
-    pp.runpp(base, numba=False)
-    for kind, change in CHANGES.items():
-        net = case()
-        change(net)
-        pp.runpp(net, numba=False)
-        moved = max(float(np.nanmax(np.abs(net.res_bus.va_degree.to_numpy()[:14]
-                                           - base.res_bus.va_degree.to_numpy()[:14]))),
-                    float(np.nanmax(np.abs(net.res_bus.vm_pu.to_numpy()[:14]
-                                           - base.res_bus.vm_pu.to_numpy()[:14]))))
-        assert moved > 1e-4, (kind, moved)
+    # and the change did move the grid (else this test could not fail)
+    vm0, va0 = before[-1]
+    moved = max(float(np.nanmax(np.abs(c.net.res_bus.vm_pu.to_numpy() - vm0))),
+                float(np.nanmax(np.abs(c.net.res_bus.va_degree.to_numpy() - va0))))
+    assert moved > 1e-4, (kind, moved)
