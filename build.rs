@@ -3,6 +3,11 @@
 //! directory, generates modelDescription.xml and the documentation from the model's
 //! variable table, adds the model's resources, and zips it all (`hpfc.fmu`, `twobus.fmu`);
 //! then `scenario2.ssp`: both FMUs and a SystemStructure.ssd connecting them.
+//!
+//! The win64 libraries are not built here (they need a cross toolchain): `scripts/build-win64`
+//! leaves them in `target/win64/<MODEL_IDENTIFIER>.dll`, and [`Win64`] adds each one that is
+//! newer than the sources it is built from as `binaries/win64/`; without them the FMUs are
+//! linux64 only, and one cargo warning says how to add win64.
 
 use model_description::FmuModel;
 use std::fs;
@@ -41,12 +46,16 @@ fn main() {
     }
     let target = root.join("target");
     let libraries = build_libraries(&root, &target.join("fmu-build"), &[HPFC, TWOBUS]);
+    let win64 = Win64::new(&root, &target.join("win64"));
+    let hpfc_dll = win64.library::<fmu_core::Hpfc>();
+    let twobus_dll = win64.library::<twobus::TwoBus>();
+    win64.report(&[&hpfc_dll, &twobus_dll]);
     let out = target.join("fmu");
     let hpfc = out.join("hpfc.fmu");
-    package::<fmu_core::Hpfc>(&libraries.join(HPFC.library), &hpfc)
+    package::<fmu_core::Hpfc>(&libraries.join(HPFC.library), hpfc_dll.ok(), &hpfc)
         .unwrap_or_else(|e| panic!("packaging {} failed: {e}", hpfc.display()));
     let twobus = out.join("twobus.fmu");
-    package::<twobus::TwoBus>(&libraries.join(TWOBUS.library), &twobus)
+    package::<twobus::TwoBus>(&libraries.join(TWOBUS.library), twobus_dll.ok(), &twobus)
         .unwrap_or_else(|e| panic!("packaging {} failed: {e}", twobus.display()));
     let ssp = out.join("scenario2.ssp");
     scenario2_ssp(&hpfc, &twobus, &ssp)
@@ -77,6 +86,98 @@ fn build_libraries(root: &Path, target_dir: &Path, fmus: &[Fmu]) -> PathBuf {
     target_dir.join("release")
 }
 
+/// Where `scripts/build-win64` leaves the cross-built win64 libraries, and the newest
+/// modification time of what they are built from.
+struct Win64 {
+    dir: PathBuf,
+    sources: std::time::SystemTime,
+}
+
+/// Why an FMU goes without its win64 library: the file's name, and whether it is missing
+/// (false) or older than the sources (true).
+type Win64Library = Result<PathBuf, (String, bool)>;
+
+impl Win64 {
+    fn new(root: &Path, dir: &Path) -> Win64 {
+        // Watched as a directory (cargo scans it), so it must exist: a missing path would
+        // rerun this script on every build.
+        fs::create_dir_all(dir).unwrap_or_else(|e| panic!("cannot create {}: {e}", dir.display()));
+        println!("cargo:rerun-if-changed={}", dir.display());
+        let sources = [
+            "fmu-core",
+            "fmi-abi",
+            "modelDescription",
+            "fmus",
+            "twobus",
+            "Cargo.toml",
+            "Cargo.lock",
+        ]
+        .iter()
+        .map(|p| newest(&root.join(p)))
+        .max()
+        .unwrap();
+        Win64 {
+            dir: dir.to_path_buf(),
+            sources,
+        }
+    }
+
+    /// `<dir>/<MODEL_IDENTIFIER>.dll` if it is there and newer than every source.
+    fn library<M: FmuModel>(&self) -> Win64Library {
+        let name = format!("{}.dll", M::MODEL_IDENTIFIER);
+        let path = self.dir.join(&name);
+        match fs::metadata(&path).and_then(|m| m.modified()) {
+            Ok(t) if t > self.sources => Ok(path),
+            Ok(_) => Err((name, true)),
+            Err(_) => Err((name, false)),
+        }
+    }
+
+    /// One cargo warning line if any FMU goes without its win64 library.
+    fn report(&self, libraries: &[&Win64Library]) {
+        let (mut missing, mut stale) = (Vec::new(), Vec::new());
+        for l in libraries {
+            match l {
+                Err((name, true)) => stale.push(name.as_str()),
+                Err((name, false)) => missing.push(name.as_str()),
+                Ok(_) => {}
+            }
+        }
+        if missing.is_empty() && stale.is_empty() {
+            return;
+        }
+        let mut why = Vec::new();
+        if !missing.is_empty() {
+            why.push(format!("no {}", missing.join(", ")));
+        }
+        if !stale.is_empty() {
+            why.push(format!("{} older than the sources", stale.join(", ")));
+        }
+        println!(
+            "cargo:warning=binaries/win64 left out of the FMUs ({} in {}): scripts/build-win64 adds them",
+            why.join("; "),
+            self.dir.display()
+        );
+    }
+}
+
+/// The newest modification time of a file, or of any file under a directory.
+fn newest(path: &Path) -> std::time::SystemTime {
+    let Ok(meta) = fs::metadata(path) else {
+        return std::time::SystemTime::UNIX_EPOCH;
+    };
+    let own = meta.modified().unwrap_or(std::time::SystemTime::UNIX_EPOCH);
+    if !meta.is_dir() {
+        return own;
+    }
+    fs::read_dir(path)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|e| newest(&e.path()))
+        .fold(own, std::cmp::max)
+}
+
 type Zip = zip::ZipWriter<fs::File>;
 
 /// Writes `path` through a `.partial` file renamed at the end, so that a failed build
@@ -105,10 +206,16 @@ fn add(zip: &mut Zip, name: &str, bytes: &[u8]) -> zip::result::ZipResult<()> {
     Ok(())
 }
 
-/// One FMU: modelDescription.xml, the library as binaries/linux64/<MODEL_IDENTIFIER>.so,
-/// documentation/index.html and the model's resources.
-fn package<M: FmuModel>(library: &Path, fmu: &Path) -> Result<(), Box<dyn std::error::Error>> {
+/// One FMU: modelDescription.xml, the library as binaries/linux64/<MODEL_IDENTIFIER>.so
+/// (and `win64`'s as binaries/win64/<MODEL_IDENTIFIER>.dll), documentation/index.html and
+/// the model's resources.
+fn package<M: FmuModel>(
+    library: &Path,
+    win64: Option<PathBuf>,
+    fmu: &Path,
+) -> Result<(), Box<dyn std::error::Error>> {
     let binary = fs::read(library)?;
+    let win64 = win64.map(fs::read).transpose()?;
     write_zip(fmu, |zip| {
         add(
             zip,
@@ -120,6 +227,13 @@ fn package<M: FmuModel>(library: &Path, fmu: &Path) -> Result<(), Box<dyn std::e
             &format!("binaries/linux64/{}.so", M::MODEL_IDENTIFIER),
             &binary,
         )?;
+        if let Some(dll) = &win64 {
+            add(
+                zip,
+                &format!("binaries/win64/{}.dll", M::MODEL_IDENTIFIER),
+                dll,
+            )?;
+        }
         add(
             zip,
             "documentation/index.html",
