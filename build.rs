@@ -30,18 +30,20 @@ const TWOBUS: Fmu = Fmu {
     library: "libtwobus_fmu.so",
 };
 
+/// What the FMUs' libraries are built from (relative to the workspace root).
+const LIBRARY_SOURCES: [&str; 7] = [
+    "fmu-core",
+    "fmi-abi",
+    "modelDescription",
+    "fmus",
+    "twobus",
+    "Cargo.toml",
+    "Cargo.lock",
+];
+
 fn main() {
     let root = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").unwrap());
-    for watched in [
-        "fmu-core",
-        "fmi-abi",
-        "modelDescription",
-        "fmus",
-        "twobus",
-        "Cargo.toml",
-        "Cargo.lock",
-        "build.rs",
-    ] {
+    for watched in LIBRARY_SOURCES.iter().chain(&["build.rs"]) {
         println!("cargo:rerun-if-changed={}", root.join(watched).display());
     }
     let target = root.join("target");
@@ -103,19 +105,11 @@ impl Win64 {
         // rerun this script on every build.
         fs::create_dir_all(dir).unwrap_or_else(|e| panic!("cannot create {}: {e}", dir.display()));
         println!("cargo:rerun-if-changed={}", dir.display());
-        let sources = [
-            "fmu-core",
-            "fmi-abi",
-            "modelDescription",
-            "fmus",
-            "twobus",
-            "Cargo.toml",
-            "Cargo.lock",
-        ]
-        .iter()
-        .map(|p| newest(&root.join(p)))
-        .max()
-        .unwrap();
+        let sources = LIBRARY_SOURCES
+            .iter()
+            .map(|p| newest(&root.join(p)))
+            .max()
+            .unwrap();
         Win64 {
             dir: dir.to_path_buf(),
             sources,
