@@ -152,8 +152,12 @@ def wine_env(work):
                WINEDLLOVERRIDES="mscoree,mshtml=")
     env.pop("DISPLAY", None)
     yield env
-    # The prefix's wineserver ends by itself a few seconds after its last client: wait.
-    subprocess.run(["wineserver", "-w"], env=env, timeout=120, check=False)
+    # The prefix's wineserver ends by itself a few seconds after its last client: wait,
+    # and end it (only this prefix's) if it has not.
+    try:
+        subprocess.run(["wineserver", "-w"], env=env, timeout=120, check=False)
+    except subprocess.TimeoutExpired:
+        subprocess.run(["wineserver", "-k"], env=env, timeout=60, check=False)
 
 
 def windows_path(p):
