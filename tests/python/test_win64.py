@@ -87,9 +87,17 @@ def _missing():
 
 
 MISSING = _missing()
-if MISSING and os.environ.get("HPFC_REQUIRE_WIN64") == "1":
-    raise RuntimeError(f"HPFC_REQUIRE_WIN64=1 but the win64 check cannot run: {MISSING}")
-pytestmark = pytest.mark.skipif(MISSING is not None, reason=str(MISSING))
+REQUIRED = os.environ.get("HPFC_REQUIRE_WIN64") == "1"
+pytestmark = pytest.mark.skipif(MISSING is not None and not REQUIRED, reason=str(MISSING))
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _runnable():
+    """With HPFC_REQUIRE_WIN64=1 each test fails, rather than skips, when it cannot run (and
+    the rest of the suite still runs)."""
+    if MISSING:
+        pytest.fail(f"HPFC_REQUIRE_WIN64=1 but the win64 check cannot run: {MISSING}",
+                    pytrace=False)
 
 
 def run(cmd, env=None):
