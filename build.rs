@@ -3,36 +3,50 @@
 //! nested cargo into their own target directory - one compilation of the physics serves
 //! the libraries and the packager, and this script needs none - then runs the packager,
 //! which writes `hpfc.fmu`, `twobus.fmu` and `scenario2.ssp`.
+//!
+//! The win64 libraries are not built here (they need a cross toolchain): `scripts/build-win64`
+//! leaves them in `target/win64/<MODEL_IDENTIFIER>.dll`, and each one that is newer than the
+//! sources it is built from goes to the packager as `binaries/win64/`; without them the FMUs
+//! are linux64 only, and one cargo warning says how to add win64.
 
+use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::time::SystemTime;
 
 /// What the nested build makes: both FMUs' libraries and the packager.
 const PACKAGES: [&str; 3] = ["fmu-hpfc", "fmu-twobus", "fmu-packager"];
 
+/// What the FMUs' libraries are built from (relative to the workspace root).
+const LIBRARY_SOURCES: [&str; 7] = [
+    "fmu-core",
+    "fmi-abi",
+    "modelDescription",
+    "fmus",
+    "twobus",
+    "Cargo.toml",
+    "Cargo.lock",
+];
+
+/// The win64 libraries `scripts/build-win64` leaves, `<MODEL_IDENTIFIER>.dll` of each FMU
+/// (the packager refuses a name that is no model's identifier).
+const WIN64_LIBRARIES: [&str; 2] = ["hpfc.dll", "twobus.dll"];
+
 fn main() {
     let root = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").unwrap());
-    for watched in [
-        "fmu-core",
-        "fmi-abi",
-        "modelDescription",
-        "fmus",
-        "twobus",
-        "packaging",
-        "Cargo.toml",
-        "Cargo.lock",
-        "build.rs",
-    ] {
+    for watched in LIBRARY_SOURCES.iter().chain(&["packaging", "build.rs"]) {
         println!("cargo:rerun-if-changed={}", root.join(watched).display());
     }
     let target = root.join("target");
     let release = build(&root, &target.join("fmu-build"));
+    let win64 = fresh_win64_libraries(&root, &target.join("win64"));
     let out = target.join("fmu");
-    let status = Command::new(release.join("fmu-packager"))
-        .arg(&release)
-        .arg(&out)
-        .status()
-        .expect("cannot run fmu-packager");
+    let mut packager = Command::new(release.join("fmu-packager"));
+    packager.arg(&release).arg(&out);
+    for dll in &win64 {
+        packager.arg("--win64").arg(dll);
+    }
+    let status = packager.status().expect("cannot run fmu-packager");
     assert!(status.success(), "packaging the FMUs failed");
     for (var, file) in [
         ("HPFC_FMU_PATH", "hpfc.fmu"),
@@ -62,4 +76,59 @@ fn build(root: &Path, target_dir: &Path) -> PathBuf {
         .expect("cannot run cargo to build the FMU libraries");
     assert!(status.success(), "building the FMU libraries failed");
     target_dir.join("release")
+}
+
+/// The win64 libraries in `dir` that are newer than every file they are built from; one
+/// cargo warning names those left out, and why.
+fn fresh_win64_libraries(root: &Path, dir: &Path) -> Vec<PathBuf> {
+    // Watched as a directory (cargo scans it), so it must exist: a missing path would rerun
+    // this script on every build.
+    fs::create_dir_all(dir).unwrap_or_else(|e| panic!("cannot create {}: {e}", dir.display()));
+    println!("cargo:rerun-if-changed={}", dir.display());
+    let sources = LIBRARY_SOURCES
+        .iter()
+        .map(|p| newest(&root.join(p)))
+        .max()
+        .unwrap_or(SystemTime::UNIX_EPOCH);
+    let (mut fresh, mut missing, mut stale) = (Vec::new(), Vec::new(), Vec::new());
+    for name in WIN64_LIBRARIES {
+        let path = dir.join(name);
+        match fs::metadata(&path).and_then(|m| m.modified()) {
+            Ok(t) if t > sources => fresh.push(path),
+            Ok(_) => stale.push(name),
+            Err(_) => missing.push(name),
+        }
+    }
+    let mut why = Vec::new();
+    if !missing.is_empty() {
+        why.push(format!("no {}", missing.join(", ")));
+    }
+    if !stale.is_empty() {
+        why.push(format!("{} older than the sources", stale.join(", ")));
+    }
+    if !why.is_empty() {
+        println!(
+            "cargo:warning=binaries/win64 left out of the FMUs ({} in {}): scripts/build-win64 adds them",
+            why.join("; "),
+            dir.display()
+        );
+    }
+    fresh
+}
+
+/// The newest modification time of a file, or of any file under a directory.
+fn newest(path: &Path) -> SystemTime {
+    let Ok(meta) = fs::metadata(path) else {
+        return SystemTime::UNIX_EPOCH;
+    };
+    let own = meta.modified().unwrap_or(SystemTime::UNIX_EPOCH);
+    if !meta.is_dir() {
+        return own;
+    }
+    fs::read_dir(path)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|e| newest(&e.path()))
+        .fold(own, std::cmp::max)
 }

@@ -7,7 +7,10 @@
 //! FMUs. The root package's build script builds it together with the libraries (one
 //! compilation of the physics serves both) and runs it:
 //!
-//!     fmu-packager <directory of libhpfc.so and libtwobus_fmu.so> <output directory>
+//!     fmu-packager <directory of libhpfc.so and libtwobus_fmu.so> <output directory> \
+//!         [--win64 <MODEL_IDENTIFIER>.dll]...
+//!
+//! Each `--win64` library goes into the FMU of that identifier as `binaries/win64/`.
 
 use model_description::FmuModel;
 use std::fs;
@@ -21,11 +24,23 @@ const TWOBUS_LIBRARY: &str = "libtwobus_fmu.so";
 
 fn main() -> ExitCode {
     let args: Vec<PathBuf> = std::env::args_os().skip(1).map(PathBuf::from).collect();
-    let [libraries, out] = args.as_slice() else {
-        eprintln!("usage: fmu-packager <directory of the FMU libraries> <output directory>");
+    let usage = "usage: fmu-packager <directory of the FMU libraries> <output directory> [--win64 <MODEL_IDENTIFIER>.dll]...";
+    let (Some(libraries), Some(out)) = (args.first(), args.get(1)) else {
+        eprintln!("{usage}");
         return ExitCode::from(2);
     };
-    match run(libraries, out) {
+    let mut win64 = Vec::new();
+    let mut rest = args[2..].iter();
+    while let Some(flag) = rest.next() {
+        match (flag.to_str(), rest.next()) {
+            (Some("--win64"), Some(dll)) => win64.push(dll.clone()),
+            _ => {
+                eprintln!("{usage}");
+                return ExitCode::from(2);
+            }
+        }
+    }
+    match run(libraries, out, &win64) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("fmu-packager: {e}");
@@ -34,13 +49,45 @@ fn main() -> ExitCode {
     }
 }
 
-fn run(libraries: &Path, out: &Path) -> Result<(), String> {
+/// The `--win64` library of model `M`, if one was given.
+fn win64_of<M: FmuModel>(win64: &[PathBuf]) -> Option<PathBuf> {
+    let name = format!("{}.dll", M::MODEL_IDENTIFIER);
+    win64
+        .iter()
+        .find(|p| p.file_name().is_some_and(|f| f == name.as_str()))
+        .cloned()
+}
+
+fn run(libraries: &Path, out: &Path, win64: &[PathBuf]) -> Result<(), String> {
+    let known = [
+        format!("{}.dll", fmu_core::Hpfc::MODEL_IDENTIFIER),
+        format!("{}.dll", twobus::TwoBus::MODEL_IDENTIFIER),
+    ];
+    if let Some(other) = win64.iter().find(|p| {
+        !known
+            .iter()
+            .any(|k| p.file_name().is_some_and(|f| f == k.as_str()))
+    }) {
+        return Err(format!(
+            "{} is no FMU's library: the win64 libraries are {}",
+            other.display(),
+            known.join(", ")
+        ));
+    }
     let hpfc = out.join("hpfc.fmu");
-    package::<fmu_core::Hpfc>(&libraries.join(HPFC_LIBRARY), &hpfc)
-        .map_err(|e| format!("packaging {} failed: {e}", hpfc.display()))?;
+    package::<fmu_core::Hpfc>(
+        &libraries.join(HPFC_LIBRARY),
+        win64_of::<fmu_core::Hpfc>(win64),
+        &hpfc,
+    )
+    .map_err(|e| format!("packaging {} failed: {e}", hpfc.display()))?;
     let twobus = out.join("twobus.fmu");
-    package::<twobus::TwoBus>(&libraries.join(TWOBUS_LIBRARY), &twobus)
-        .map_err(|e| format!("packaging {} failed: {e}", twobus.display()))?;
+    package::<twobus::TwoBus>(
+        &libraries.join(TWOBUS_LIBRARY),
+        win64_of::<twobus::TwoBus>(win64),
+        &twobus,
+    )
+    .map_err(|e| format!("packaging {} failed: {e}", twobus.display()))?;
     let ssp = out.join("scenario2.ssp");
     scenario2_ssp(&hpfc, &twobus, &ssp)
         .map_err(|e| format!("packaging {} failed: {e}", ssp.display()))?;
@@ -75,10 +122,16 @@ fn add(zip: &mut Zip, name: &str, bytes: &[u8]) -> zip::result::ZipResult<()> {
     Ok(())
 }
 
-/// One FMU: modelDescription.xml, the library as binaries/linux64/<MODEL_IDENTIFIER>.so,
+/// One FMU: modelDescription.xml, the library as binaries/linux64/<MODEL_IDENTIFIER>.so (and
+/// the win64 one, if given, as binaries/win64/<MODEL_IDENTIFIER>.dll),
 /// documentation/index.html and the model's resources.
-fn package<M: FmuModel>(library: &Path, fmu: &Path) -> Result<(), Box<dyn std::error::Error>> {
+fn package<M: FmuModel>(
+    library: &Path,
+    win64: Option<PathBuf>,
+    fmu: &Path,
+) -> Result<(), Box<dyn std::error::Error>> {
     let binary = fs::read(library)?;
+    let win64 = win64.map(fs::read).transpose()?;
     write_zip(fmu, |zip| {
         add(
             zip,
@@ -90,6 +143,13 @@ fn package<M: FmuModel>(library: &Path, fmu: &Path) -> Result<(), Box<dyn std::e
             &format!("binaries/linux64/{}.so", M::MODEL_IDENTIFIER),
             &binary,
         )?;
+        if let Some(dll) = &win64 {
+            add(
+                zip,
+                &format!("binaries/win64/{}.dll", M::MODEL_IDENTIFIER),
+                dll,
+            )?;
+        }
         add(
             zip,
             "documentation/index.html",
