@@ -72,7 +72,9 @@ pub(crate) const DP5_A: [[f64; 6]; 7] = [
         11.0 / 84.0,
     ],
 ];
-/// The stages' times: the row sums of [`DP5_A`].
+/// The stages' times: the row sums of [`DP5_A`]. The step writes them as `h / 5.0`,
+/// `0.3 * h`, ... (the tests check they are these).
+#[cfg(test)]
 pub(crate) const DP5_C: [f64; 7] = [0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0];
 /// The error estimate's weights: b minus the embedded fourth-order solution's.
 pub(crate) const DP5_E: [f64; 7] = [
