@@ -483,35 +483,42 @@ impl AdaptiveObserver {
         let rest = h - whole * base;
         if !multiple && rest > 0.0 {
             // A master's clock makes the remainders of equal steps differ by a few ulp of t
-            // (1e-15 s at t = 0.5 s). The cached remainder's propagator serves a remainder
-            // that long give or take a sliver, and one RK4 step of the frozen observer makes
-            // up the sliver: with |F| sliver <= 1e-2 its error is 1e-12 of the state's
-            // fast part. A fresh exponential per call cost 50 us.
-            let (f, gm) = self.linear_system(g);
-            let reach = SLIVER / f.norm();
-            let prop = match self
-                .partial
-                .filter(|p| (p.h - rest).abs() <= reach.max(slack))
-            {
-                Some(p) => p,
-                None => {
-                    let p = self.propagator(g, rest)?;
-                    self.partial = Some(p);
-                    p
+            // (1e-15 s at t = 0.5 s), more than `slack`. The cached remainder's propagator
+            // then serves a remainder that long give or take a sliver, and one RK4 step of
+            // the frozen observer makes up the sliver: with |F| sliver <= SLIVER its error
+            // is 1e-12 of the state's fast part. A fresh exponential per call cost 50 us.
+            let mut sliver = None;
+            let prop = match self.partial {
+                Some(p) if (p.h - rest).abs() <= slack => p,
+                Some(p) => {
+                    let (f, gm) = self.linear_system(g);
+                    if (p.h - rest).abs() <= SLIVER / f.norm() {
+                        sliver = Some((f, gm));
+                        p
+                    } else {
+                        self.fresh_partial(g, rest)?
+                    }
                 }
+                None => self.fresh_partial(g, rest)?,
             };
             apply(&mut o, &prop);
-            let sliver = rest - prop.h;
-            if sliver != 0.0 {
+            if let Some((f, gm)) = sliver {
                 let at = done;
                 let rate = |s: f64, o: &SVector<f64, NO>| f * o + gm * hold.at(at + s);
-                o = crate::solver::rk4_step_t(&rate, &o, sliver);
+                o = crate::solver::rk4_step_t(&rate, &o, rest - prop.h);
             }
         }
         self.z_hat = o.fixed_rows::<2>(0).into();
         self.theta_hat = o.fixed_rows::<2>(2).into();
         self.v_ru = o.fixed_rows::<2>(4).into();
         Ok(())
+    }
+
+    /// The propagator of a remainder `h`, kept for the remainders to come.
+    fn fresh_partial(&mut self, g: &ObserverGains, h: f64) -> Result<Propagator, f64> {
+        let p = self.propagator(g, h)?;
+        self.partial = Some(p);
+        Ok(p)
     }
 
     /// The ladder's propagator for `base 2^k`, computed once.
@@ -524,8 +531,6 @@ impl AdaptiveObserver {
         Ok(p)
     }
 
-    /// Exact discretisation of the frozen observer `o' = F o + G w` for `w` linear in time;
-    /// an error with the stiffness if the matrix exponential cannot be taken.
     /// The frozen observer as the linear system `o' = F o + G w`: (F, G).
     fn linear_system(&self, g: &ObserverGains) -> (SMatrix<f64, NO, NO>, SMatrix<f64, NO, NW>) {
         let (k1, k2) = self.gains(g);
@@ -546,6 +551,8 @@ impl AdaptiveObserver {
         (f, gm)
     }
 
+    /// Exact discretisation of the frozen observer `o' = F o + G w` for `w` linear in time;
+    /// an error with the stiffness if the matrix exponential cannot be taken.
     fn propagator(&self, g: &ObserverGains, h: f64) -> Result<Propagator, f64> {
         #[cfg(test)]
         EXPONENTIALS.with(|n| n.set(n.get() + 1));
