@@ -470,11 +470,10 @@ impl Hpfc {
             |c, z| self.stiff_rate(f, z, at(c * h), in_window),
             solve,
         );
-        let solved = stages.is_some();
-        let (mut z1, estimate) = stages.unwrap_or((z0, Z::zeros()));
-        let error = match solved {
-            true => self.stiff_error(&z0, &z1, &estimate),
-            false => f64::NAN,
+        // A singular W counts as a failed step (NaN).
+        let (mut z1, error) = match stages {
+            Some((z1, estimate)) => (z1, self.stiff_error(&z0, &z1, &estimate)),
+            None => (z0, f64::NAN),
         };
         let stretched = h > 1.000001 * h_rung;
         if error > 1.0 || error.is_nan() {
