@@ -45,18 +45,16 @@
 //! Every step ends with a check: a non-finite state, a current or voltage beyond 1000 pu,
 //! or a DC-link energy `<= 0` stops the run with a [`CoreError`], never a NaN.
 
+pub mod circuit;
 pub mod control;
 pub mod delay;
 pub mod dq;
 pub mod dual;
 pub mod error;
+pub mod facts;
 pub mod model;
-pub mod npc;
 pub mod observer;
 pub mod params;
-pub mod plant;
-pub mod pwm;
-pub mod reference;
 pub mod scenario;
 pub mod solver;
 

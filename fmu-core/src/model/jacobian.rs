@@ -21,10 +21,15 @@
 //! The three-level model (`converter_model = 2`) switches at instants set by its carrier
 //! and has no such derivative: it is refused with [`CoreError::NoDirectionalDerivative`].
 
-use super::*;
-use crate::dual::Dual;
-use crate::observer::PACKED_THETA_HAT;
-use nalgebra::SMatrix;
+use super::closed_loop::{ClosedLoop, Frame, State, v2};
+use super::states::{N, ix};
+use super::{Engine, Hpfc, INPUT_NAMES, N_CONTINUOUS, Outputs, Phase, continuous_state_names};
+use crate::control::reference::Setpoints;
+use crate::dq::constant;
+use crate::dual::{Dual, Real};
+use crate::error::CoreError;
+use crate::observer::{N_OBSERVER, PACKED_THETA_HAT, PACKED_V_RU};
+use nalgebra::{SMatrix, SVector, Vector2};
 
 /// What a directional derivative is taken of.
 #[derive(Debug, Clone, Copy)]
@@ -113,7 +118,10 @@ impl Hpfc {
             };
             if !v.is_finite() {
                 return Err(CoreError::NoDirectionalDerivative {
-                    reason: format!("the derivative of {what} is {v} at t = {} s", self.time),
+                    reason: format!(
+                        "the derivative of {what} is {v} at t = {} s",
+                        self.core.time
+                    ),
                 });
             }
             *slot = v;
@@ -126,12 +134,12 @@ impl Hpfc {
     /// unknowns (and checks that they are finite).
     pub fn tangent(&self, knowns: &[Known], seed: &[f64]) -> Result<Tangent, CoreError> {
         let refuse = |reason: String| Err(CoreError::NoDirectionalDerivative { reason });
-        if self.phase == Phase::Configuring {
+        if self.core.phase == Phase::Configuring {
             return refuse(
                 "the instance is not initialised (its unknowns then depend on the steady state that initialisation computes)".into(),
             );
         }
-        if self.three_level.is_some() {
+        if matches!(self.engine, Engine::ThreeLevel(_)) {
             return refuse("the three-level model (converter_model = 2) switches at instants set by its PWM carrier and a sampled controller; its outputs have no derivative with respect to states and inputs".into());
         }
         if seed.len() != knowns.len() {
@@ -143,7 +151,7 @@ impl Hpfc {
         }
         type D = Dual<1>;
         let mut x = self.continuous_states().map(D::constant);
-        let mut inputs = self.inputs.as_array().map(D::constant);
+        let mut inputs = self.core.inputs.as_array().map(D::constant);
         for (known, &s) in knowns.iter().zip(seed) {
             match *known {
                 Known::State(k) if k < N_CONTINUOUS => x[k].eps[0] += s,
@@ -151,7 +159,7 @@ impl Hpfc {
                 _ => return refuse(format!("{known:?} is no continuous state or input")),
             }
         }
-        self.check(&self.y, self.time)?;
+        self.core.check(&self.core.y, self.core.time)?;
         let f = Frame::of(&inputs);
         let y: SVector<D, N> = x.fixed_rows::<N>(0).into();
         let observer: SVector<D, N_OBSERVER> = x.fixed_rows::<N_OBSERVER>(N).into();
@@ -159,12 +167,16 @@ impl Hpfc {
         Ok(Tangent {
             derivatives: self.derivatives_at(&f, &x).map(|d| d.eps[0]),
             outputs: self
+                .core
                 .average_outputs(&f, &y, &theta_hat, &filtered)
                 .map(|d| d.eps[0]),
         })
     }
+}
 
-    /// The Jacobian of [`Hpfc::rate`]`(f, y, v_ru, t, in_window)` (all [`N`] rows) with
+/// The closed loop's Jacobian for an implicit solver.
+impl ClosedLoop {
+    /// The Jacobian of [`ClosedLoop::rate`]`(f, y, v_ru, t, in_window)` (all [`N`] rows) with
     /// respect to `y[..RATE_JACOBIAN_COLUMNS]`, from one pass of the right-hand side over
     /// dual numbers with that many directions. The metric integrals' columns would be zero.
     /// The stiff solver (`model/stiff.rs`) differentiates its own right-hand side, the
@@ -207,8 +219,9 @@ impl Hpfc {
     /// function).
     #[doc(hidden)]
     pub fn jacobian_costs(&self) -> JacobianCosts {
-        let f = self.frame();
-        let v_ru = self.v_ru_now(&f);
+        let c = &self.core;
+        let f = c.frame();
+        let v_ru = c.v_ru_now(&f);
         let time = |calls: u32, g: &dyn Fn() -> f64| {
             let mut best = f64::INFINITY;
             for _ in 0..5 {
@@ -222,15 +235,13 @@ impl Hpfc {
             }
             best * 1e9
         };
-        let (y, t) = (std::hint::black_box(self.y), self.time);
-        let z = Hpfc::stiff_state(&y, &self.observer.estimates());
+        let (y, t) = (std::hint::black_box(c.y), c.time);
+        let z = ClosedLoop::stiff_state(&y, &c.observer.estimates());
         JacobianCosts {
-            rate: time(200_000, &|| self.rate(&f, &y, &v_ru, t, false)[0]),
-            rate_jacobian: time(20_000, &|| {
-                self.rate_jacobian(&f, &y, &v_ru, t, false)[(0, 0)]
-            }),
-            stiff_rate: time(200_000, &|| self.stiff_rate(&f, &z, t, false)[0]),
-            stiff_jacobian: time(20_000, &|| self.stiff_jacobian(&f, &z, t, false)[(0, 0)]),
+            rate: time(200_000, &|| c.rate(&f, &y, &v_ru, t, false)[0]),
+            rate_jacobian: time(20_000, &|| c.rate_jacobian(&f, &y, &v_ru, t, false)[(0, 0)]),
+            stiff_rate: time(200_000, &|| c.stiff_rate(&f, &z, t, false)[0]),
+            stiff_jacobian: time(20_000, &|| c.stiff_jacobian(&f, &z, t, false)[(0, 0)]),
         }
     }
 }

@@ -2,9 +2,13 @@
 //! (through the public setters and getters) at points along scenario 1, and the stiff
 //! solver's rate Jacobian against them.
 
+use super::closed_loop::ClosedLoop;
 use super::jacobian::{Known, RATE_JACOBIAN_COLUMNS, Tangent};
 use super::*;
+use crate::params::ControllerKind;
 use crate::scenario::run_scenario1;
+#[allow(unused_imports)]
+use nalgebra::{SVector, Vector2};
 
 /// Times along scenario 1 (on the 1e-4 s communication grid) where the Jacobian is checked:
 /// the start, the transients after each input step (0.1, 0.3, 0.5 s), steady states, both
@@ -323,11 +327,11 @@ fn the_rate_jacobian_is_the_tangent_of_the_plant_states() {
         (ControllerKind::ProportionalIntegral, false),
     ] {
         for m in points(kind, observer) {
-            let f = m.frame();
-            let v_ru = m.v_ru_now(&f);
+            let f = m.core.frame();
+            let v_ru = m.core.v_ru_now(&f);
             let t = m.time();
-            let in_window = t >= m.params.metric_t_start && t < m.params.metric_t_end;
-            let jac = m.rate_jacobian(&f, &m.y, &v_ru, t, in_window);
+            let in_window = t >= m.core.params.metric_t_start && t < m.core.params.metric_t_end;
+            let jac = m.core.rate_jacobian(&f, &m.core.y, &v_ru, t, in_window);
             for c in 0..RATE_JACOBIAN_COLUMNS {
                 let d = m.tangent(&[Known::State(c)], &[1.0]).unwrap().derivatives;
                 for r in 0..N {
@@ -357,12 +361,14 @@ fn the_stiff_solvers_jacobian_is_exact() {
     ] {
         let mut worst: f64 = 0.0;
         for m in points(kind, observer) {
-            let f = m.frame();
+            let f = m.core.frame();
             let t = m.time();
-            let in_window = t >= m.params.metric_t_start && t < m.params.metric_t_end;
-            let z = Hpfc::stiff_state(&m.y, &m.observer.estimates());
-            let jac = m.stiff_jacobian(&f, &z, t, in_window);
-            let plant = m.rate_jacobian(&f, &m.y, &m.v_ru_now(&f), t, in_window);
+            let in_window = t >= m.core.params.metric_t_start && t < m.core.params.metric_t_end;
+            let z = ClosedLoop::stiff_state(&m.core.y, &m.core.observer.estimates());
+            let jac = m.core.stiff_jacobian(&f, &z, t, in_window);
+            let plant = m
+                .core
+                .rate_jacobian(&f, &m.core.y, &m.core.v_ru_now(&f), t, in_window);
             for i in 0..ND {
                 for c in 0..ND {
                     assert_eq!(jac[(i, c)].to_bits(), plant[(i, c)].to_bits(), "({i}, {c})");
@@ -378,7 +384,7 @@ fn the_stiff_solvers_jacobian_is_exact() {
                     let at = |d: f64| {
                         let mut zp = z;
                         zp[c] += d;
-                        m.stiff_rate(&f, &zp, t, in_window)
+                        m.core.stiff_rate(&f, &zp, t, in_window)
                     };
                     let fd = ((at(h) - at(-h)) / (2.0 * h))
                         .fixed_rows::<NS>(0)

@@ -2,8 +2,13 @@
 //! master's splitting of time, steps that pass communication points, and save/restore
 //! and input changes in the middle of a step.
 
+use super::closed_loop::ClosedLoop;
+use super::states::{STATE_NAMES, ix};
 use super::*;
+use crate::params::{ControllerKind, SolverKind};
 use crate::scenario::{SCENARIO1_END, scenario1_inputs};
+#[allow(unused_imports)]
+use nalgebra::{SVector, Vector2};
 
 fn params(solver: SolverKind, observer: bool) -> Parameters {
     Parameters {
@@ -125,7 +130,7 @@ fn in_flight(observer: bool) -> Hpfc {
     let mut m = Hpfc::new(params(SolverKind::Rosenbrock, observer));
     m.initialize(0.0).unwrap();
     let mut t = 0.0;
-    while m.flight.is_none() {
+    while !m.in_flight().0 {
         t += 1e-4;
         m.advance_to(t).unwrap();
         assert!(t < 0.5, "no step passed a communication point by 0.5 s");
@@ -169,7 +174,7 @@ fn an_input_change_in_flight_restarts_from_the_interpolated_point() {
         let t = m.time();
         let x = m.continuous_states();
         m.set_inputs(|i| i.p_ref = 1.1).unwrap();
-        assert!(m.flight.is_none());
+        assert!(!m.in_flight().0);
         assert_eq!(m.time(), t);
         assert_eq!(m.continuous_states(), x);
         let mut reference = Hpfc::new(params(SolverKind::DormandPrince, observer));
@@ -215,9 +220,9 @@ fn an_input_wobble_of_an_ulp_keeps_the_step_in_flight() {
     let angle = m.inputs().vr_angle;
     m.set_inputs(|i| i.vr_angle = f64::from_bits(angle.to_bits() + 1))
         .unwrap();
-    assert!(m.flight.is_some() && m.implicit);
+    assert!(m.in_flight().0 && m.in_flight().1);
     m.set_inputs(|i| i.vr_angle = angle * (1.0 + 1e-9)).unwrap();
-    assert!(m.flight.is_none() && !m.implicit);
+    assert!(!m.in_flight().0 && !m.in_flight().1);
 }
 
 /// The performance integrals read at points inside steps never fall (fmpy records them
@@ -255,8 +260,8 @@ fn the_measures_read_inside_steps_never_fall() {
                     m.time(),
                     last[k],
                     now[k],
-                    m.implicit,
-                    m.flight.is_some()
+                    m.in_flight().1,
+                    m.in_flight().0
                 );
             }
             last = now;
@@ -277,18 +282,18 @@ fn without_the_filter_v_ru_is_theta_hat_in_the_stiff_system() {
     });
     m.initialize(0.0).unwrap();
     m.advance_to(2e-3).unwrap();
-    assert!(m.observer.is_frozen());
-    let f = m.frame();
-    let mut e = m.observer.estimates();
+    assert!(m.core.observer.is_frozen());
+    let f = m.core.frame();
+    let mut e = m.core.observer.estimates();
     // A filtered value that differs from theta_hat must not be what the references see.
     e[4] += 0.01;
     e[5] -= 0.01;
-    let z = Hpfc::stiff_state(&m.y, &e);
-    let d = m.stiff_rate(&f, &z, m.time(), false);
-    let (dy, de) = Hpfc::split(&d);
+    let z = ClosedLoop::stiff_state(&m.core.y, &e);
+    let d = m.core.stiff_rate(&f, &z, m.time(), false);
+    let (dy, de) = ClosedLoop::split(&d);
     assert_eq!((de[4], de[5]), (de[2], de[3]));
     let theta = Vector2::new(e[2], e[3]);
     let filtered = Vector2::new(e[4], e[5]);
-    assert_eq!(dy, m.rate(&f, &m.y, &theta, m.time(), false));
-    assert_ne!(dy, m.rate(&f, &m.y, &filtered, m.time(), false));
+    assert_eq!(dy, m.core.rate(&f, &m.core.y, &theta, m.time(), false));
+    assert_ne!(dy, m.core.rate(&f, &m.core.y, &filtered, m.time(), false));
 }

@@ -1,7 +1,11 @@
 use super::average::{MAX_RUNG, MIN_RUNG};
+use super::states::STATE_NAMES;
 use super::*;
 use crate::params::BranchParams;
+use crate::params::{ControllerKind, SolverKind};
 use crate::scenario::{SCENARIO1_EVENTS, run_scenario1, scenario1_inputs};
+#[allow(unused_imports)]
+use nalgebra::{SVector, Vector2};
 use rand::{Rng, SeedableRng};
 
 fn with(kind: ControllerKind, observer: bool) -> Hpfc {
@@ -258,12 +262,13 @@ fn corrupted_solver_counters_do_not_stall_the_solver() {
         let mut m = with(ControllerKind::FiniteTime, true);
         m.initialize(0.0).unwrap();
         m.advance_to(1e-3).unwrap();
-        m.rung = rung;
-        m.steps = count;
-        m.rejected = count;
+        *m.rung_mut() = rung;
+        m.core.steps = count;
+        m.core.rejected = count;
         m.advance_to(2e-3).unwrap();
         assert_eq!(m.time(), 2e-3);
-        assert!((MIN_RUNG..=MAX_RUNG).contains(&m.rung), "rung {}", m.rung);
+        let rung = *m.rung_mut();
+        assert!((MIN_RUNG..=MAX_RUNG).contains(&rung), "rung {rung}");
     }
 }
 
@@ -282,10 +287,10 @@ fn grid_steps_late_in_a_run_use_the_observer_ladder() {
     m.advance_to(0.5 + 1e-4).unwrap();
     assert!(m.observer_settled());
     m.advance_to(0.5 + 1.1e-4).unwrap();
-    assert!(!m.observer.holds_an_off_ladder_propagator());
+    assert!(!m.core.observer.holds_an_off_ladder_propagator());
     // A true remainder still gets one: 1e-4 + 3e-13 s is 3e-13 off the grid.
     m.advance_to(0.5 + 1.2e-4 + 3e-13).unwrap();
-    assert!(m.observer.holds_an_off_ladder_propagator());
+    assert!(m.core.observer.holds_an_off_ladder_propagator());
 }
 
 #[test]
@@ -495,7 +500,7 @@ fn average_model_phase_outputs_are_its_dq_vectors_at_the_frame_angle() {
     m.advance_to(0.0123).unwrap();
     let o = m.outputs();
     let angle = 2.0 * std::f64::consts::PI * 50.0 * m.time();
-    let back = |p: [f64; 3]| crate::npc::rotate(&crate::npc::clarke(&p), -angle);
+    let back = |p: [f64; 3]| crate::circuit::npc::rotate(&crate::circuit::npc::clarke(&p), -angle);
     for (abc, dq, what) in [
         (o.i_abc, o.i, "i"),
         (o.i_sh1_abc, o.i_sh1, "i_sh1"),
@@ -560,13 +565,13 @@ fn a_restored_state_beyond_the_domains_is_refused() {
     m.advance_to(1e-3).unwrap();
     assert!(m.check_restored().is_ok());
     let mut bad = m.clone();
-    bad.params.i_max = f64::NAN;
+    bad.core.params.i_max = f64::NAN;
     assert!(bad.check_restored().is_err());
     let mut bad = m.clone();
-    bad.inputs.vs_mag = -1.0;
+    bad.core.inputs.vs_mag = -1.0;
     assert!(bad.check_restored().is_err());
     let mut bad = m.clone();
-    bad.time = f64::NAN;
+    bad.core.time = f64::NAN;
     assert!(bad.check_restored().is_err());
 }
 

@@ -1,9 +1,9 @@
-//! The three-level switching model's stepping (MODEL.md section 10, `converter_model = 2`).
+//! The three-level model's engine (docs/model.md section 10, `converter_model = 2`).
 //!
 //! A digital controller samples at the carriers' peaks and valleys, `t_k = k / (2 f_c)`:
 //! there it measures the circuit (whose currents then equal their ripple-free averages),
 //! advances the observer (or reads the delay line) over the interval that ended, runs the
-//! same references and current laws as the average model ([`Hpfc::closed_loop`]) on the
+//! same controller as the average model ([`crate::control::Controller`]) on the
 //! measurements in dq, and hands the commands to the modulator ([`crate::pwm`]). The
 //! integrators of those laws (DC-voltage PI, PI-C) and the performance measures advance
 //! once per sample, with the rates of the sample held over the interval - a digital
@@ -17,17 +17,27 @@
 //! only cut a step: the samples stay on their grid from t = 0, so results do not depend on
 //! the master's step beyond the solver tolerance.
 
-use super::*;
-use crate::npc::{self, Npc, nx};
-use crate::pwm::{self, HalfPeriod};
+use super::Outputs;
+use super::closed_loop::{ClosedLoop, Frame, State, arr, put, v2};
+use super::states::{N, ix};
+use crate::circuit::npc::{self, NPC_STATES, Npc, nx};
+use crate::circuit::pwm::{self, HalfPeriod};
+use crate::dq::port_power;
+use crate::error::CoreError;
+use crate::facts::ErrorScale;
+use crate::observer::Hold;
+use crate::params::Parameters;
+use crate::solver::{dp5_step_t, rk4_step_t};
+use nalgebra::{SVector, Vector2};
+use serde::{Deserialize, Serialize};
 
-/// Integrator rates and metric integrands held over a sample interval: the states of the
-/// plant solver's vector from x_dc on.
+/// Integrator rates and metric integrands held over a sample interval: the closed loop's
+/// states from x_dc on.
 const HELD: usize = N - ix::XDC;
 
 /// What the sampled controller decided at its last sample and holds until the next.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub(super) struct Held {
+struct Held {
     /// The sample's time.
     time: f64,
     /// References i*, i*_sh1, i*_sh2 (dq).
@@ -65,7 +75,7 @@ fn set_pair(y: &mut Npc, at: usize, v: &Vector2<f64>) {
     y[at + 1] = v.y;
 }
 
-/// Pairs of (position in the circuit's states, position in the plant solver's dq states).
+/// Pairs of (position in the circuit's states, position in the closed loop's dq states).
 const AC_STATES: [(usize, usize); 4] = [
     (nx::LINE, ix::LINE),
     (nx::SH1, ix::SH1),
@@ -73,25 +83,25 @@ const AC_STATES: [(usize, usize); 4] = [
     (nx::VC, ix::VC),
 ];
 
-impl Hpfc {
-    /// The controller's sampling period, half a carrier period.
-    fn sample_period(&self) -> f64 {
-        0.5 / self.params.f_carrier
-    }
+/// The controller's sampling period, half a carrier period.
+fn sample_period(p: &Parameters) -> f64 {
+    0.5 / p.f_carrier
+}
 
-    /// Starts the switching model at the average model's operating point (in `self.y` at
-    /// `self.time`) with both DC halves at v_dc*, and takes the first sample there.
-    pub(super) fn start_three_level(&mut self) -> Result<(), CoreError> {
-        let angle = self.plant_c.w * self.time;
+impl ThreeLevel {
+    /// Starts the switching model at the average model's operating point (in `c.y` at
+    /// `c.time`) with both DC halves at v_dc*, and takes the first sample there.
+    pub fn start(c: &mut ClosedLoop) -> Result<ThreeLevel, CoreError> {
+        let angle = c.plant_c.w * c.time;
         let mut y = Npc::zeros();
         for (at, from) in AC_STATES {
-            set_pair(&mut y, at, &npc::rotate(&v2(&self.y, from), angle));
+            set_pair(&mut y, at, &npc::rotate(&v2(&c.y, from), angle));
         }
-        let v_dc = self.plant_c.dc_voltage(self.y[ix::W]);
+        let v_dc = c.plant_c.dc_voltage(c.y[ix::W]);
         y[nx::C1] = v_dc;
         y[nx::C2] = v_dc;
         let held = Held {
-            time: self.time,
+            time: c.time,
             refs: [[0.0; 2]; 3],
             u: [[0.0; 2]; 2],
             v_ru: [0.0; 2],
@@ -99,73 +109,71 @@ impl Hpfc {
             meas: [0.0; 4],
             vc_integral: [0.0; 2],
         };
-        let ts = self.sample_period();
-        self.three_level = Some(ThreeLevel {
+        let ts = sample_period(&c.params);
+        let mut tl = ThreeLevel {
             y,
             half: HalfPeriod {
-                start: self.time,
+                start: c.time,
                 length: ts,
                 rising: true,
                 m: [0.0; 6],
             },
             held,
-            power: [(self.time, [0.0; 4]); 3],
+            power: [(c.time, [0.0; 4]); 3],
             h: 0.02 * ts,
-        });
-        self.sample(self.time, true)?;
+        };
+        tl.sample(c, c.time, true)?;
         // Back-date the power integrals so that the first means are the start's powers.
-        let f = self.frame();
-        let p = self.instantaneous_powers(&f);
-        let tl = self.three_level.as_mut().expect("just set");
+        let f = c.frame();
+        let p = tl.instantaneous_powers(c, &f);
         for (j, slot) in tl.power.iter_mut().enumerate() {
             let back = (2 - j) as f64 * ts;
-            *slot = (self.time - back, p.map(|x| -x * back));
+            *slot = (c.time - back, p.map(|x| -x * back));
         }
-        Ok(())
+        Ok(tl)
     }
 
     /// The controller's sample at `t`: closes the interval that ended (integrators,
     /// measures, observer or delay line), measures, computes the commands and the
     /// modulation of the half period from `t`.
-    fn sample(&mut self, t: f64, first: bool) -> Result<(), CoreError> {
-        let f = self.frame();
-        let ts = self.sample_period();
-        let tl = self.three_level.as_ref().expect("three-level state");
-        let (y, held) = (tl.y, tl.held);
+    fn sample(&mut self, c: &mut ClosedLoop, t: f64, first: bool) -> Result<(), CoreError> {
+        let f = c.frame();
+        let ts = sample_period(&c.params);
+        let (y, held) = (self.y, self.held);
         let dt = t - held.time;
         if !first {
             for k in ix::XDC..ix::MET {
-                self.y[k] += held.rates[k - ix::XDC] * dt;
+                c.y[k] += held.rates[k - ix::XDC] * dt;
             }
-            let overlap = (t.min(self.params.metric_t_end)
-                - held.time.max(self.params.metric_t_start))
-            .max(0.0);
+            let overlap =
+                (t.min(c.params.metric_t_end) - held.time.max(c.params.metric_t_start)).max(0.0);
             for k in ix::MET..N {
-                self.y[k] += held.rates[k - ix::XDC] * overlap;
+                c.y[k] += held.rates[k - ix::XDC] * overlap;
             }
         }
         // The measurements, in dq. The currents' ripple crosses zero at the carriers' peaks
         // and valleys, but the series capacitor integrates it: its voltage is at the top of
         // its ripple there. It is measured as its mean over the interval that ended (an
         // averaging ADC), turned at the interval's middle.
-        let angle = self.plant_c.w * t;
+        let angle = c.plant_c.w * t;
         for (at, to) in AC_STATES {
-            put(&mut self.y, to, &npc::rotate(&pair(&y, at), -angle));
+            put(&mut c.y, to, &npc::rotate(&pair(&y, at), -angle));
         }
         if !first && dt > 0.0 {
             let mean = (pair(&y, nx::VC_INTEGRAL) - Vector2::from(held.vc_integral)) / dt;
-            let mid = self.plant_c.w * (t - 0.5 * dt);
-            put(&mut self.y, ix::VC, &npc::rotate(&mean, -mid));
+            let mid = c.plant_c.w * (t - 0.5 * dt);
+            put(&mut c.y, ix::VC, &npc::rotate(&mean, -mid));
         }
         // Every step already checked the circuit; the start has had no step yet.
         if first {
-            Self::check_circuit(&y, t)?;
+            check_circuit(&y, t)?;
         }
+        // The DC link as the closed loop holds it: by its energy.
         let v_dc = 0.5 * (y[nx::C1] + y[nx::C2]);
-        self.y[ix::W] = self.plant_c.dc_energy(v_dc);
-        self.time = t;
-        let v_2 = f.v_s - v2(&self.y, ix::VC);
-        let meas = [self.y[ix::LINE], self.y[ix::LINE + 1], v_2.x, v_2.y];
+        c.y[ix::W] = c.plant_c.dc_energy(v_dc);
+        c.time = t;
+        let v_2 = f.v_s - v2(&c.y, ix::VC);
+        let meas = [c.y[ix::LINE], c.y[ix::LINE + 1], v_2.x, v_2.y];
         // The observer runs in both modes (in the centralised one as a monitor of v_r).
         if !first && dt > 0.0 {
             let hold = Hold::linear(
@@ -173,15 +181,15 @@ impl Hpfc {
                 &SVector::<f64, 4>::from(meas),
                 dt,
             );
-            self.advance_observer_with(dt, t, &hold)?;
-            if !self.params.observer {
-                self.delay.record(held.time, t, &f.v_r);
+            c.advance_observer_with(dt, t, &hold)?;
+            if !c.params.observer {
+                c.delay.record(held.time, t, &f.v_r);
             }
         }
-        let v_ru = self.v_ru_now(&f);
-        self.sample_dft_sign(&f);
-        let s = self.closed_loop(&f, &self.y, &v_ru);
-        let mut rates = self.rate(&f, &self.y, &v_ru, t, true);
+        let v_ru = c.v_ru_now(&f);
+        c.sample_dft_sign(&f);
+        let x = ClosedLoop::plant_state(&c.y);
+        let s = c.closed_loop(&f, &c.y, &v_ru);
 
         // The half period the sample starts (or, at a start off the sample grid, is in).
         let k = {
@@ -195,7 +203,7 @@ impl Hpfc {
         let start = k * ts;
         // The commands hold for the half period: turn them at its middle, which makes up
         // for the half period that a held value lags on average.
-        let mid = self.plant_c.w * (0.5 * (t + start + ts));
+        let mid = c.plant_c.w * (0.5 * (t + start + ts));
         let modulation = pwm::modulate(
             start,
             ts,
@@ -204,41 +212,17 @@ impl Hpfc {
             [pair(&y, nx::SH1), pair(&y, nx::SH2)],
             y[nx::C1],
             y[nx::C2],
-            self.params.k_np,
+            c.params.k_np,
         );
         // A clamped modulator is a limited converter: PI-C must not wind up.
-        if self.params.controller == ControllerKind::ProportionalIntegral {
-            let x = Self::plant_state(&self.y);
-            for (clamped, at, i, i_ref, u) in [
-                (
-                    modulation.clamped[0],
-                    ix::XPI1,
-                    x.shunt1_current,
-                    s.refs.shunt1,
-                    s.u1_unlimited,
-                ),
-                (
-                    modulation.clamped[1],
-                    ix::XPI2,
-                    x.shunt2_current,
-                    s.refs.shunt2,
-                    s.u2_unlimited,
-                ),
-            ] {
-                if clamped {
-                    put(
-                        &mut rates,
-                        at,
-                        &control::pi_integrator_rate(&(i - i_ref), &u, true),
-                    );
-                }
-            }
-        }
+        let clamped = modulation.clamped;
+        let limited = [s.limited1 || clamped[0], s.limited2 || clamped[1]];
+        let mut rates = State::zeros();
+        c.control_rates(&f, &x, &s, limited, t, true, &mut rates);
         let mut held_rates = [0.0; HELD];
         held_rates.copy_from_slice(&rates.as_slice()[ix::XDC..]);
-        let tl = self.three_level.as_mut().expect("three-level state");
-        tl.half = modulation.half;
-        tl.held = Held {
+        self.half = modulation.half;
+        self.held = Held {
             time: t,
             refs: [arr(&s.refs.line), arr(&s.refs.shunt1), arr(&s.refs.shunt2)],
             u: [arr(&s.u1), arr(&s.u2)],
@@ -247,47 +231,48 @@ impl Hpfc {
             meas,
             vc_integral: arr(&pair(&y, nx::VC_INTEGRAL)),
         };
-        tl.power.rotate_left(1);
+        self.power.rotate_left(1);
         let mut integrals = [0.0; 4];
         integrals.copy_from_slice(&y.as_slice()[nx::POWER..nx::POWER + 4]);
-        tl.power[2] = (t, integrals);
+        self.power[2] = (t, integrals);
         Ok(())
     }
 
     /// Steps the switching model to `t_end`: through the switching instants of each half
     /// period, sampling at its end.
-    pub(super) fn advance_three_level(&mut self, t_end: f64) -> Result<(), CoreError> {
-        let t_end = self.checked_target(t_end)?;
-        let f = self.frame();
-        let ts = self.sample_period();
+    pub fn advance(&mut self, c: &mut ClosedLoop, t_end: f64) -> Result<(), CoreError> {
+        let t_end = c.checked_target(t_end)?;
+        let f = c.frame();
+        let ts = sample_period(&c.params);
         let close = 1e-9 * ts;
         let result = (|| {
-            while t_end - self.time > close {
-                let next = {
-                    let half = &self.three_level.as_ref().expect("three-level state").half;
-                    half.start + half.length
-                };
+            while t_end - c.time > close {
+                let next = self.half.start + self.half.length;
                 let stop = if next - t_end <= close { next } else { t_end };
-                self.integrate_half_period(&f, stop)?;
+                self.integrate_half_period(c, &f, stop)?;
                 if (stop - next).abs() <= close {
-                    self.sample(next, false)?;
+                    self.sample(c, next, false)?;
                 }
             }
             Ok(())
         })();
         if let Err(e) = result {
-            self.phase = Phase::Failed;
-            self.invalidate();
+            c.phase = super::Phase::Failed;
+            c.invalidate();
             return Err(e);
         }
-        self.invalidate();
-        self.refresh_outputs()
+        Ok(())
     }
 
     /// Integrates the circuit from the current time to `stop` within the current half
     /// period, one segment between consecutive switching instants at a time.
-    fn integrate_half_period(&mut self, f: &Frame, stop: f64) -> Result<(), CoreError> {
-        let half = self.three_level.as_ref().expect("three-level state").half;
+    fn integrate_half_period(
+        &mut self,
+        c: &mut ClosedLoop,
+        f: &Frame,
+        stop: f64,
+    ) -> Result<(), CoreError> {
+        let half = self.half;
         let mut cuts = [stop; 7];
         for (leg, cut) in cuts.iter_mut().take(6).enumerate() {
             let tau = half.switching_fraction(leg);
@@ -300,28 +285,34 @@ impl Hpfc {
         cuts.sort_by(f64::total_cmp);
         let close = 1e-12 * half.length;
         for &b in &cuts {
-            if b > self.time + close && b <= stop {
-                self.integrate_segment(f, &half, b)?;
+            if b > c.time + close && b <= stop {
+                self.integrate_segment(c, f, &half, b)?;
             }
         }
-        self.time = stop;
+        c.time = stop;
         Ok(())
     }
 
     /// Integrates the circuit to `b` with the switching states of the segment from now:
     /// Dormand-Prince 5(4) with error control (classical RK4 on steps of at most
     /// solver_step when solver_tolerance is 0).
-    fn integrate_segment(&mut self, f: &Frame, half: &HalfPeriod, b: f64) -> Result<(), CoreError> {
-        let a = self.time;
+    fn integrate_segment(
+        &mut self,
+        c: &mut ClosedLoop,
+        f: &Frame,
+        half: &HalfPeriod,
+        b: f64,
+    ) -> Result<(), CoreError> {
+        let a = c.time;
         let legs = half.legs_at(half.fraction(0.5 * (a + b)));
-        let c = self.plant_c;
-        let w = c.w;
-        let v_chopper = self.params.v_chopper;
+        let elements = c.plant_c;
+        let w = elements.w;
+        let v_chopper = c.params.v_chopper;
         let rhs_from = |t0: f64| {
             move |s: f64, y: &Npc| {
                 let angle = w * (t0 + s);
                 npc::derivative(
-                    &c,
+                    &elements,
                     y,
                     &npc::rotate(&f.v_s, angle),
                     &npc::rotate(&f.v_r, angle),
@@ -330,34 +321,29 @@ impl Hpfc {
                 )
             }
         };
-        let tolerance = self.params.solver_tolerance;
-        let h_floor = 1e-6 * self.params.solver_step;
+        let tolerance = c.params.solver_tolerance;
+        let h_floor = 1e-6 * c.params.solver_step;
         let mut t = a;
-        let mut y = self.three_level.as_ref().expect("three-level state").y;
-        let mut h = self.three_level.as_ref().expect("three-level state").h;
+        let mut y = self.y;
+        let mut h = self.h;
         let mut k1 = rhs_from(t)(0.0, &y);
         while b - t > 1e-15 * b.abs().max(1e-3) {
             if tolerance == 0.0 {
-                let step = self.params.solver_step.min(b - t);
+                let step = c.params.solver_step.min(b - t);
                 y = rk4_step_t(&rhs_from(t), &y, step);
                 t = if b - t - step <= 1e-12 * step {
                     b
                 } else {
                     t + step
                 };
-                self.steps = self.steps.wrapping_add(1);
-                Self::check_circuit(&y, t)?;
+                c.steps = c.steps.wrapping_add(1);
+                check_circuit(&y, t)?;
                 continue;
             }
             let last = h >= b - t;
             let step_len = if last { b - t } else { h };
             let step = dp5_step_t(&rhs_from(t), &y, &k1, step_len);
-            let mut err: f64 = 0.0;
-            for k in 0..nx::POWER {
-                let scale = y[k].abs().max(step.y[k].abs()).max(1.0);
-                err = err.max(step.error[k].abs() / scale);
-            }
-            let err = err / tolerance;
+            let err = error_norm(&y, &step.y, &step.error) / tolerance;
             if err.is_nan() {
                 return Err(CoreError::Diverged {
                     variable: "three-level circuit",
@@ -370,14 +356,14 @@ impl Hpfc {
                 y = step.y;
                 k1 = step.rate_end;
                 t = if last { b } else { t + step_len };
-                self.steps = self.steps.wrapping_add(1);
-                Self::check_circuit(&y, t)?;
+                c.steps = c.steps.wrapping_add(1);
+                check_circuit(&y, t)?;
                 // A step cut short to reach the segment's end does not set the pace.
                 if !last || factor < 1.0 {
                     h = step_len * factor;
                 }
             } else {
-                self.rejected = self.rejected.wrapping_add(1);
+                c.rejected = c.rejected.wrapping_add(1);
                 h = step_len * factor;
                 if h < h_floor {
                     return Err(CoreError::ToleranceNotMet {
@@ -389,71 +375,33 @@ impl Hpfc {
                 }
             }
         }
-        let tl = self.three_level.as_mut().expect("three-level state");
-        tl.y = y;
-        tl.h = h;
-        self.time = b;
-        Ok(())
-    }
-
-    /// The checks of a step: finite, currents and voltages below the divergence limit, both
-    /// DC halves charged.
-    fn check_circuit(y: &Npc, t: f64) -> Result<(), CoreError> {
-        const NAMES: [&str; nx::POWER] = [
-            "i_alpha",
-            "i_beta",
-            "i_sh1_alpha",
-            "i_sh1_beta",
-            "i_sh2_alpha",
-            "i_sh2_beta",
-            "v_c_alpha",
-            "v_c_beta",
-            "v_C1",
-            "v_C2",
-        ];
-        for k in 0..nx::POWER {
-            if !y[k].is_finite() || y[k].abs() > DIVERGENCE_LIMIT {
-                return Err(CoreError::Diverged {
-                    variable: NAMES[k],
-                    value: y[k],
-                    time: t,
-                });
-            }
-        }
-        for (half, k) in [("v_C1", nx::C1), ("v_C2", nx::C2)] {
-            if y[k] <= 0.0 {
-                return Err(CoreError::DcHalfCollapsed {
-                    half,
-                    value: y[k],
-                    time: t,
-                });
-            }
-        }
+        self.y = y;
+        self.h = h;
+        c.time = b;
         Ok(())
     }
 
     /// Instantaneous P_r, Q_r, P_s, Q_s of the circuit now.
-    fn instantaneous_powers(&self, f: &Frame) -> [f64; 4] {
-        let tl = self.three_level.as_ref().expect("three-level state");
-        let angle = self.plant_c.w * self.time;
+    fn instantaneous_powers(&self, c: &ClosedLoop, f: &Frame) -> [f64; 4] {
+        let angle = c.plant_c.w * c.time;
         let (v_s, v_r) = (npc::rotate(&f.v_s, angle), npc::rotate(&f.v_r, angle));
-        let d = npc::derivative(&self.plant_c, &tl.y, &v_s, &v_r, &[0; 6], 0.0);
+        let d = npc::derivative(&c.plant_c, &self.y, &v_s, &v_r, &[0; 6], 0.0);
         let mut p = [0.0; 4];
         p.copy_from_slice(&d.as_slice()[nx::POWER..nx::POWER + 4]);
         p
     }
-
     /// The outputs of the switching model: instantaneous quantities (dq ones by Park's
     /// transform), the held references and commands, and the port powers' means over the
     /// last carrier period.
-    pub(super) fn three_level_outputs(&self, tl: &ThreeLevel) -> Outputs {
-        let f = self.frame();
-        let angle = self.plant_c.w * self.time;
+    pub fn outputs(&self, c: &ClosedLoop) -> Outputs {
+        let tl = self;
+        let f = c.frame();
+        let angle = c.plant_c.w * c.time;
         let y = &tl.y;
         let dq = |at: usize| npc::rotate(&pair(y, at), -angle);
         let (i, i_sh1, i_sh2, v_c) = (dq(nx::LINE), dq(nx::SH1), dq(nx::SH2), dq(nx::VC));
         let (v_c1, v_c2) = (y[nx::C1], y[nx::C2]);
-        let legs = tl.half.legs_at(tl.half.fraction(self.time));
+        let legs = tl.half.legs_at(tl.half.fraction(c.time));
         let leg1 = npc::leg_voltages(&legs[..3], v_c1, v_c2);
         let leg2 = npc::leg_voltages(&legs[3..], v_c1, v_c2);
         let u1 = npc::rotate(&npc::clarke(&leg1), -angle);
@@ -465,15 +413,13 @@ impl Hpfc {
         let mean = |j: usize| (new.1[j] - old.1[j]) / span;
         let held = &tl.held;
         let refs = held.refs.map(|r| Vector2::new(r[0], r[1]));
-        let (c1, c2) = self.converters();
+        let (c1, c2) = crate::control::converters(&c.params, &c.nominal_c);
         let lyapunov =
             (i_sh1 - refs[1]).abs().sum() * c1.l_hat + (i_sh2 - refs[2]).abs().sum() * c2.l_hat;
-        let t_d = self.params.metric_t_end - self.params.metric_t_start;
-        let overlap = (self.time.min(self.params.metric_t_end)
-            - held.time.max(self.params.metric_t_start))
-        .max(0.0);
-        let m =
-            |k: usize| (self.y[ix::MET + k] + held.rates[ix::MET - ix::XDC + k] * overlap) / t_d;
+        let t_d = c.params.metric_t_end - c.params.metric_t_start;
+        let overlap =
+            (c.time.min(c.params.metric_t_end) - held.time.max(c.params.metric_t_start)).max(0.0);
+        let m = |k: usize| (c.y[ix::MET + k] + held.rates[ix::MET - ix::XDC + k] * overlap) / t_d;
         Outputs {
             p_r: mean(0),
             q_r: mean(1),
@@ -490,9 +436,9 @@ impl Hpfc {
             i_ref: held.refs[0],
             i_sh1_ref: held.refs[1],
             i_sh2_ref: held.refs[2],
-            vr_hat: arr(&self.observer.theta_hat),
+            vr_hat: arr(&c.observer.theta_hat),
             vr_used: held.v_ru,
-            vr_error: arr(&(self.observer.theta_hat - f.v_r)),
+            vr_error: arr(&(c.observer.theta_hat - f.v_r)),
             lyapunov,
             mise_p: m(0),
             miae_p: m(1),
@@ -517,16 +463,55 @@ impl Hpfc {
     }
 }
 
+/// The local error estimate of a circuit step: the largest over the weighed states
+/// ([`NPC_STATES`]' scales) of |error| / max(|y0|, |y1|, 1).
+fn error_norm(y0: &Npc, y1: &Npc, err: &Npc) -> f64 {
+    let mut worst: f64 = 0.0;
+    for (k, fact) in NPC_STATES.iter().enumerate() {
+        if fact.scale == ErrorScale::Unweighed {
+            continue;
+        }
+        let scale = y0[k].abs().max(y1[k].abs()).max(1.0);
+        worst = worst.max(err[k].abs() / scale);
+    }
+    worst
+}
+
+/// The checks of a step: the bounded states finite and within their bounds
+/// ([`NPC_STATES`]), both DC halves charged.
+fn check_circuit(y: &Npc, t: f64) -> Result<(), CoreError> {
+    for (k, fact) in NPC_STATES.iter().enumerate() {
+        if fact.bound.is_some() && !fact.plausible(y[k]) {
+            return Err(CoreError::Diverged {
+                variable: fact.name,
+                value: y[k],
+                time: t,
+            });
+        }
+    }
+    for (half, k) in [("v_C1", nx::C1), ("v_C2", nx::C2)] {
+        if y[k] <= 0.0 {
+            return Err(CoreError::DcHalfCollapsed {
+                half,
+                value: y[k],
+                time: t,
+            });
+        }
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 pub(super) mod probe {
     //! Access for the tests: the circuit's states and the modulator's half period.
     use super::*;
+    use crate::Hpfc;
 
     pub fn circuit(m: &Hpfc) -> Npc {
-        m.three_level.as_ref().expect("three-level").y
+        m.three_level().expect("three-level").y
     }
 
     pub fn half_period(m: &Hpfc) -> HalfPeriod {
-        m.three_level.as_ref().expect("three-level").half
+        m.three_level().expect("three-level").half
     }
 }

@@ -3,7 +3,10 @@
 
 use super::three_level::probe;
 use super::*;
-use crate::npc;
+use crate::circuit::npc;
+use crate::params::ControllerKind;
+#[allow(unused_imports)]
+use nalgebra::{SVector, Vector2};
 
 fn three_level(kind: ControllerKind, observer: bool) -> Hpfc {
     Hpfc::new(Parameters {
@@ -141,7 +144,7 @@ fn dc_energy_changes_by_the_integral_of_the_leg_powers() {
     m.initialize(0.0).unwrap();
     let energy = |m: &Hpfc| {
         let y = probe::circuit(m);
-        npc::dc_energy(&m.plant_c, y[npc::nx::C1], y[npc::nx::C2])
+        npc::dc_energy(&m.core.plant_c, y[npc::nx::C1], y[npc::nx::C2])
     };
     let (w0, legs0) = (energy(&m), probe::circuit(&m)[npc::nx::LEGS]);
     let mut passed = 0.0;

@@ -1,10 +1,10 @@
 //! The feed-forward power loop (MODEL.md section 4): current references for the line, VSC2
 //! and VSC1.
 
+use crate::circuit::{Elements, PlantState};
 use crate::dq::{current_for_power, j, norm, scale};
 use crate::dual::Real;
 use crate::params::Parameters;
-use crate::plant::{Circuit, PlantState};
 use nalgebra::Vector2;
 
 /// The three current references of one instant.
@@ -58,7 +58,7 @@ pub struct Setpoints<T: Real = f64> {
 }
 
 /// Steady-state capacitor current `j w C_hat v_c` from the measured capacitor voltage.
-pub fn capacitor_current_estimate<T: Real>(nominal: &Circuit, v_c: &Vector2<T>) -> Vector2<T> {
+pub fn capacitor_current_estimate<T: Real>(nominal: &Elements, v_c: &Vector2<T>) -> Vector2<T> {
     scale(&j(v_c), nominal.w * nominal.c_series)
 }
 
@@ -71,7 +71,7 @@ pub fn dc_voltage_correction<T: Real>(p: &Parameters, v_dc: T, x_dc: T) -> T {
 /// that the controller believes in (measured, delayed or estimated).
 #[allow(clippy::too_many_arguments)]
 pub fn references<T: Real>(
-    nominal: &Circuit,
+    nominal: &Elements,
     p: &Parameters,
     x: &PlantState<T>,
     v_s: &Vector2<T>,

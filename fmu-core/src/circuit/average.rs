@@ -1,52 +1,10 @@
-//! The 9-state average model of the HPFC (MODEL.md sections 2-3, paper Eqs. 1-3 and 9).
+//! The average circuit: two shunt converters as controlled dq voltage sources and the series
+//! capacitor, 9 states in the dq frame of v_s (docs/model.md section 3, paper Eqs. 1-3 and 9).
 
+use super::Elements;
 use crate::dq::{j, scale};
 use crate::dual::Real;
-use crate::params::BranchParams;
 use nalgebra::Vector2;
-use serde::{Deserialize, Serialize};
-
-/// Inductances and capacitances of one [`BranchParams`] set at the nominal frequency.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Circuit {
-    /// Frame speed w = 2 pi f0 (rad/s).
-    pub w: f64,
-    pub r_sh1: f64,
-    pub l_sh1: f64,
-    pub r_sh2: f64,
-    pub l_sh2: f64,
-    pub r_line: f64,
-    pub l_line: f64,
-    pub c_series: f64,
-    pub c_dc: f64,
-}
-
-impl Circuit {
-    pub fn new(b: &BranchParams, f_nominal: f64) -> Circuit {
-        let w = 2.0 * std::f64::consts::PI * f_nominal;
-        Circuit {
-            w,
-            r_sh1: b.r_sh1,
-            l_sh1: b.x_sh1 / w,
-            r_sh2: b.r_sh2,
-            l_sh2: b.x_sh2 / w,
-            r_line: b.r_line,
-            l_line: b.x_line / w,
-            c_series: b.c_series,
-            c_dc: 1.0 / (b.x_dc * w),
-        }
-    }
-
-    /// Stored DC-link energy `C_dc v_dc^2 / 2` for a DC voltage.
-    pub fn dc_energy(&self, v_dc: f64) -> f64 {
-        0.5 * self.c_dc * v_dc * v_dc
-    }
-
-    /// DC voltage for a stored energy (the caller guarantees `energy > 0`).
-    pub fn dc_voltage<T: Real>(&self, energy: T) -> T {
-        (energy * 2.0 / self.c_dc).sqrt()
-    }
-}
 
 /// The plant's states. The DC link is held as its energy W, so that `dW/dt = -(P_sh1 + P_sh2)`
 /// is linear in the currents; v_dc is derived from it.
@@ -89,7 +47,7 @@ pub fn converter_power<T: Real>(u: &Vector2<T>, i: &Vector2<T>) -> T {
 /// Time derivative of the plant (MODEL.md section 3) for converter voltages `u1`, `u2`, and
 /// a DC chopper with threshold `v_chopper` (0: none).
 pub fn derivative<T: Real>(
-    c: &Circuit,
+    c: &Elements,
     x: &PlantState<T>,
     v_s: &Vector2<T>,
     v_r: &Vector2<T>,
@@ -121,7 +79,7 @@ mod tests {
     #[test]
     fn cross_coupling_signs_follow_model_md() {
         // L di_d/dt = ... + w L i_q and L di_q/dt = ... - w L i_d, with R = 0 and no drive.
-        let c = Circuit::new(&BranchParams::NOMINAL, 50.0);
+        let c = Elements::new(&BranchParams::NOMINAL, 50.0);
         let i = Vector2::new(0.0, 1.0);
         let d = inductor(c.w, 0.0, c.l_line, &i, &Vector2::zeros());
         assert!((d.x - c.w).abs() < 1e-9 && d.y.abs() < 1e-12, "{d:?}");
@@ -152,7 +110,7 @@ mod tests {
 
     #[test]
     fn resonance_of_series_capacitor_and_line_is_near_3_3_khz() {
-        let c = Circuit::new(&BranchParams::NOMINAL, 50.0);
+        let c = Elements::new(&BranchParams::NOMINAL, 50.0);
         let f = 1.0 / (2.0 * std::f64::consts::PI * (c.l_line * c.c_series).sqrt());
         assert!((f - 3.26e3).abs() < 0.05e3, "{f}");
     }

@@ -8,7 +8,7 @@
 //! triangle's slope: [`HalfPeriod::switching_fraction`] gives it, so an integrator steps to
 //! it instead of searching for it.
 
-use crate::npc::{Legs, phases};
+use super::npc::{Legs, phases};
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
@@ -147,7 +147,7 @@ pub fn modulate(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::npc::clarke;
+    use crate::circuit::npc::clarke;
 
     fn half(rising: bool, m: f64) -> HalfPeriod {
         HalfPeriod {
@@ -182,7 +182,7 @@ mod tests {
                         };
                         let got = h.legs_at(tau)[leg];
                         assert_eq!(got, want, "rising {rising} m {mj} tau {tau}");
-                        avg += crate::npc::leg_voltage(got, 1.1, 0.9) / n as f64;
+                        avg += crate::circuit::npc::leg_voltage(got, 1.1, 0.9) / n as f64;
                     }
                     let expect = h.average_leg_voltage(leg, 1.1, 0.9);
                     assert!((avg - expect).abs() < 1e-4, "{avg} vs {expect}");

@@ -1,5 +1,6 @@
-//! Time integration: the Dormand-Prince 5(4) step of the error-controlled solver, and
-//! classical RK4 on a fixed grid anchored at t = 0.
+//! Time integration, apart from any model: classical RK4 on a fixed grid anchored at t = 0
+//! and the Dormand-Prince 5(4) step (here), the Rosenbrock-W method ROS34PW2
+//! ([`rosenbrock`]), and the step-size ladder the error-controlled ones share ([`ladder`]).
 //!
 //! On the fixed grid the integrator never takes a step across a grid point `k h`, a metric
 //! window boundary or a communication point. When the master's communication points lie on
@@ -8,6 +9,11 @@
 //! step, whose result differs from the unsplit run by RK4's local error.
 
 use nalgebra::SVector;
+
+pub mod ladder;
+pub mod rosenbrock;
+
+pub use ladder::Ladder;
 
 /// One classical RK4 step of the non-autonomous system `y' = f(s, y)`, `s` measured from the
 /// step's start.

@@ -12,8 +12,9 @@
 //! With the switching states fixed the circuit is linear; the stepping integrates it from
 //! one switching instant to the next.
 
+use super::Elements;
 use crate::dual::Real;
-use crate::plant::Circuit;
+use crate::facts::{ErrorScale, StateFact};
 use nalgebra::{SVector, Vector2};
 
 /// Number of states: line current, VSC1 and VSC2 currents and capacitor voltage (alpha-beta,
@@ -39,6 +40,64 @@ pub mod nx {
     /// Integral of the capacitor voltage (alpha-beta).
     pub const VC_INTEGRAL: usize = 15;
 }
+
+const fn ac(name: &'static str, description: &'static str) -> StateFact {
+    StateFact {
+        name,
+        unit: "pu",
+        rate_unit: "pu/s",
+        description,
+        scale: ErrorScale::Magnitude,
+        nominal: 1.0,
+        bound: Some(crate::model::DIVERGENCE_LIMIT),
+    }
+}
+
+const fn integral(name: &'static str, unit: &'static str, description: &'static str) -> StateFact {
+    StateFact {
+        name,
+        unit,
+        rate_unit: "pu",
+        description,
+        scale: ErrorScale::Unweighed,
+        nominal: 1e-3,
+        bound: None,
+    }
+}
+
+/// The circuit's states, in the order of [`nx`]: the error control weighs and the
+/// divergence guard bounds the currents and voltages; the integrals are quadratures.
+pub const NPC_STATES: [StateFact; N3] = [
+    ac("i_alpha", "line current, alpha"),
+    ac("i_beta", "line current, beta"),
+    ac("i_sh1_alpha", "VSC1 current, alpha"),
+    ac("i_sh1_beta", "VSC1 current, beta"),
+    ac("i_sh2_alpha", "VSC2 current, alpha"),
+    ac("i_sh2_beta", "VSC2 current, beta"),
+    ac("v_c_alpha", "series capacitor voltage, alpha"),
+    ac("v_c_beta", "series capacitor voltage, beta"),
+    ac("v_C1", "upper DC capacitor voltage (P to O)"),
+    ac("v_C2", "lower DC capacitor voltage (O to N)"),
+    integral("int_P_r", "pu.s", "integral of the instantaneous P_r"),
+    integral("int_Q_r", "pu.s", "integral of the instantaneous Q_r"),
+    integral("int_P_s", "pu.s", "integral of the instantaneous P_s"),
+    integral("int_Q_s", "pu.s", "integral of the instantaneous Q_s"),
+    integral(
+        "int_P_legs",
+        "pu.s",
+        "integral of the power the six legs deliver",
+    ),
+    integral(
+        "int_v_c_alpha",
+        "pu.s",
+        "integral of the series capacitor voltage, alpha",
+    ),
+    integral(
+        "int_v_c_beta",
+        "pu.s",
+        "integral of the series capacitor voltage, beta",
+    ),
+];
 
 /// Switching states of the six legs, VSC1 a, b, c then VSC2 a, b, c: +1 connects the phase
 /// to the positive rail P, 0 to the neutral point O, -1 to the negative rail N.
@@ -111,7 +170,7 @@ fn rail_currents(legs: &[i8], i: &[f64; 3]) -> (f64, f64) {
 /// the legs' switching states and a DC chopper across the whole link with threshold
 /// `v_chopper` (0: none).
 pub fn derivative(
-    c: &Circuit,
+    c: &Elements,
     y: &Npc,
     v_s: &Vector2<f64>,
     v_r: &Vector2<f64>,
@@ -164,12 +223,12 @@ pub fn derivative(
 
 /// Each DC half's capacitance: half the average model's C_dc, so that both together store
 /// `C_dc v_dc^2 / 2` at `v_C1 = v_C2 = v_dc`.
-pub fn half_capacitance(c: &Circuit) -> f64 {
+pub fn half_capacitance(c: &Elements) -> f64 {
     0.5 * c.c_dc
 }
 
 /// Energy stored in the split DC link.
-pub fn dc_energy(c: &Circuit, v_c1: f64, v_c2: f64) -> f64 {
+pub fn dc_energy(c: &Elements, v_c1: f64, v_c2: f64) -> f64 {
     0.5 * half_capacitance(c) * (v_c1 * v_c1 + v_c2 * v_c2)
 }
 
@@ -208,7 +267,7 @@ mod tests {
     /// power the legs deliver (MODEL.md 10.2), and the neutral point carries the rest.
     #[test]
     fn the_dc_link_gives_exactly_the_power_the_legs_deliver() {
-        let c = Circuit::new(&BranchParams::PERTURBED, 50.0);
+        let c = Elements::new(&BranchParams::PERTURBED, 50.0);
         let mut y = Npc::zeros();
         for (k, v) in [0.3, -0.1, 0.6, 0.2, -0.5, 0.4, 0.01, -0.02, 1.03, 0.97]
             .iter()

@@ -1,0 +1,55 @@
+//! The HPFC's circuit, one model per domain, on the same elements: the average model in
+//! the dq frame ([`average`]) and the three-level neutral-point-clamped converters in
+//! instantaneous alpha-beta quantities ([`npc`], driven by the modulator [`pwm`]).
+
+use crate::dual::Real;
+use crate::params::BranchParams;
+use serde::{Deserialize, Serialize};
+
+pub mod average;
+pub mod npc;
+pub mod pwm;
+
+pub use average::PlantState;
+
+/// Inductances and capacitances of one [`BranchParams`] set at the nominal frequency.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Elements {
+    /// Frame speed w = 2 pi f0 (rad/s).
+    pub w: f64,
+    pub r_sh1: f64,
+    pub l_sh1: f64,
+    pub r_sh2: f64,
+    pub l_sh2: f64,
+    pub r_line: f64,
+    pub l_line: f64,
+    pub c_series: f64,
+    pub c_dc: f64,
+}
+
+impl Elements {
+    pub fn new(b: &BranchParams, f_nominal: f64) -> Elements {
+        let w = 2.0 * std::f64::consts::PI * f_nominal;
+        Elements {
+            w,
+            r_sh1: b.r_sh1,
+            l_sh1: b.x_sh1 / w,
+            r_sh2: b.r_sh2,
+            l_sh2: b.x_sh2 / w,
+            r_line: b.r_line,
+            l_line: b.x_line / w,
+            c_series: b.c_series,
+            c_dc: 1.0 / (b.x_dc * w),
+        }
+    }
+
+    /// Stored DC-link energy `C_dc v_dc^2 / 2` for a DC voltage.
+    pub fn dc_energy(&self, v_dc: f64) -> f64 {
+        0.5 * self.c_dc * v_dc * v_dc
+    }
+
+    /// DC voltage for a stored energy (the caller guarantees `energy > 0`).
+    pub fn dc_voltage<T: Real>(&self, energy: T) -> T {
+        (energy * 2.0 / self.c_dc).sqrt()
+    }
+}
