@@ -185,7 +185,7 @@ def baseline_section(bench_bin, traces, rust, rounds, modes):
             figs[f"scipy_{tag}{key}_ratio_cpu"] = ratio_cpu
             figs[f"inproc_again_{key}_ms"] = inproc.wall * 1e3
     print(f"### Baseline: the model in NumPy/SciPy (solve_ivp, best of {rounds})\n")
-    print("benches/baseline/hpfc_scipy.py, written from MODEL.md: one ODE of the closed loop "
+    print("benches/baseline/hpfc_scipy.py, written from docs/model.md: one ODE of the closed loop "
           "(24 states centralised, 42 with the observer), restarted at each input step, P_r on "
           "the same 1e-4 s grid, FT-C. dP_r: max |P_r(SciPy) - P_r(FMU)|, and against the FMU's "
           "reference run, RK4 on a fixed 5e-7 s grid (in brackets: the default FMU's own "

@@ -143,7 +143,7 @@ def markdown_table(results, mode, t_a, t_b):
     cols = ["controller"] + list(MEASURES) + list(EFFORTS)
     lines = [
         f"Scenario 1, {mode}: tracking measures over {t_a:g}..{t_b:g} s "
-        "(MODEL.md section 7) and control effort (1/t_d) int u^2 dt per channel",
+        "(docs/model.md section 7) and control effort (1/t_d) int u^2 dt per channel",
         "",
         "| " + " | ".join(cols) + " |",
         "|" + "|".join(["---"] + ["---:"] * (len(cols) - 1)) + "|",

@@ -124,7 +124,7 @@ SETTLE_FRACTION = 0.02  # settled: |e| below 2 % of |e(0)| from then on
 
 
 def bound_T(e0, beta, alpha):
-    """MODEL.md section 5: one channel, mu = rho = 0: T = L |e0|^(1-a) / (b (1-a))."""
+    """docs/model.md section 4: one channel, mu = rho = 0: T = L |e0|^(1-a) / (b (1-a))."""
     return L_SH * abs(e0) ** (1 - alpha) / (beta * (1 - alpha))
 
 

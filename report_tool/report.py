@@ -500,7 +500,7 @@ def verdicts(R, A, ieee):
         d = T[(dec, "FT-C")]
         return ("not reproduced",
                 f"FMU FT-C MISE_P {fmt(c['MISE_P'])} (centr.) / {fmt(d['MISE_P'])} (decentr.) against 2.06e-4, "
-                f"MISE_Q {fmt(c['MISE_Q'])} / {fmt(d['MISE_Q'])} against 6.87e-4; MODEL.md section 8: the OCR "
+                f"MISE_Q {fmt(c['MISE_Q'])} / {fmt(d['MISE_Q'])} against 6.87e-4; docs/model.md section 9: the OCR "
                 "table is garbled (e.g. its MIAE are below MITAE's scale) and its magnitudes are not "
                 "reproducible from the published data - only the orderings are compared")
     put("S9", s9)
@@ -736,7 +736,7 @@ def write_index(R, A, V, ieee, runner, out, args, walls, fig_errors, fmu_path):
     w(f"Generated {datetime.datetime.now().isoformat(timespec='seconds')} by `{cmd}` "
       f"({'reduced --quick mode: few sweep points, short IEEE 30-bus run' if cfg.quick else 'full mode'}). "
       f"FMU `{fmu_path}` (sha256 {runner.sha256[:16]}...), repository commit {commit}. "
-      "Every number below comes from an FMU simulation driven by fmpy; the model is MODEL.md's "
+      "Every number below comes from an FMU simulation driven by fmpy; the model is docs/model.md's "
       "average model with the plant at +10 % of nominal (the controllers use nominal values) unless "
       "a section says otherwise.\n")
     w("## Verdicts\n")
@@ -799,7 +799,7 @@ def write_index(R, A, V, ieee, runner, out, args, walls, fig_errors, fmu_path):
                 "peak dP @0.5", "peak dQ @0.5"], rows))
     w("\n### Fig. 6 - chattering of the discontinuous FT-C\n")
     w(f"FT-C and DFT-C, centralised, sampled every {cfg.fine_interval * 1e6:g} us. DFT-C applies "
-      "sign(e), sampled once per 5 us solver step (MODEL.md section 5; the FMU's README). The chattering "
+      "sign(e), sampled once per 5 us solver step (docs/model.md section 4; the FMU's README). The chattering "
       "measure is the RMS of the signal minus its 0.5 ms moving average over 0.6-0.7 s.\n")
     ch = A["chatter"]
     if ch:
@@ -828,7 +828,7 @@ def write_index(R, A, V, ieee, runner, out, args, walls, fig_errors, fmu_path):
       "centralised; at t = 1 ms the VSC1 reactive-power reference Qsh1_ref steps, which steps the "
       "q-current reference of VSC1 by (2/3) Qsh1_ref / v_sd and nothing else. Its error then obeys "
       "L_hat de/dt = -beta sig^alpha(e) exactly, which reaches 0 at T = L_hat |e0|^(1-alpha) / "
-      "(beta (1-alpha)) (MODEL.md section 5, L_hat = X_sh / (2 pi 50)). The FMU's settling time is "
+      "(beta (1-alpha)) (docs/model.md section 4, L_hat = X_sh / (2 pi 50)). The FMU's settling time is "
       "measured on every 5 us solver step as the time after which |e| stays below 2 % of |e0|; the "
       "same closed loop needs L_hat (|e0|^(1-a) - (0.02|e0|)^(1-a)) / (beta (1-a)) for that "
       "(dotted), which is below the bound by the factor 1 - 0.02^(1-alpha). The discretised "

@@ -216,7 +216,7 @@ def verdicts(A, info, fmt):
                 any_ok |= ok
                 parts.append(f"{mode} {wname}: THD i_sh2 {100 * a:.3g} %, line current i {100 * b:.3g} %")
         V["F5"] = (("reproduced" if verdict_ok else "partly reproduced" if any_ok else "not reproduced"),
-                   f"NPC model at the FMU's default carrier f_carrier = {fc:g} Hz (MODEL.md 10.3 says "
+                   f"NPC model at the FMU's default carrier f_carrier = {fc:g} Hz (docs/model.md section 2.2 says "
                    "2 kHz), paper fault, FT-C, harmonics 2-50, worst "
                    "phase, over two cycles before the fault (0.16-0.20 s) and the fault's last two "
                    "(0.26-0.30 s): " + "; ".join(parts) + " (IEEE 519 limit 5 %)")
@@ -236,7 +236,7 @@ def figures(out, runs, do):
 
 def index_section(w, A, info, runs, fmt, md_table):
     w("## Scenario 2 (paper 4.2): the fault in the two-bus network, Figs. 8-11\n")
-    w("The paper's Fig. 1 system as MODEL.md 10.6 describes it (examples/scenario2): sources behind "
+    w("The paper's Fig. 1 system as docs/model.md section 2.2 describes it (examples/scenario2): sources behind "
       "reactances, two parallel lines, the HPFC (the FMU) on the first, a three-phase fault through "
       "R_f at the middle of the second, 0.2-0.3 s (5 cycles). The master solves the phasor network "
       "every 1e-4 s communication step with the HPFC's injections (the currents it carried over the "

@@ -1,16 +1,16 @@
-"""The HPFC model of MODEL.md written the way a user would without the FMU: NumPy + SciPy.
+"""The HPFC model of docs/model.md written the way a user would without the FMU: NumPy + SciPy.
 
-This is the benchmark's baseline, an independent implementation from the specification
-(/work/shared/MODEL.md, sections 3-8), not a port of fmu-core:
+This is the benchmark's baseline, an independent implementation from the model's
+description (docs/model.md, sections 1-7), not a port of fmu-core:
 
-- plant: the 9 states of section 3 with the +10 % plant column of Table 1, v_dc integrated
+- plant: the 9 states of section 2.1 with the +10 % plant column of Table 1, v_dc integrated
   directly (C_dc v_dc dv_dc/dt = -(P_sh1 + P_sh2));
-- references: section 4 (Eq. 6, VSC2 with ic_hat and active damping k_ad, VSC1 DC-voltage PI
+- references: section 3 (Eq. 6, VSC2 with ic_hat and active damping k_ad, VSC1 DC-voltage PI
   with power feed-forward), the nominal column of Table 1 in the controllers;
-- controllers: FT-C and ECN-C with tanh (Eq. 28), PI-C with its integrators (section 5);
+- controllers: FT-C and ECN-C with tanh (Eq. 28), PI-C with its integrators (section 4);
   DFT-C is left out (its plain sign has no meaning for an ODE solver);
 - the adaptive observer of section 6 with the 1 ms filter on its estimate (decentralised);
-- the steady-state start of section 8 and the performance integrals of section 7 as states.
+- the steady-state start of section 7 and the performance integrals of section 7 as states.
 
 The whole closed loop is one ODE handed to scipy.integrate.solve_ivp, restarted at each
 input step of scenario 1. Everything is plain Python floats inside the right-hand side:
@@ -34,7 +34,7 @@ NOMINAL = dict(r_sh1=0.015, x_sh1=0.15, r_sh2=0.015, x_sh2=0.15,
                r_line=0.05, x_line=0.25, x_dc=0.5, c_series=3e-6)
 PLANT = {k: v * 1.1 for k, v in NOMINAL.items()}
 
-# Tables 2 and 3, section 4.
+# Tables 2 and 3, sections 4 and 6.
 GAINS = dict(mu=1.0, rho=1.0, beta=1.0, alpha=7.0 / 9.0, eps=30.0, g_m=0.1,
              kp1=0.27, ki1=6.13, kp2=0.3, ki2=6.56,
              kp_dc=0.5, ki_dc=10.0, v_dc_ref=1.0, k_ad=1.0,
@@ -42,7 +42,7 @@ GAINS = dict(mu=1.0, rho=1.0, beta=1.0, alpha=7.0 / 9.0, eps=30.0, g_m=0.1,
 
 CONTROLLERS = ("FT-C", "ECN-C", "PI-C")
 
-# Scenario 1 (section 8): (start, P*, Q*, Vr_angle); Vr_angle = -delta.
+# Scenario 1 (section 9): (start, P*, Q*, Vr_angle); Vr_angle = -delta.
 SCENARIO1 = [
     (0.0, 0.8, -0.5, math.radians(5.0)),
     (0.1, 1.2, -0.8, math.radians(5.0)),
@@ -144,7 +144,7 @@ def make_rhs(controller, observer, p_ref, q_ref, vr_angle, in_window,
             u1q = Rh1 * a_q - c1q + vsq - corr(e1q)
             u2d = Rh2 * b_d - c2d + v2d - corr(e2d)
             u2q = Rh2 * b_q - c2q + v2q - corr(e2q)
-        # Plant (section 3).
+        # Plant (section 2.1).
         dy[I_D] = (-R * i_d + W * L * i_q + v2d - vrd) / L
         dy[I_Q] = (-R * i_q - W * L * i_d + v2q - vrq) / L
         dy[SH1_D] = (-R1 * a_d + W * L1 * a_q + u1d - vsd) / L1
@@ -217,7 +217,7 @@ def make_rhs(controller, observer, p_ref, q_ref, vr_angle, in_window,
 
 def initial_state(controller, observer, p_ref, q_ref, vr_angle, vs_mag=1.0, vs_angle=0.0,
                   vr_mag=1.0, qsh1_ref=0.0):
-    """The steady state of the t = 0 references (section 8)."""
+    """The steady state of the t = 0 references (section 7)."""
     g = GAINS
     vs = vs_mag * np.array([math.cos(vs_angle), math.sin(vs_angle)])
     vr = vr_mag * np.array([math.cos(vr_angle), math.sin(vr_angle)])

@@ -1370,7 +1370,7 @@ fn scenario2_table(cfg: &Config, api: &Api, fig: &mut Figures, md: &mut String) 
     let t = fig_get(fig, "scenario2_three-level_10k_inproc_ms");
     writeln!(
         md,
-        "\nTarget: 0.5 s of scenario 2 with the switching model at the default carrier in under 250 ms in process: {:.1} ms, {}. (MODEL.md's 2 kHz carrier is not the default: sampled at 4 kHz the paper's FT-C gains are beyond the discrete loop's stability limit, see docs/model.md.)\n",
+        "\nTarget: 0.5 s of scenario 2 with the switching model at the default carrier in under 250 ms in process: {:.1} ms, {}. (The specification's 2 kHz carrier is not the default: sampled at 4 kHz the paper's FT-C gains are beyond the discrete loop's stability limit, see docs/model.md.)\n",
         t,
         verdict(t < 250.0)
     )

@@ -18,7 +18,7 @@ import pandas as pd
 REPO = Path(__file__).resolve().parents[2]
 CASE = "kundur/kundur_full.xlsx"
 LINE = "Line_4"  # one of the three 7-8 circuits between the areas
-FAULT_BUS, FAULT_XF = 9, 0.02  # about 0.5 pu retained at the HPFC's bus 8 (MODEL.md 10.6)
+FAULT_BUS, FAULT_XF = 9, 0.02  # about 0.5 pu retained at the HPFC's bus 8 (docs/model.md section 2.2)
 T_ON, T_OFF = 1.0, 1.1  # five cycles
 GENS = ("1", "2", "3", "4")  # area 1: 1, 2; area 2: 3, 4
 

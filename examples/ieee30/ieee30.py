@@ -41,7 +41,7 @@ WIND_BUS = 3  # bus 4: a load bus next to bus 2 (lines 2-4, 3-4, 4-6, trafo 4-12
 WIND_Q_MVAR = -0.01  # the wind farm absorbs 0.01 Mvar (paper section 4.4)
 # Neighbouring branches whose flows are plotted (name -> pandapower line index, from-end).
 NEIGHBOURS = {"1-3": 1, "2-4": 2}
-# The FMU's port power is P = 1.5 v.i (MODEL.md section 1), so its current base is 1.5
+# The FMU's port power is P = 1.5 v.i (docs/model.md section 1), so its current base is 1.5
 # times the power flow's and an impedance in its per unit is 1.5 times the power flow's.
 PU_CURRENT_BASE_RATIO = FMU_Z_FACTOR
 P_SCHEDULE, Q_SCHEDULE = 1.722, -0.326  # the paper's pre-scheduled flow into bus 2, pu

@@ -407,7 +407,7 @@ def _progress(n, progress, settings):
 
 
 def add_phases_from_dq(table):
-    """Phase quantities of a dq pair (MODEL.md 10.1: x_a = Re((d + j q) e^{j w t}) ...),
+    """Phase quantities of a dq pair (docs/model.md section 2.2: x_a = Re((d + j q) e^{j w t}) ...),
     for an FMU that reports only dq (the average model before it had phase outputs)."""
     t = table["time"].to_numpy()
     for base, (d, q) in {"u1": ("u1_d", "u1_q"), "u2": ("u2_d", "u2_q"),

@@ -1,4 +1,4 @@
-"""The two-bus test system of scenario 2 (MODEL.md 10.6, the paper's Fig. 1): a phasor network.
+"""The two-bus test system of scenario 2 (docs/model.md section 2.2, the paper's Fig. 1): a phasor network.
 
     E_s --jX_s-- bus s ==== HPFC branch (the FMU) ==== bus r --jX_r-- E_r
                      \\                              /
@@ -13,7 +13,7 @@ it nonlinear.
 
 Per unit: S_base = 100 MVA like the FMU, voltages in pu of the nominal phase peak (the FMU's
 voltage inputs), S = V conj(I) here. The FMU's port power is P = 1.5 (v_d i_d + v_q i_q)
-(MODEL.md section 1), so its current base is 1.5 times this network's and an impedance in
+(docs/model.md section 1), so its current base is 1.5 times this network's and an impedance in
 the FMU's per unit is 1.5 times the same impedance here (examples/ieee30/README.md). Line 2
 is "the same line" as the HPFC's plant line: the FMU's plant.R_line, plant.X_line = 0.055,
 0.275 (its pu) divided by 1.5, i.e. 0.0367 + j 0.1833 pu here.
@@ -38,7 +38,7 @@ import numpy as np
 
 # The FMU's current base over the network's (its P = 1.5 v.i), see the module docstring.
 PU_CURRENT_BASE_RATIO = 1.5
-# The FMU's plant line (MODEL.md Table 1, +10 %), in the FMU's per unit.
+# The FMU's plant line (docs/model.md section 2, Table 1, +10 %), in the FMU's per unit.
 HPFC_PLANT_LINE = complex(0.055, 0.275)
 LINE_Z = HPFC_PLANT_LINE / PU_CURRENT_BASE_RATIO
 

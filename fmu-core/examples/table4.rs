@@ -1,4 +1,4 @@
-//! Prints the paper's Table 4 measures (MODEL.md section 7) of scenario 1 for all four
+//! Prints the paper's Table 4 measures (docs/model.md section 7) of scenario 1 for all four
 //! controllers, centralised and decentralised, as a Markdown table.
 //!
 //! `cargo run --release -p fmu-core --example table4`

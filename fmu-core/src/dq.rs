@@ -1,4 +1,4 @@
-//! Synchronous-frame helpers (MODEL.md section 1): phasors, port powers, Eq. 6, and the
+//! Synchronous-frame helpers (docs/model.md section 1): phasors, port powers, Eq. 6, and the
 //! small vector operations the generic right-hand side needs (nalgebra's `norm` and
 //! `f64 * vector` want a field, not a [`Real`]).
 

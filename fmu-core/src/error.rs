@@ -23,7 +23,7 @@ pub enum CoreError {
     },
     /// The parameter cannot be changed in the current phase (fixed after initialisation).
     NotTunable { name: &'static str },
-    /// The t = 0 operating point of MODEL.md section 8 does not exist for these values.
+    /// The t = 0 operating point of docs/model.md section 7 does not exist for these values.
     NoSteadyState { reason: String },
     /// A state became non-finite or left the physically meaningful range.
     Diverged {

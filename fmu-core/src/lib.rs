@@ -1,12 +1,14 @@
 //! # fmu-core: the HPFC model behind `hpfc.fmu`
 //!
-//! The hybrid power flow controller of Shotorbani et al. (JOAPE 2017) as specified in the
-//! project's `MODEL.md`: the 9-state average model of two shunt converters and a series
-//! capacitor ([`plant`]), the feed-forward power loop ([`reference`]), the four current
-//! controllers FT-C, ECN-C, DFT-C and PI-C ([`control`]), the adaptive observer of the
-//! decentralised mode ([`observer`]), the communication delay of the centralised mode
-//! ([`delay`]), and the performance measures of the paper's Eq. 32, all stepped by
-//! [`Hpfc`]. Pure Rust on nalgebra; this crate knows nothing of FMI (that is `fmi-abi`).
+//! The hybrid power flow controller of Shotorbani et al. (JOAPE 2017) as docs/model.md
+//! describes it: the circuit in two models on the same elements ([`circuit`]: the 9-state
+//! average model of two shunt converters and a series capacitor, and the three-level NPC
+//! converters with their modulator), the controller ([`control`]: the feed-forward power
+//! loop and the four current laws FT-C, ECN-C, DFT-C and PI-C), the adaptive observer of
+//! the decentralised mode ([`observer`]), the communication delay of the centralised mode
+//! ([`delay`]), the solvers ([`solver`]), and the performance measures of the paper's
+//! Eq. 32, all stepped by [`Hpfc`] ([`model`]). Each state's facts are written once
+//! ([`facts`]). Pure Rust on nalgebra; this crate knows nothing of FMI (that is `fmi-abi`).
 //!
 //! ## Solver
 //!

@@ -1,4 +1,4 @@
-//! Parameters of MODEL.md sections 3-7 with their defaults and their domains.
+//! Parameters of docs/model.md sections 2-8 with their defaults and their domains.
 
 use crate::error::CoreError;
 use serde::{Deserialize, Serialize};
@@ -207,7 +207,7 @@ pub const NOMINAL_NAMES: [&str; 8] = [
     "nominal.C_series",
 ];
 
-/// The current controller of MODEL.md section 5, one per run.
+/// The current controller of docs/model.md section 4, one per run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum ControllerKind {
     /// Finite-time controller, Eq. 23 with the tanh switching term of Eq. 28.
@@ -244,7 +244,7 @@ impl ControllerKind {
     }
 }
 
-/// How the two converters are modelled (MODEL.md section 10).
+/// How the two converters are modelled (docs/model.md section 2.2).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum ConverterModel {
     /// The average dq model of sections 3-5.
@@ -284,7 +284,8 @@ impl SolverKind {
     }
 }
 
-/// Every parameter of the model. Defaults are MODEL.md's.
+/// Every parameter of the model. Defaults are those of docs/model.md (the paper's, unless
+/// marked as a deviation there).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Parameters {
     pub plant: BranchParams,

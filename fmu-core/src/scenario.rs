@@ -1,4 +1,4 @@
-//! The paper's scenario 1 (MODEL.md section 8) as an input schedule, shared by the tests,
+//! The paper's scenario 1 (docs/model.md section 9) as an input schedule, shared by the tests,
 //! the examples and the input CSV bundled in the FMU.
 
 use crate::error::CoreError;
@@ -91,7 +91,7 @@ pub fn with_ride_through(p: Parameters) -> Parameters {
 mod tests {
     use super::*;
 
-    /// MODEL.md section 8, written out: P* 0.8, 1.2 from 0.1 s, 1.0 from 0.3 s; Q* -0.5,
+    /// docs/model.md section 9, written out: P* 0.8, 1.2 from 0.1 s, 1.0 from 0.3 s; Q* -0.5,
     /// -0.8, 0; Vr_angle = -delta = +5 degrees, -5 from 0.5 s; |v_s| = |v_r| = 1, th_s = 0.
     #[test]
     fn scenario1_follows_the_specification() {

@@ -350,7 +350,7 @@ impl Drop for Slave {
     }
 }
 
-/// Scenario 1's inputs at time t (MODEL.md section 8), written here independently of the
+/// Scenario 1's inputs at time t (docs/model.md section 9), written here independently of the
 /// FMU's own schedule: P*, Q*, Vr_angle.
 pub fn scenario1_inputs(t: f64) -> [(&'static str, f64); 3] {
     let (p, q) = if t < 0.1 - 1e-12 {

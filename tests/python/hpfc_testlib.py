@@ -1,6 +1,6 @@
 """Helpers shared by the Python tests of the hpfc FMU (imported by conftest.py and the tests).
 
-Scenario 1 (MODEL.md section 8) is driven by the input table that the FMU bundles as
+Scenario 1 (docs/model.md section 9) is driven by the input table that the FMU bundles as
 resources/scenario1_input.csv: an fmpy input table whose segments are constant, with
 duplicated time rows at the steps (0.1, 0.3, 0.5 s).
 """
@@ -83,7 +83,7 @@ def simulate(fmu_path, table, controller, observer, step, outputs=RECORDED,
 
 
 def window_measures(time, signal, reference, t_a, t_b):
-    """MODEL.md section 7, re-computed with the trapezoidal rule from sampled values:
+    """docs/model.md section 7, re-computed with the trapezoidal rule from sampled values:
     MISE = (1/t_d) int e^2, MIAE = (1/t_d) int |e|, MITAE = (1/t_d) int (t - t_a)|e|."""
     m = (time >= t_a - T_EPS) & (time <= t_b + T_EPS)
     t = time[m]

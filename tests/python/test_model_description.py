@@ -1,4 +1,4 @@
-"""modelDescription.xml: validity (fmpy, fmutool) and the interface names of MODEL.md section 9."""
+"""modelDescription.xml: validity (fmpy, fmutool) and the interface names of the interface names of the specification, kept in the variable table."""
 
 import math
 import re
@@ -24,7 +24,7 @@ OUTPUTS = (
     "vr_hat_d", "vr_hat_q",
     "MISE_P", "MIAE_P", "MITAE_P", "MISE_Q", "MIAE_Q", "MITAE_Q",
 )
-# name -> (causality, type) for every name of MODEL.md section 9
+# name -> (causality, type) for every name of the interface names of the specification, kept in the variable table
 SECTION9 = {
     **{n: ("input", "Real") for n in INPUTS},
     **{n: ("output", "Real") for n in OUTPUTS},
@@ -89,7 +89,7 @@ def test_angles_are_in_rad(variables):
 
 @pytest.mark.parametrize("name", sorted(SECTION9))
 def test_section9_name_present(variables, name):
-    assert name in variables, f"{name} (MODEL.md section 9) missing from modelDescription.xml"
+    assert name in variables, f"{name} (the interface names of the specification, kept in the variable table) missing from modelDescription.xml"
     causality, kind = SECTION9[name]
     v = variables[name]
     assert v.causality == causality, f"{name}: causality {v.causality}, expected {causality}"

@@ -1,4 +1,4 @@
-"""Scenario 1 (MODEL.md section 8) through fmpy: the four controllers, centralised and
+"""Scenario 1 (docs/model.md section 9) through fmpy: the four controllers, centralised and
 decentralised, against the orderings and tracking claims of sections 7-8.
 
 The centralised runs use a 1e-5 s communication step (output interval = step). The FMU's

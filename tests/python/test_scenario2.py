@@ -1,4 +1,4 @@
-"""Scenario 2 (paper 4.2, MODEL.md 10.6): the two-bus network of examples/scenario2, its
+"""Scenario 2 (paper 4.2, docs/model.md section 2.2): the two-bus network of examples/scenario2, its
 coupling to the FMU, the THD helper and the ride-through criteria of issue 13.
 
 The network tests need no FMU. The ride-through runs start closer to the fault than the

@@ -1,5 +1,5 @@
 //! The average circuit: two shunt converters as controlled dq voltage sources and the series
-//! capacitor, 9 states in the dq frame of v_s (docs/model.md section 3, paper Eqs. 1-3 and 9).
+//! capacitor, 9 states in the dq frame of v_s (docs/model.md section 2.1, paper Eqs. 1-3 and 9).
 
 use super::Elements;
 use crate::dq::{j, scale};
@@ -44,7 +44,7 @@ pub fn converter_power<T: Real>(u: &Vector2<T>, i: &Vector2<T>) -> T {
     u.dot(i) * 1.5
 }
 
-/// Time derivative of the plant (MODEL.md section 3) for converter voltages `u1`, `u2`, and
+/// Time derivative of the plant (docs/model.md section 2.1) for converter voltages `u1`, `u2`, and
 /// a DC chopper with threshold `v_chopper` (0: none).
 pub fn derivative<T: Real>(
     c: &Elements,

@@ -1,5 +1,5 @@
 //! The HPFC circuit with both VSCs as three-level neutral-point-clamped converters
-//! (MODEL.md section 10.1-10.2), in instantaneous quantities.
+//! (docs/model.md section 2.2), in instantaneous quantities.
 //!
 //! Three-wire, so no zero-sequence current flows and only the differential part of the leg
 //! voltages drives currents: the AC side is integrated in the stationary alpha-beta frame
@@ -264,7 +264,7 @@ mod tests {
     }
 
     /// With every switching state combination the stored DC energy changes exactly by the
-    /// power the legs deliver (MODEL.md 10.2), and the neutral point carries the rest.
+    /// power the legs deliver (docs/model.md section 2.2), and the neutral point carries the rest.
     #[test]
     fn the_dc_link_gives_exactly_the_power_the_legs_deliver() {
         let c = Elements::new(&BranchParams::PERTURBED, 50.0);

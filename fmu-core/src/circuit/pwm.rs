@@ -1,5 +1,5 @@
 //! Phase-disposition carrier PWM of the three-level converters with regular sampling
-//! (MODEL.md section 10.3): what the modulator makes of the controller's voltage commands.
+//! (docs/model.md section 2.2): what the modulator makes of the controller's voltage commands.
 //!
 //! Two level-shifted triangular carriers, in [0, 1] and [-1, 0], in phase, at `f_carrier`,
 //! at a valley at t = 0. The modulating signals are computed at the carriers' peaks and

@@ -1,4 +1,4 @@
-//! The current controllers of MODEL.md section 5: FT-C, ECN-C, DFT-C and PI-C.
+//! The current controllers of docs/model.md section 4: FT-C, ECN-C, DFT-C and PI-C.
 //!
 //! Each converter has a d and a q channel. With error `e = i - i*` the nonlinear laws are
 //! `u = R_hat i - c + v_t - mu e - rho g_m sgn(e) - beta sig^alpha(e)` (the last term only
@@ -154,7 +154,7 @@ pub fn pi_integrator_rate<T: Real>(
 }
 
 /// Settling time of one channel under the pure finite-time law (mu = rho = 0), exact:
-/// `T = L_hat |e0|^(1-alpha) / (beta (1-alpha))` (MODEL.md section 5).
+/// `T = L_hat |e0|^(1-alpha) / (beta (1-alpha))` (docs/model.md section 4).
 pub fn finite_time_bound(l_hat: f64, e0: f64, beta: f64, alpha: f64) -> f64 {
     l_hat * e0.abs().powf(1.0 - alpha) / (beta * (1.0 - alpha))
 }

@@ -1,4 +1,4 @@
-//! The HPFC's controller (docs/model.md sections 4-5): the feed-forward power loop and the
+//! The HPFC's controller (docs/model.md sections 3-4): the feed-forward power loop and the
 //! DC-voltage PI that set the current references ([`reference`]), one of the four current
 //! laws FT-C, ECN-C, DFT-C and PI-C ([`laws`]), the converters' voltage limit, and the
 //! integrators' rates.

@@ -1,4 +1,4 @@
-//! The feed-forward power loop (MODEL.md section 4): current references for the line, VSC2
+//! The feed-forward power loop (docs/model.md section 3): current references for the line, VSC2
 //! and VSC1.
 
 use crate::circuit::{Elements, PlantState};
@@ -90,7 +90,7 @@ pub fn references<T: Real>(
     };
     let line = current_for_power(set.p_ref, set.q_ref, v_ru) * support;
 
-    // Deviation from Eq. 7 (MODEL.md section 4): the measured instantaneous i_c would close
+    // Deviation from Eq. 7 (docs/model.md section 3): the measured instantaneous i_c would close
     // an unstable loop; use its steady-state estimate plus active damping instead.
     let i_c = x.capacitor_current();
     let ic_hat = capacitor_current_estimate(nominal, &x.capacitor_voltage);

@@ -182,7 +182,7 @@ impl Hpfc {
         *self = Hpfc::default();
     }
 
-    /// Sets up the operating point of docs/model.md section 8 for the current inputs at
+    /// Sets up the operating point of docs/model.md section 7 for the current inputs at
     /// `t_start`: the plant in the steady state of the t = 0 references with the true v_r.
     pub fn initialize(&mut self, t_start: f64) -> Result<(), CoreError> {
         if !t_start.is_finite() {

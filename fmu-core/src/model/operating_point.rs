@@ -1,4 +1,4 @@
-//! The operating point an instance starts from (docs/model.md section 8): the plant in the
+//! The operating point an instance starts from (docs/model.md section 7): the plant in the
 //! steady state of the t = 0 references with the true v_r, the integrators where they
 //! hold it, the observer and the delay line at rest.
 

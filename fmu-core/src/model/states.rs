@@ -1,5 +1,5 @@
 //! The closed loop's states as the solvers and the Model Exchange form see them: the
-//! average circuit (docs/model.md section 3), the controllers' integrators (sections 5-6)
+//! average circuit (docs/model.md section 2.1), the controllers' integrators (sections 3-4)
 //! and the performance integrals (section 7), with their facts.
 
 use crate::facts::{ErrorScale, StateFact};

@@ -1,4 +1,4 @@
-//! The three-level model's engine (docs/model.md section 10, `converter_model = 2`).
+//! The three-level model's engine (docs/model.md section 2.2, `converter_model = 2`).
 //!
 //! A digital controller samples at the carriers' peaks and valleys, `t_k = k / (2 f_c)`:
 //! there it measures the circuit (whose currents then equal their ripple-free averages),

@@ -1,5 +1,5 @@
-//! Tests of the three-level switching model (MODEL.md 10.5) against the average model and
-//! against the circuit's own invariants.
+//! Tests of the three-level switching model (docs/model.md section 2.2) against the average
+//! model and against the circuit's own invariants.
 
 use super::three_level::probe;
 use super::*;
@@ -136,8 +136,9 @@ fn the_neutral_point_stays_balanced_with_the_balancing_term_and_drifts_without()
     );
 }
 
-/// The stored DC energy changes by exactly the integral of the legs' power (MODEL.md
-/// 10.2), here through a step of the power reference, relative to the energy VSC2 passed.
+/// The stored DC energy changes by exactly the integral of the legs' power
+/// (docs/model.md section 2.2), here through a step of the power reference, relative to the
+/// energy VSC2 passed.
 #[test]
 fn dc_energy_changes_by_the_integral_of_the_leg_powers() {
     let mut m = three_level(ControllerKind::FiniteTime, true);

@@ -1,4 +1,5 @@
 use super::*;
+use crate::circuit::Elements;
 use crate::params::BranchParams;
 
 fn gains() -> ObserverGains {

@@ -9,7 +9,7 @@ The package carries the FMU (`fmu_path()`) and couples it into grid simulations:
   `GridCoupling`;
 - `hpfc_grid.andes`: the HPFC in an ANDES time-domain simulation.
 
-Per unit follows the FMU (MODEL.md section 1): S_base = 100 MVA; its port power is
+Per unit follows the FMU (docs/model.md section 1): S_base = 100 MVA; its port power is
 P = 1.5 v.i, so an impedance in the FMU's per unit is 1.5 times the same impedance in
 power-flow per unit (`FMU_Z_FACTOR`).
 """

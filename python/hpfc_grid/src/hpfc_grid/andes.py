@@ -7,8 +7,8 @@
     table = c.run(5.0)
 
 What it does to the case (before ANDES's setup): the line goes out of service (u = 0), its
-r, x (system per unit, 100 MVA) become the FMU's R_line, X_line times 1.5 (MODEL.md
-section 1), and two PQ devices carry the HPFC's powers: one at bus s drawing P_s + j Q_s,
+r, x (system per unit, 100 MVA) become the FMU's R_line, X_line times 1.5
+(docs/model.md section 1), and two PQ devices carry the HPFC's powers: one at bus s drawing P_s + j Q_s,
 one at bus r drawing -(P_r + j Q_r). Toggles in the case are disabled unless kept. The
 plant (`plant=`) is "nominal" by default, or "paper" (`hpfc_grid.pandapower`'s choice).
 
@@ -25,7 +25,7 @@ voltage V of the moment:
   before every ANDES step (`tds_step`, 1 ms): the injection is
   the FMU's P, Q at the voltage of the step's start, a constant-power source with one ANDES
   step of lag. Within a step Newton sees an impedance, which is why it converges through
-  the fault; the HPFC's controller (MODEL.md Eq. 6 divides by |v_r|^2) is what holds its
+  the fault; the HPFC's controller (docs/model.md section 3, Eq. 6 divides by |v_r|^2) is what holds its
   power at the new voltage, so power, not admittance, is what it should hold.
 - `refresh="macro"`: once per macro step, at the FMU's sampled voltage; within the step
   the injection follows V^2. Cheaper, but at a fault's start and clearing it injects up

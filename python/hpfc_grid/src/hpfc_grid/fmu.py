@@ -22,7 +22,7 @@ from typing import Any, Literal, Union
 
 from .errors import FmuError, FmuFileError, ParameterRangeError
 
-S_BASE_MVA = 100.0  # the FMU's power base (MODEL.md section 1)
+S_BASE_MVA = 100.0  # the FMU's power base (docs/model.md section 1)
 FMU_Z_FACTOR = 1.5  # FMU per-unit impedance / power-flow per-unit impedance (P = 1.5 v.i)
 PathLike = Union[str, "os.PathLike[str]"]
 #: The plant an HPFC's FMU simulates (`plant_start_values`): "nominal", the converters of

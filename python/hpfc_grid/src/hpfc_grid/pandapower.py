@@ -6,7 +6,7 @@
     table = coupling.run(5.0, hook=lambda c, t: ...)         # pandas DataFrame
     net.res_hpfc                                             # MW, Mvar, beside net.res_line
 
-What `add_hpfc` does to the net (the FMU's conventions, MODEL.md sections 1 and 9):
+What `add_hpfc` does to the net (the FMU's conventions, docs/model.md section 1 and the variable table):
 
 - the line (its index, or its unique name) goes out of service; its from-bus becomes the
   HPFC's sending bus s, its to-bus the receiving bus r (`reverse=True` swaps them);
