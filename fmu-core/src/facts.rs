@@ -2,6 +2,10 @@
 //! the error control, the divergence guard, the Model Exchange nominals, the error messages
 //! and the FMU's variable table are derived.
 
+/// A current or voltage beyond this (pu), or an energy or integrator state, means the
+/// closed loop has gone unstable.
+pub const DIVERGENCE_LIMIT: f64 = 1e3;
+
 /// How the error control weighs a state's local error estimate.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ErrorScale {
@@ -34,6 +38,45 @@ pub struct StateFact {
 }
 
 impl StateFact {
+    /// A state of a circuit or a controller: nominal magnitude 1, bounded by
+    /// [`DIVERGENCE_LIMIT`].
+    pub const fn bounded(
+        name: &'static str,
+        unit: &'static str,
+        rate_unit: &'static str,
+        description: &'static str,
+        scale: ErrorScale,
+    ) -> StateFact {
+        StateFact {
+            name,
+            unit,
+            rate_unit,
+            description,
+            scale,
+            nominal: 1.0,
+            bound: Some(DIVERGENCE_LIMIT),
+        }
+    }
+
+    /// An integral of a quantity that feeds back into nothing: unweighed, unbounded.
+    pub const fn quadrature(
+        name: &'static str,
+        unit: &'static str,
+        rate_unit: &'static str,
+        description: &'static str,
+        nominal: f64,
+    ) -> StateFact {
+        StateFact {
+            name,
+            unit,
+            rate_unit,
+            description,
+            scale: ErrorScale::Unweighed,
+            nominal,
+            bound: None,
+        }
+    }
+
     /// Whether `v` passes the divergence guard: finite, and within the bound if there is one.
     pub fn plausible(&self, v: f64) -> bool {
         v.is_finite() && self.bound.is_none_or(|b| v.abs() <= b)
@@ -49,4 +92,32 @@ pub const fn names<const N: usize>(facts: &[StateFact; N]) -> [&'static str; N] 
         k += 1;
     }
     out
+}
+
+/// The tables `a`, `b`, `c` one after the other (`N = A + B + C`).
+pub const fn concat<const A: usize, const B: usize, const C: usize, const N: usize>(
+    a: &[StateFact; A],
+    b: &[StateFact; B],
+    c: &[StateFact; C],
+) -> [StateFact; N] {
+    assert!(A + B + C == N, "the lengths do not add up");
+    let mut out = [a[0]; N];
+    let mut k = 0;
+    while k < N {
+        out[k] = if k < A {
+            a[k]
+        } else if k < A + B {
+            b[k - A]
+        } else {
+            c[k - A - B]
+        };
+        k += 1;
+    }
+    out
+}
+
+/// The first state of `values` that fails its fact's divergence guard
+/// ([`StateFact::plausible`]), by its position.
+pub fn first_implausible(facts: &[StateFact], values: &[f64]) -> Option<usize> {
+    facts.iter().zip(values).position(|(f, &v)| !f.plausible(v))
 }

@@ -1,10 +1,34 @@
 //! The average circuit: two shunt converters as controlled dq voltage sources and the series
 //! capacitor, 9 states in the dq frame of v_s (docs/model.md section 2.1, paper Eqs. 1-3 and 9).
 
-use super::Elements;
+use super::{Circuit, Elements};
 use crate::dq::{j, scale};
 use crate::dual::Real;
+use crate::facts::{ErrorScale, StateFact};
 use nalgebra::Vector2;
+
+const fn ac(name: &'static str, description: &'static str) -> StateFact {
+    StateFact::bounded(name, "pu", "pu/s", description, ErrorScale::Magnitude)
+}
+
+/// The plant's states, in the order the closed loop holds them (`crate::model::LOOP_STATES`).
+pub const PLANT_STATES: [StateFact; 9] = [
+    ac("i_d", "line current, d"),
+    ac("i_q", "line current, q"),
+    ac("i_sh1d", "VSC1 current, d"),
+    ac("i_sh1q", "VSC1 current, q"),
+    ac("i_sh2d", "VSC2 current, d"),
+    ac("i_sh2q", "VSC2 current, q"),
+    ac("v_cd", "capacitor voltage, d"),
+    ac("v_cq", "capacitor voltage, q"),
+    StateFact::bounded(
+        "dc_energy",
+        "pu.s",
+        "pu",
+        "DC-link energy C_dc v_dc^2 / 2",
+        ErrorScale::DcEnergyAtReference,
+    ),
+];
 
 /// The plant's states. The DC link is held as its energy W, so that `dW/dt = -(P_sh1 + P_sh2)`
 /// is linear in the currents; v_dc is derived from it.
@@ -68,6 +92,36 @@ pub fn derivative<T: Real>(
         dc_energy: -(converter_power(u1, &x.shunt1_current)
             + converter_power(u2, &x.shunt2_current))
             - crate::params::chopper_power(v_chopper, c.dc_voltage(x.dc_energy.max(T::zero()))),
+    }
+}
+
+/// The average circuit: the converters are controlled dq voltage sources; a DC chopper with
+/// threshold `v_chopper` (0: none) guards the link.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AverageCircuit {
+    pub elements: Elements,
+    pub v_chopper: f64,
+}
+
+impl<T: Real> Circuit<T> for AverageCircuit {
+    type State = PlantState<T>;
+    /// The converter voltages u1, u2.
+    type Drive = [Vector2<T>; 2];
+    const STATES: &'static [StateFact] = &PLANT_STATES;
+
+    fn derivative(
+        &self,
+        x: &PlantState<T>,
+        v_s: &Vector2<T>,
+        v_r: &Vector2<T>,
+        [u1, u2]: &[Vector2<T>; 2],
+    ) -> PlantState<T> {
+        derivative(&self.elements, x, v_s, v_r, u1, u2, self.v_chopper)
+    }
+
+    /// Its states are the measurements: they are in dq already.
+    fn measure(&self, x: &PlantState<T>, _angle: f64) -> PlantState<T> {
+        *x
     }
 }
 

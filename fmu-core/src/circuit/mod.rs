@@ -3,14 +3,42 @@
 //! instantaneous alpha-beta quantities ([`npc`], driven by the modulator [`pwm`]).
 
 use crate::dual::Real;
+use crate::facts::StateFact;
 use crate::params::BranchParams;
+use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
 pub mod average;
 pub mod npc;
 pub mod pwm;
 
-pub use average::PlantState;
+pub use average::{AverageCircuit, PlantState};
+pub use npc::NpcCircuit;
+
+/// A converter model's circuit on the [`Elements`]: its states with their facts, their
+/// derivative under what the converters apply, and what the controller measures of them
+/// (the same [`PlantState`] in the dq frame of v_s from every circuit). The average circuit
+/// implements it over any scalar (dual numbers give its exact Jacobians), the switching
+/// one over f64.
+pub trait Circuit<T: Real = f64> {
+    /// Its states.
+    type State;
+    /// What the converters apply: dq voltages to the average circuit, leg states to the
+    /// switching one.
+    type Drive;
+    /// The facts of its states, in their order.
+    const STATES: &'static [StateFact];
+    /// The states' rate at the bus voltages `v_s`, `v_r` (in the circuit's frame).
+    fn derivative(
+        &self,
+        x: &Self::State,
+        v_s: &Vector2<T>,
+        v_r: &Vector2<T>,
+        drive: &Self::Drive,
+    ) -> Self::State;
+    /// What the controller measures, in the dq frame at `angle` from the circuit's.
+    fn measure(&self, x: &Self::State, angle: f64) -> PlantState<T>;
+}
 
 /// Inductances and capacitances of one [`BranchParams`] set at the nominal frequency.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

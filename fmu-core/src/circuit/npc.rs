@@ -12,7 +12,7 @@
 //! With the switching states fixed the circuit is linear; the stepping integrates it from
 //! one switching instant to the next.
 
-use super::Elements;
+use super::{Circuit, Elements, PlantState};
 use crate::dual::Real;
 use crate::facts::{ErrorScale, StateFact};
 use nalgebra::{SVector, Vector2};
@@ -42,27 +42,11 @@ pub mod nx {
 }
 
 const fn ac(name: &'static str, description: &'static str) -> StateFact {
-    StateFact {
-        name,
-        unit: "pu",
-        rate_unit: "pu/s",
-        description,
-        scale: ErrorScale::Magnitude,
-        nominal: 1.0,
-        bound: Some(crate::model::DIVERGENCE_LIMIT),
-    }
+    StateFact::bounded(name, "pu", "pu/s", description, ErrorScale::Magnitude)
 }
 
 const fn integral(name: &'static str, unit: &'static str, description: &'static str) -> StateFact {
-    StateFact {
-        name,
-        unit,
-        rate_unit: "pu",
-        description,
-        scale: ErrorScale::Unweighed,
-        nominal: 1e-3,
-        bound: None,
-    }
+    StateFact::quadrature(name, unit, "pu", description, 1e-3)
 }
 
 /// The circuit's states, in the order of [`nx`]: the error control weighs and the
@@ -219,6 +203,37 @@ pub fn derivative(
     d[nx::LEGS] = 1.5 * (u1.dot(&i_sh1) + u2.dot(&i_sh2));
     d.fixed_rows_mut::<2>(nx::VC_INTEGRAL).copy_from(&v_c);
     d
+}
+
+/// The switching circuit: the converters' legs switch between the rails; a DC chopper with
+/// threshold `v_chopper` (0: none) guards the whole link.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NpcCircuit {
+    pub elements: Elements,
+    pub v_chopper: f64,
+}
+
+impl Circuit for NpcCircuit {
+    type State = Npc;
+    type Drive = Legs;
+    const STATES: &'static [StateFact] = &NPC_STATES;
+
+    fn derivative(&self, y: &Npc, v_s: &Vector2<f64>, v_r: &Vector2<f64>, legs: &Legs) -> Npc {
+        derivative(&self.elements, y, v_s, v_r, legs, self.v_chopper)
+    }
+
+    /// The currents and the capacitor voltage turned into dq, the DC link by the energy
+    /// both halves would store at their mean voltage.
+    fn measure(&self, y: &Npc, angle: f64) -> PlantState {
+        let dq = |at: usize| rotate(&v2(y, at), -angle);
+        PlantState {
+            line_current: dq(nx::LINE),
+            shunt1_current: dq(nx::SH1),
+            shunt2_current: dq(nx::SH2),
+            capacitor_voltage: dq(nx::VC),
+            dc_energy: self.elements.dc_energy(0.5 * (y[nx::C1] + y[nx::C2])),
+        }
+    }
 }
 
 /// Each DC half's capacitance: half the average model's C_dc, so that both together store

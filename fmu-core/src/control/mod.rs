@@ -11,6 +11,7 @@
 
 use crate::circuit::{Elements, PlantState};
 use crate::dual::Real;
+use crate::facts::{ErrorScale, StateFact};
 use crate::params::{ControllerKind, Parameters};
 use laws::Converter;
 use nalgebra::Vector2;
@@ -23,6 +24,29 @@ pub mod reference;
 /// What the controller measures of a circuit, in the dq frame of v_s: the line, VSC1 and
 /// VSC2 currents, the series capacitor's voltage and the DC link's energy.
 pub type Measurements<T = f64> = PlantState<T>;
+
+/// Scale of the integrators in the error norm: their effect on a current reference is Ki
+/// times their error, with Ki ~ 10.
+const INTEGRATOR_SCALE: f64 = 0.1;
+
+const fn integrator(name: &'static str, description: &'static str) -> StateFact {
+    StateFact::bounded(
+        name,
+        "pu.s",
+        "pu",
+        description,
+        ErrorScale::Fixed(INTEGRATOR_SCALE),
+    )
+}
+
+/// The integrators' states, in the order of [`Integrators`].
+pub const INTEGRATOR_STATES: [StateFact; 5] = [
+    integrator("x_dc", "DC-voltage PI integrator"),
+    integrator("x_pi_sh1d", "PI-C integrator, VSC1 d"),
+    integrator("x_pi_sh1q", "PI-C integrator, VSC1 q"),
+    integrator("x_pi_sh2d", "PI-C integrator, VSC2 d"),
+    integrator("x_pi_sh2q", "PI-C integrator, VSC2 q"),
+];
 
 /// The controller's integrators: the DC-voltage PI's and PI-C's four (zero for the other
 /// laws).

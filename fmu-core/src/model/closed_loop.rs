@@ -6,16 +6,16 @@
 
 use super::N_CONTINUOUS;
 use super::io::{Inputs, Outputs, Phase};
-use super::states::{DIVERGENCE_LIMIT, LOOP_STATES, N, STATE_NAMES, ix};
-use crate::circuit::{Elements, PlantState, average};
+use super::states::{LOOP_STATES, N, STATE_NAMES, ix};
+use crate::circuit::{AverageCircuit, Circuit, Elements, NpcCircuit, PlantState};
 use crate::control::reference::Setpoints;
 use crate::control::{Controller, Integrators, Measurements, Signals};
 use crate::delay::DelayLine;
 use crate::dq::{abs_sum, constant, from_polar, port_power, values};
 use crate::dual::Real;
 use crate::error::CoreError;
-use crate::facts::ErrorScale;
-use crate::observer::{AdaptiveObserver, Hold, ObserverGains};
+use crate::facts::{ErrorScale, first_implausible};
+use crate::observer::{AdaptiveObserver, Hold, ObserverGains, PACKED_ESTIMATES, PACKED_STATES};
 use crate::params::{ControllerKind, Parameters};
 use crate::solver::Grid;
 use nalgebra::{SVector, Vector2};
@@ -214,6 +214,22 @@ impl ClosedLoop {
         Ok(t_end)
     }
 
+    /// The plant as the average circuit.
+    pub fn average_circuit(&self) -> AverageCircuit {
+        AverageCircuit {
+            elements: self.plant_c,
+            v_chopper: self.params.v_chopper,
+        }
+    }
+
+    /// The plant as the switching circuit.
+    pub fn npc_circuit(&self) -> NpcCircuit {
+        NpcCircuit {
+            elements: self.plant_c,
+            v_chopper: self.params.v_chopper,
+        }
+    }
+
     pub fn plant_state<T: Real>(y: &SVector<T, N>) -> PlantState<T> {
         PlantState {
             line_current: v2(y, ix::LINE),
@@ -314,15 +330,9 @@ impl ClosedLoop {
     ) -> SVector<T, N> {
         let x = Self::plant_state(y);
         let s = self.closed_loop(f, y, v_ru);
-        let dx = average::derivative(
-            &self.plant_c,
-            &x,
-            &f.v_s,
-            &f.v_r,
-            &s.u1,
-            &s.u2,
-            self.params.v_chopper,
-        );
+        let dx = self
+            .average_circuit()
+            .derivative(&x, &f.v_s, &f.v_r, &[s.u1, s.u2]);
         let mut d = SVector::<T, N>::zeros();
         put(&mut d, ix::LINE, &dx.line_current);
         put(&mut d, ix::SH1, &dx.shunt1_current);
@@ -360,15 +370,9 @@ impl ClosedLoop {
                 stiffness,
                 time: t1,
             })?;
-        let healthy = o
-            .theta_hat
-            .iter()
-            .chain(o.v_ru.iter())
-            .chain(o.z_hat.iter())
-            .all(|v| v.is_finite() && v.abs() < DIVERGENCE_LIMIT);
-        match healthy {
-            true => Ok(()),
-            false => Err(CoreError::Diverged {
+        match first_implausible(&PACKED_STATES[PACKED_ESTIMATES..], o.estimates().as_slice()) {
+            None => Ok(()),
+            Some(_) => Err(CoreError::Diverged {
                 variable: "vr_hat",
                 value: o.theta_hat.norm(),
                 time: t1,
@@ -396,14 +400,12 @@ impl ClosedLoop {
 
     /// The divergence guard of a step ([`LOOP_STATES`]' bounds) and a charged DC link.
     pub fn check(&self, y: &State, t: f64) -> Result<(), CoreError> {
-        for (k, (v, fact)) in y.iter().zip(&LOOP_STATES).enumerate() {
-            if !fact.plausible(*v) {
-                return Err(CoreError::Diverged {
-                    variable: STATE_NAMES[k],
-                    value: *v,
-                    time: t,
-                });
-            }
+        if let Some(k) = first_implausible(&LOOP_STATES, y.as_slice()) {
+            return Err(CoreError::Diverged {
+                variable: STATE_NAMES[k],
+                value: y[k],
+                time: t,
+            });
         }
         if y[ix::W] <= 0.0 {
             return Err(CoreError::DcLinkCollapsed {

@@ -20,7 +20,6 @@ mod stiff;
 mod three_level;
 
 pub use io::{INPUT_NAMES, Inputs, Outputs, Phase};
-pub(crate) use states::DIVERGENCE_LIMIT;
 pub use states::{LOOP_STATES, N};
 
 /// Number of continuous states of the Model Exchange form: the closed loop's, then the

@@ -3,12 +3,13 @@
 //! hold it, the observer and the delay line at rest.
 
 use super::closed_loop::{ClosedLoop, Frame, State, put};
-use super::states::{DIVERGENCE_LIMIT, LOOP_STATES, N, STATE_NAMES, ix};
+use super::states::{LOOP_STATES, STATE_NAMES, ix};
 use crate::circuit::average;
 use crate::control::{converters, laws};
 use crate::delay::DelayLine;
 use crate::dq::{current_for_power, j};
 use crate::error::CoreError;
+use crate::facts::{DIVERGENCE_LIMIT, first_implausible};
 use crate::observer::AdaptiveObserver;
 use crate::params::ControllerKind;
 use nalgebra::Vector2;
@@ -94,7 +95,7 @@ impl ClosedLoop {
         }
         // Extreme (if valid) data can still give an operating point no step could start
         // from: refuse it here, where the master can still change the parameters.
-        if let Some(k) = (0..N).find(|&k| !LOOP_STATES[k].plausible(y[k])) {
+        if let Some(k) = first_implausible(&LOOP_STATES, y.as_slice()) {
             return Err(CoreError::NoSteadyState {
                 reason: format!(
                     "the operating point has {} = {:e}, not a finite value below {DIVERGENCE_LIMIT:e}",

@@ -2,14 +2,11 @@
 //! average circuit (docs/model.md section 2.1), the controllers' integrators (sections 3-4)
 //! and the performance integrals (section 7), with their facts.
 
-use crate::facts::{ErrorScale, StateFact};
+use crate::facts::StateFact;
 
 /// Number of states of the closed loop: plant (9), DC PI (1), PI-C integrators (4) and the
 /// performance-measure integrals (10).
 pub const N: usize = 24;
-
-/// A plant current or voltage beyond this (pu) means the closed loop has gone unstable.
-pub(crate) const DIVERGENCE_LIMIT: f64 = 1e3;
 
 /// Positions in the closed loop's state vector (rows of [`LOOP_STATES`]).
 pub(crate) mod ix {
@@ -25,81 +22,17 @@ pub(crate) mod ix {
     pub const MET: usize = 14;
 }
 
-/// Scale of the DC-voltage and PI integrator states in the error norm: their effect on a
-/// current reference is Ki times their error, with Ki ~ 10.
-const INTEGRATOR_SCALE: f64 = 0.1;
-
-const fn plant(
-    name: &'static str,
-    unit: &'static str,
-    rate_unit: &'static str,
-    description: &'static str,
-    scale: ErrorScale,
-) -> StateFact {
-    StateFact {
-        name,
-        unit,
-        rate_unit,
-        description,
-        scale,
-        nominal: 1.0,
-        bound: Some(DIVERGENCE_LIMIT),
-    }
-}
-
-const fn ac(name: &'static str, description: &'static str) -> StateFact {
-    plant(name, "pu", "pu/s", description, ErrorScale::Magnitude)
-}
-
-const fn integrator(name: &'static str, description: &'static str) -> StateFact {
-    plant(
-        name,
-        "pu.s",
-        "pu",
-        description,
-        ErrorScale::Fixed(INTEGRATOR_SCALE),
-    )
-}
-
 const fn measure(
     name: &'static str,
     unit: &'static str,
     rate_unit: &'static str,
     description: &'static str,
 ) -> StateFact {
-    StateFact {
-        name,
-        unit,
-        rate_unit,
-        description,
-        scale: ErrorScale::Unweighed,
-        nominal: 1e-3,
-        bound: None,
-    }
+    StateFact::quadrature(name, unit, rate_unit, description, 1e-3)
 }
 
-/// The closed loop's states, in the order of [`ix`].
-pub const LOOP_STATES: [StateFact; N] = [
-    ac("i_d", "line current, d"),
-    ac("i_q", "line current, q"),
-    ac("i_sh1d", "VSC1 current, d"),
-    ac("i_sh1q", "VSC1 current, q"),
-    ac("i_sh2d", "VSC2 current, d"),
-    ac("i_sh2q", "VSC2 current, q"),
-    ac("v_cd", "capacitor voltage, d"),
-    ac("v_cq", "capacitor voltage, q"),
-    plant(
-        "dc_energy",
-        "pu.s",
-        "pu",
-        "DC-link energy C_dc v_dc^2 / 2",
-        ErrorScale::DcEnergyAtReference,
-    ),
-    integrator("x_dc", "DC-voltage PI integrator"),
-    integrator("x_pi_sh1d", "PI-C integrator, VSC1 d"),
-    integrator("x_pi_sh1q", "PI-C integrator, VSC1 q"),
-    integrator("x_pi_sh2d", "PI-C integrator, VSC2 d"),
-    integrator("x_pi_sh2q", "PI-C integrator, VSC2 q"),
+/// The performance integrals of docs/model.md section 7.
+const MEASURE_STATES: [StateFact; 10] = [
     measure(
         "int_eP2",
         "pu2.s",
@@ -127,12 +60,21 @@ pub const LOOP_STATES: [StateFact; N] = [
     measure("int_u2q2", "pu2.s", "pu2", "integral of u2_q^2"),
 ];
 
+/// The closed loop's states, in the order of [`ix`]: the average circuit's, the
+/// controller's integrators, the performance integrals.
+pub const LOOP_STATES: [StateFact; N] = crate::facts::concat(
+    &crate::circuit::average::PLANT_STATES,
+    &crate::control::INTEGRATOR_STATES,
+    &MEASURE_STATES,
+);
+
 /// Names of the closed loop's states, for error messages.
 pub(crate) const STATE_NAMES: [&str; N] = crate::facts::names(&LOOP_STATES);
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::facts::ErrorScale;
 
     /// The positions of `ix` name the rows they mean, and only the quadratures are left
     /// out of the error norm and the divergence guard.

@@ -21,13 +21,13 @@
 //! and keeps the step ([`Flight`]); the next call continues from it if nothing changed, and
 //! restarts from the interpolated state if an input or parameter did.
 
-use super::DIVERGENCE_LIMIT;
 use super::average::{Explicit, MIN_RUNG};
 use super::closed_loop::{ClosedLoop, Frame, State, measurements};
 use super::states::{N, ix};
 use crate::dual::{Dual, Real};
 use crate::error::CoreError;
-use crate::observer::Estimates;
+use crate::facts::first_implausible;
+use crate::observer::{Estimates, PACKED_ESTIMATES, PACKED_STATES};
 use crate::solver::Ladder;
 use crate::solver::rosenbrock::{GAMMA, ros34pw2};
 use nalgebra::{SMatrix, SVector, Vector2};
@@ -417,7 +417,7 @@ impl Stiff {
         }
         let (y1, e1) = ClosedLoop::split(&z1);
         c.check(&y1, t1)?;
-        if let Some(k) = (0..NE).find(|&k| !e1[k].is_finite() || e1[k].abs() > DIVERGENCE_LIMIT) {
+        if let Some(k) = first_implausible(&PACKED_STATES[PACKED_ESTIMATES..], e1.as_slice()) {
             return Err(CoreError::Diverged {
                 variable: "vr_hat",
                 value: e1[k],

@@ -22,9 +22,10 @@ use super::closed_loop::{ClosedLoop, Frame, State, arr, put, v2};
 use super::states::{N, ix};
 use crate::circuit::npc::{self, NPC_STATES, Npc, nx};
 use crate::circuit::pwm::{self, HalfPeriod};
+use crate::circuit::{Circuit, NpcCircuit};
 use crate::dq::port_power;
 use crate::error::CoreError;
-use crate::facts::ErrorScale;
+use crate::facts::{ErrorScale, first_implausible};
 use crate::observer::Hold;
 use crate::params::Parameters;
 use crate::solver::{dp5_step_t, rk4_step_t};
@@ -155,10 +156,12 @@ impl ThreeLevel {
         // and valleys, but the series capacitor integrates it: its voltage is at the top of
         // its ripple there. It is measured as its mean over the interval that ended (an
         // averaging ADC), turned at the interval's middle.
-        let angle = c.plant_c.w * t;
-        for (at, to) in AC_STATES {
-            put(&mut c.y, to, &npc::rotate(&pair(&y, at), -angle));
-        }
+        let measured = c.npc_circuit().measure(&y, c.plant_c.w * t);
+        put(&mut c.y, ix::LINE, &measured.line_current);
+        put(&mut c.y, ix::SH1, &measured.shunt1_current);
+        put(&mut c.y, ix::SH2, &measured.shunt2_current);
+        put(&mut c.y, ix::VC, &measured.capacitor_voltage);
+        c.y[ix::W] = measured.dc_energy;
         if !first && dt > 0.0 {
             let mean = (pair(&y, nx::VC_INTEGRAL) - Vector2::from(held.vc_integral)) / dt;
             let mid = c.plant_c.w * (t - 0.5 * dt);
@@ -168,9 +171,6 @@ impl ThreeLevel {
         if first {
             check_circuit(&y, t)?;
         }
-        // The DC link as the closed loop holds it: by its energy.
-        let v_dc = 0.5 * (y[nx::C1] + y[nx::C2]);
-        c.y[ix::W] = c.plant_c.dc_energy(v_dc);
         c.time = t;
         let v_2 = f.v_s - v2(&c.y, ix::VC);
         let meas = [c.y[ix::LINE], c.y[ix::LINE + 1], v_2.x, v_2.y];
@@ -305,20 +305,13 @@ impl ThreeLevel {
     ) -> Result<(), CoreError> {
         let a = c.time;
         let legs = half.legs_at(half.fraction(0.5 * (a + b)));
-        let elements = c.plant_c;
-        let w = elements.w;
-        let v_chopper = c.params.v_chopper;
+        let circuit = c.npc_circuit();
+        let w = circuit.elements.w;
         let rhs_from = |t0: f64| {
             move |s: f64, y: &Npc| {
                 let angle = w * (t0 + s);
-                npc::derivative(
-                    &elements,
-                    y,
-                    &npc::rotate(&f.v_s, angle),
-                    &npc::rotate(&f.v_r, angle),
-                    &legs,
-                    v_chopper,
-                )
+                let (v_s, v_r) = (npc::rotate(&f.v_s, angle), npc::rotate(&f.v_r, angle));
+                circuit.derivative(y, &v_s, &v_r, &legs)
             }
         };
         let tolerance = c.params.solver_tolerance;
@@ -385,7 +378,11 @@ impl ThreeLevel {
     fn instantaneous_powers(&self, c: &ClosedLoop, f: &Frame) -> [f64; 4] {
         let angle = c.plant_c.w * c.time;
         let (v_s, v_r) = (npc::rotate(&f.v_s, angle), npc::rotate(&f.v_r, angle));
-        let d = npc::derivative(&c.plant_c, &self.y, &v_s, &v_r, &[0; 6], 0.0);
+        let unswitched = NpcCircuit {
+            v_chopper: 0.0,
+            ..c.npc_circuit()
+        };
+        let d = unswitched.derivative(&self.y, &v_s, &v_r, &[0; 6]);
         let mut p = [0.0; 4];
         p.copy_from_slice(&d.as_slice()[nx::POWER..nx::POWER + 4]);
         p
@@ -477,17 +474,14 @@ fn error_norm(y0: &Npc, y1: &Npc, err: &Npc) -> f64 {
     worst
 }
 
-/// The checks of a step: the bounded states finite and within their bounds
-/// ([`NPC_STATES`]), both DC halves charged.
+/// The checks of a step: the divergence guard of [`NPC_STATES`], both DC halves charged.
 fn check_circuit(y: &Npc, t: f64) -> Result<(), CoreError> {
-    for (k, fact) in NPC_STATES.iter().enumerate() {
-        if fact.bound.is_some() && !fact.plausible(y[k]) {
-            return Err(CoreError::Diverged {
-                variable: fact.name,
-                value: y[k],
-                time: t,
-            });
-        }
+    if let Some(k) = first_implausible(&NPC_STATES, y.as_slice()) {
+        return Err(CoreError::Diverged {
+            variable: NPC_STATES[k].name,
+            value: y[k],
+            time: t,
+        });
     }
     for (half, k) in [("v_C1", nx::C1), ("v_C2", nx::C2)] {
         if y[k] <= 0.0 {

@@ -150,6 +150,8 @@ pub type Packed = SVector<f64, N_OBSERVER>;
 
 /// Where theta_hat and v_r^u start in [`Packed`].
 pub const PACKED_THETA_HAT: usize = 14;
+/// Where the estimates (z_hat, theta_hat, v_r^u: [`Estimates`]) start in [`Packed`].
+pub const PACKED_ESTIMATES: usize = 12;
 pub const PACKED_V_RU: usize = 16;
 
 const fn matrix(name: &'static str, description: &'static str, nominal: f64) -> StateFact {
@@ -172,7 +174,7 @@ const fn estimate(name: &'static str, description: &'static str) -> StateFact {
         description,
         scale: ErrorScale::Magnitude,
         nominal: 1.0,
-        bound: Some(crate::model::DIVERGENCE_LIMIT),
+        bound: Some(crate::facts::DIVERGENCE_LIMIT),
     }
 }
 
