@@ -96,6 +96,16 @@ pub mod domain {
     pub const POWER: Range = Range::new(-100.0, 100.0);
     /// The metric window's bounds (s).
     pub const TIME: Range = Range::new(0.0, 1e6);
+    /// Coupling transformers' leakage added to a converter's branch, R_t and X_t (pu).
+    pub const LEAKAGE: Range = Range::new(0.0, 1.0);
+    /// Coupling transformers' turns ratio, converter side to grid side (pu).
+    pub const TURNS_RATIO: Range = Range::new(0.5, 2.0);
+    /// Dead time of the three-level legs (s); at most a tenth of the sampling period too.
+    pub const DEAD_TIME: Range = Range::new(0.0, 1e-5);
+    /// On-state voltage of one device (pu).
+    pub const ON_STATE: Range = Range::new(0.0, 0.1);
+    /// Switching energy of one commutation per pu of voltage step and of current (pu s).
+    pub const SWITCHING_ENERGY: Range = Range::new(0.0, 1e-4);
     /// The solver's base step (s): the 3.3 kHz resonance needs at most 1e-4.
     pub const SOLVER_STEP: Range = Range::new(1e-8, 1e-4);
     /// The solver tolerance: 0 (fixed-grid RK4) or in [1e-8, 1e-3].
@@ -305,6 +315,28 @@ pub struct Parameters {
     pub k_np: f64,
     /// Communication delay tau_c of the centralised mode (s).
     pub comm_delay: f64,
+    /// Coupling transformers of VSC1 and VSC2 (docs/model.md section 2.3): leakage R_t, X_t
+    /// in series with the converter's R_sh, X_sh (the plant's and the controllers' alike)
+    /// and the turns ratio n_t from the converter side to the grid side.
+    pub r_t1: f64,
+    pub x_t1: f64,
+    pub n_t1: f64,
+    pub r_t2: f64,
+    pub x_t2: f64,
+    pub n_t2: f64,
+    /// Whether the three-level converters inject through their transformers, which break
+    /// the zero-sequence path through the shared DC link; without them a common-mode
+    /// current circulates VSC1 - series capacitor - VSC2 (three-level model).
+    pub transformers: bool,
+    /// The sampled controller's command applies one sample after it was sampled, as a
+    /// digital controller's does (three-level model); false applies it at once.
+    pub computation_delay: bool,
+    /// Dead time of the three-level legs' commutations (s).
+    pub t_dead: f64,
+    /// On-state voltage of one device (pu): two conduct in every state of an NPC leg.
+    pub v_on: f64,
+    /// Energy of one commutation per pu of voltage step and of current (pu s).
+    pub e_sw: f64,
     // Section 5, Table 2.
     pub mu: f64,
     pub rho: f64,
@@ -364,9 +396,20 @@ impl Default for Parameters {
             controller: ControllerKind::FiniteTime,
             observer: true,
             converter_model: ConverterModel::Average,
-            f_carrier: 10_000.0,
+            f_carrier: 20_000.0,
             k_np: 20.0,
             comm_delay: 0.0,
+            r_t1: 0.0,
+            x_t1: 0.0,
+            n_t1: 1.0,
+            r_t2: 0.0,
+            x_t2: 0.0,
+            n_t2: 1.0,
+            transformers: true,
+            computation_delay: true,
+            t_dead: 2e-6,
+            v_on: 1e-3,
+            e_sw: 1e-7,
             mu: 1.0,
             rho: 1.0,
             beta: 1.0,
@@ -401,11 +444,20 @@ impl Default for Parameters {
 
 impl Parameters {
     /// The scalar Real parameters with their FMU names and domains.
-    fn scalars(&self) -> [(&'static str, f64, Range); 29] {
+    fn scalars(&self) -> [(&'static str, f64, Range); 38] {
         use domain::*;
         [
             ("f_nominal", self.f_nominal, F_NOMINAL),
             ("comm_delay", self.comm_delay, COMM_DELAY),
+            ("R_t1", self.r_t1, LEAKAGE),
+            ("X_t1", self.x_t1, LEAKAGE),
+            ("n_t1", self.n_t1, TURNS_RATIO),
+            ("R_t2", self.r_t2, LEAKAGE),
+            ("X_t2", self.x_t2, LEAKAGE),
+            ("n_t2", self.n_t2, TURNS_RATIO),
+            ("t_dead", self.t_dead, DEAD_TIME),
+            ("v_on", self.v_on, ON_STATE),
+            ("e_sw", self.e_sw, SWITCHING_ENERGY),
             ("mu", self.mu, GAIN),
             ("rho", self.rho, GAIN),
             ("beta", self.beta, GAIN),
@@ -445,6 +497,14 @@ impl Parameters {
         }
         domain::SOLVER_STEP.check("solver_step", self.solver_step)?;
         domain::SOLVER_TOLERANCE.check("solver_tolerance", self.solver_tolerance)?;
+        // A commutation's dead time must end well within the half period it starts in.
+        if self.t_dead > 0.1 * 0.5 / self.f_carrier {
+            return Err(CoreError::InvalidParameter {
+                name: "t_dead",
+                value: self.t_dead,
+                reason: "must be at most a tenth of the sampling period 1 / (2 f_carrier)",
+            });
+        }
         if self.metric_t_end <= self.metric_t_start {
             return Err(CoreError::InvalidParameter {
                 name: "metric_t_end",

@@ -4,7 +4,7 @@
 
 use crate::dual::Real;
 use crate::facts::StateFact;
-use crate::params::BranchParams;
+use crate::params::{BranchParams, Parameters};
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
@@ -53,9 +53,30 @@ pub struct Elements {
     pub l_line: f64,
     pub c_series: f64,
     pub c_dc: f64,
+    /// The coupling transformers' turns ratios, converter side to grid side (1: none).
+    pub n1: f64,
+    pub n2: f64,
 }
 
 impl Elements {
+    /// The elements of one [`BranchParams`] set with the coupling transformers of `p`
+    /// (docs/model.md section 2.3): their leakage in series with the converters' branches.
+    pub fn of(b: &BranchParams, p: &Parameters) -> Elements {
+        let with_leakage = BranchParams {
+            r_sh1: b.r_sh1 + p.r_t1,
+            x_sh1: b.x_sh1 + p.x_t1,
+            r_sh2: b.r_sh2 + p.r_t2,
+            x_sh2: b.x_sh2 + p.x_t2,
+            ..*b
+        };
+        Elements {
+            n1: p.n_t1,
+            n2: p.n_t2,
+            ..Elements::new(&with_leakage, p.f_nominal)
+        }
+    }
+
+    /// The elements of one [`BranchParams`] set without transformers.
     pub fn new(b: &BranchParams, f_nominal: f64) -> Elements {
         let w = 2.0 * std::f64::consts::PI * f_nominal;
         Elements {
@@ -68,6 +89,8 @@ impl Elements {
             l_line: b.x_line / w,
             c_series: b.c_series,
             c_dc: 1.0 / (b.x_dc * w),
+            n1: 1.0,
+            n2: 1.0,
         }
     }
 

@@ -142,8 +142,9 @@ impl Controller {
             &xi.pi2,
             &Vector2::new(sign[2], sign[3]),
         );
-        let (u1, limited1) = laws::limit_voltage(u1_unlimited, p.u_max);
-        let (u2, limited2) = laws::limit_voltage(u2_unlimited, p.u_max);
+        // The limit is the converter's, on the far side of its transformer.
+        let (u1, limited1) = laws::limit_voltage(u1_unlimited, p.u_max / nominal.n1);
+        let (u2, limited2) = laws::limit_voltage(u2_unlimited, p.u_max / nominal.n2);
         Signals {
             refs,
             u1,

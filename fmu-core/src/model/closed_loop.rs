@@ -104,8 +104,8 @@ fn zero_derivatives() -> SVector<f64, N_CONTINUOUS> {
 
 impl ClosedLoop {
     pub fn new(params: Parameters) -> ClosedLoop {
-        let plant_c = Elements::new(&params.plant, params.f_nominal);
-        let nominal_c = Elements::new(&params.nominal, params.f_nominal);
+        let plant_c = Elements::of(&params.plant, &params);
+        let nominal_c = Elements::of(&params.nominal, &params);
         let obs_gains = ObserverGains::new(
             &nominal_c,
             params.m_obs,
@@ -140,8 +140,8 @@ impl ClosedLoop {
 
     pub fn derive_constants(&mut self) {
         let p = &self.params;
-        self.plant_c = Elements::new(&p.plant, p.f_nominal);
-        self.nominal_c = Elements::new(&p.nominal, p.f_nominal);
+        self.plant_c = Elements::of(&p.plant, p);
+        self.nominal_c = Elements::of(&p.nominal, p);
         self.obs_gains = ObserverGains::new(&self.nominal_c, p.m_obs, p.rho_x, p.rho_th, p.tau_f);
     }
 
@@ -227,6 +227,8 @@ impl ClosedLoop {
         NpcCircuit {
             elements: self.plant_c,
             v_chopper: self.params.v_chopper,
+            v_on: self.params.v_on,
+            zero_sequence: !self.params.transformers,
         }
     }
 
@@ -514,6 +516,7 @@ impl ClosedLoop {
             q_r_inst: q_r,
             p_s_inst: p_s,
             q_s_inst: q_s,
+            efficiency: T::one(),
             ..Outputs::default()
         }
     }

@@ -121,6 +121,9 @@ pub struct Outputs<T = f64> {
     pub i_abc: [T; 3],
     pub i_sh1_abc: [T; 3],
     pub i_sh2_abc: [T; 3],
+    /// The zero-sequence current VSC1 - series capacitor - VSC2 (three-level model without
+    /// transformers that break its path; else 0).
+    pub i_0: T,
     /// Upper and lower DC capacitor voltages and the neutral point's (v_C1 - v_C2) / 2.
     pub v_c1: T,
     pub v_c2: T,
@@ -130,6 +133,12 @@ pub struct Outputs<T = f64> {
     pub q_r_inst: T,
     pub p_s_inst: T,
     pub q_s_inst: T,
+    /// Losses of VSC1 and VSC2, conduction and switching (carrier-period means; 0 in the
+    /// average model).
+    pub p_loss: [T; 2],
+    /// Power the converters deliver at their AC terminals over what they draw there
+    /// (carrier-period means; 1 while neither draws any, and in the average model).
+    pub efficiency: T,
 }
 
 impl<T: Copy> Outputs<T> {
@@ -168,6 +177,7 @@ impl<T: Copy> Outputs<T> {
             i_abc: self.i_abc.map(&mut f),
             i_sh1_abc: self.i_sh1_abc.map(&mut f),
             i_sh2_abc: self.i_sh2_abc.map(&mut f),
+            i_0: f(self.i_0),
             v_c1: f(self.v_c1),
             v_c2: f(self.v_c2),
             v_np: f(self.v_np),
@@ -175,6 +185,8 @@ impl<T: Copy> Outputs<T> {
             q_r_inst: f(self.q_r_inst),
             p_s_inst: f(self.p_s_inst),
             q_s_inst: f(self.q_s_inst),
+            p_loss: self.p_loss.map(&mut f),
+            efficiency: f(self.efficiency),
         }
     }
 }

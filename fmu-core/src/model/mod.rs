@@ -372,6 +372,15 @@ fn first_fixed_change(a: &Parameters, b: &Parameters) -> Option<&'static str> {
     let scalars = [
         ("f_nominal", a.f_nominal, b.f_nominal),
         ("comm_delay", a.comm_delay, b.comm_delay),
+        ("R_t1", a.r_t1, b.r_t1),
+        ("X_t1", a.x_t1, b.x_t1),
+        ("n_t1", a.n_t1, b.n_t1),
+        ("R_t2", a.r_t2, b.r_t2),
+        ("X_t2", a.x_t2, b.x_t2),
+        ("n_t2", a.n_t2, b.n_t2),
+        ("t_dead", a.t_dead, b.t_dead),
+        ("v_on", a.v_on, b.v_on),
+        ("e_sw", a.e_sw, b.e_sw),
         ("tau_f", a.tau_f, b.tau_f),
         ("rho_x", a.rho_x, b.rho_x),
         ("rho_th", a.rho_th, b.rho_th),
@@ -400,9 +409,17 @@ fn first_fixed_change(a: &Parameters, b: &Parameters) -> Option<&'static str> {
     if a.solver != b.solver {
         return Some("solver");
     }
+    if a.transformers != b.transformers {
+        return Some("transformers");
+    }
+    if a.computation_delay != b.computation_delay {
+        return Some("computation_delay");
+    }
     None
 }
 
+#[cfg(test)]
+mod devices_tests;
 #[cfg(test)]
 mod jacobian_tests;
 #[cfg(test)]

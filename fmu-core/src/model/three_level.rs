@@ -53,18 +53,43 @@ struct Held {
     vc_integral: [f64; 2],
 }
 
-/// The switching model's state beside the instance's: the circuit, the modulator's held
-/// half period, the controller's held decision, and the port-power integrals at the last
-/// three samples (for the means over a carrier period).
+/// The integrals whose means over a carrier period are outputs: P_r, Q_r, P_s, Q_s, then
+/// each converter's losses and the power it delivers at its AC terminals.
+const MEANS: usize = 8;
+
+/// The switching model's state beside the instance's: the circuit, the modulator's half
+/// period (and, with the computation delay, the next one, computed at the last sample),
+/// the controller's held decision, and the integrals of [`MEANS`] at the last three
+/// samples (for the means over a carrier period).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub(super) struct ThreeLevel {
     y: Npc,
     half: HalfPeriod,
+    next: Option<HalfPeriod>,
+    /// Each leg's commutation in the current half period.
+    commutations: [Commutation; 6],
     held: Held,
-    /// (time, integrals of P_r, Q_r, P_s, Q_s) at the last three samples, oldest first.
-    power: [(f64, [f64; 4]); 3],
+    /// (time, the integrals of [`MEANS`]) at the last three samples, oldest first.
+    power: [(f64, [f64; MEANS]); 3],
     /// The step the error control tries next.
     h: f64,
+}
+
+/// One leg's commutation in a half period: when it takes place - at the modulator's
+/// instant, or a dead time later when the current keeps the old level - once that instant
+/// has been reached, and whether it has.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+struct Commutation {
+    at: Option<f64>,
+    done: bool,
+}
+
+/// The integrals of [`MEANS`] in `y`.
+fn mean_integrals(y: &Npc) -> [f64; MEANS] {
+    let mut m = [0.0; MEANS];
+    m[..4].copy_from_slice(&y.as_slice()[nx::POWER..nx::POWER + 4]);
+    m[4..].copy_from_slice(&y.as_slice()[nx::LOSS..nx::LOSS + 4]);
+    m
 }
 
 fn pair(y: &Npc, at: usize) -> Vector2<f64> {
@@ -119,8 +144,10 @@ impl ThreeLevel {
                 rising: true,
                 m: [0.0; 6],
             },
+            next: None,
+            commutations: [Commutation::default(); 6],
             held,
-            power: [(c.time, [0.0; 4]); 3],
+            power: [(c.time, [0.0; MEANS]); 3],
             h: 0.02 * ts,
         };
         tl.sample(c, c.time, true)?;
@@ -204,16 +231,40 @@ impl ThreeLevel {
         // The commands hold for the half period: turn them at its middle, which makes up
         // for the half period that a held value lags on average.
         let mid = c.plant_c.w * (0.5 * (t + start + ts));
-        let modulation = pwm::modulate(
-            start,
-            ts,
-            (k as i64).rem_euclid(2) == 0,
-            [npc::rotate(&s.u1, mid), npc::rotate(&s.u2, mid)],
-            [pair(&y, nx::SH1), pair(&y, nx::SH2)],
-            y[nx::C1],
-            y[nx::C2],
-            c.params.k_np,
-        );
+        // The commands on the converters' side of their transformers.
+        let (n1, n2) = (c.plant_c.n1, c.plant_c.n2);
+        let modulate = |start: f64, mid: f64, rising: bool| {
+            pwm::modulate(
+                start,
+                ts,
+                rising,
+                [
+                    npc::rotate(&(s.u1 * n1), mid),
+                    npc::rotate(&(s.u2 * n2), mid),
+                ],
+                [pair(&y, nx::SH1) / n1, pair(&y, nx::SH2) / n2],
+                y[nx::C1],
+                y[nx::C2],
+                c.params.k_np,
+            )
+        };
+        let rising = (k as i64).rem_euclid(2) == 0;
+        let modulation = if c.params.computation_delay {
+            // Computed now, applied over the next half period (turned at its middle); the
+            // half period from now applies the last sample's (at the start, the same
+            // commands at once: the operating point is a steady state).
+            let next = modulate(start + ts, mid + c.plant_c.w * ts, !rising);
+            self.half = match self.next.replace(next.half) {
+                Some(half) if !first => half,
+                _ => modulate(start, mid, rising).half,
+            };
+            next
+        } else {
+            let now = modulate(start, mid, rising);
+            self.half = now.half;
+            now
+        };
+        self.commutations = [Commutation::default(); 6];
         // A clamped modulator is a limited converter: PI-C must not wind up.
         let clamped = modulation.clamped;
         let limited = [s.limited1 || clamped[0], s.limited2 || clamped[1]];
@@ -221,7 +272,6 @@ impl ThreeLevel {
         c.control_rates(&f, &x, &s, limited, t, true, &mut rates);
         let mut held_rates = [0.0; HELD];
         held_rates.copy_from_slice(&rates.as_slice()[ix::XDC..]);
-        self.half = modulation.half;
         self.held = Held {
             time: t,
             refs: [arr(&s.refs.line), arr(&s.refs.shunt1), arr(&s.refs.shunt2)],
@@ -232,9 +282,7 @@ impl ThreeLevel {
             vc_integral: arr(&pair(&y, nx::VC_INTEGRAL)),
         };
         self.power.rotate_left(1);
-        let mut integrals = [0.0; 4];
-        integrals.copy_from_slice(&y.as_slice()[nx::POWER..nx::POWER + 4]);
-        self.power[2] = (t, integrals);
+        self.power[2] = (t, mean_integrals(&y));
         Ok(())
     }
 
@@ -265,7 +313,11 @@ impl ThreeLevel {
     }
 
     /// Integrates the circuit from the current time to `stop` within the current half
-    /// period, one segment between consecutive switching instants at a time.
+    /// period, one segment between consecutive commutations at a time. At a leg's
+    /// modulator instant the current decides its dead time: a leg whose current keeps the
+    /// old level through the devices' diodes (current out of the leg on the way up, into it
+    /// on the way down) commutates `t_dead` later. Each commutation takes its switching
+    /// energy from the DC half it switches across.
     fn integrate_half_period(
         &mut self,
         c: &mut ClosedLoop,
@@ -273,23 +325,110 @@ impl ThreeLevel {
         stop: f64,
     ) -> Result<(), CoreError> {
         let half = self.half;
-        let mut cuts = [stop; 7];
-        for (leg, cut) in cuts.iter_mut().take(6).enumerate() {
-            let tau = half.switching_fraction(leg);
-            if tau > 0.0 && tau < 1.0 {
-                *cut = half.start + tau * half.length;
-            }
-        }
-        // The legs that do not switch before `stop` left their cut at `stop`, so the last
-        // segment ends there.
-        cuts.sort_by(f64::total_cmp);
         let close = 1e-12 * half.length;
-        for &b in &cuts {
-            if b > c.time + close && b <= stop {
-                self.integrate_segment(c, f, &half, b)?;
+        let end = half.start + half.length;
+        let nominal = |leg: usize| {
+            let tau = half.switching_fraction(leg);
+            (tau > 0.0 && tau < 1.0).then_some(half.start + tau * half.length)
+        };
+        loop {
+            // The next commutation before `stop`, if any.
+            let mut b = stop;
+            for leg in 0..6 {
+                let m = &self.commutations[leg];
+                if let (false, Some(t)) = (m.done, m.at.or(nominal(leg))) {
+                    b = b.min(t.max(c.time));
+                }
+            }
+            if b > c.time + close {
+                let legs = self.legs_during(&half, 0.5 * (c.time + b));
+                self.integrate_segment(c, f, legs, b)?;
+            }
+            let mut pending = false;
+            for leg in 0..6 {
+                let Some(t0) = nominal(leg) else { continue };
+                let m = self.commutations[leg];
+                let due = m.at.unwrap_or(t0);
+                if m.done || due > b + close {
+                    pending |= !m.done && due <= stop + close;
+                    continue;
+                }
+                if m.at.is_none() {
+                    let delayed = self.keeps_old_level(c, &half, leg);
+                    let at = match delayed && c.params.t_dead > 0.0 {
+                        true => (t0 + c.params.t_dead).min(end),
+                        false => t0,
+                    };
+                    self.commutations[leg].at = Some(at);
+                    if at > b + close {
+                        pending |= at <= stop + close;
+                        continue;
+                    }
+                }
+                self.commutate(c, &half, leg, b)?;
+            }
+            if !pending && b >= stop - close {
+                break;
             }
         }
         c.time = stop;
+        Ok(())
+    }
+
+    /// The legs' states at `t` in the half period, each leg's commutation where it took
+    /// place (a dead time may have moved it from the modulator's instant).
+    fn legs_during(&self, half: &HalfPeriod, t: f64) -> npc::Legs {
+        let mut legs = half.legs_at(half.fraction(t));
+        for (leg, m) in self.commutations.iter().enumerate() {
+            if let Some(at) = m.at {
+                let (before, _, after) = half.leg_schedule(leg);
+                legs[leg] = if t < at { before } else { after };
+            }
+        }
+        legs
+    }
+
+    /// Whether the leg's current holds it at its old level through the dead time: current
+    /// out of the leg (positive) keeps a rising leg down, into it keeps a falling one up.
+    fn keeps_old_level(&self, c: &ClosedLoop, half: &HalfPeriod, leg: usize) -> bool {
+        let (k1, k2) = c.npc_circuit().converter_currents(&self.y);
+        let i = if leg < 3 { k1[leg] } else { k2[leg - 3] };
+        let (before, _, after) = half.leg_schedule(leg);
+        if after > before { i > 0.0 } else { i < 0.0 }
+    }
+
+    /// The leg's commutation at `t`: its switching energy `e_sw v_step |i|` leaves the DC
+    /// half it switches across and counts as its converter's loss.
+    fn commutate(
+        &mut self,
+        c: &ClosedLoop,
+        half: &HalfPeriod,
+        leg: usize,
+        t: f64,
+    ) -> Result<(), CoreError> {
+        self.commutations[leg].done = true;
+        if c.params.e_sw == 0.0 {
+            return Ok(());
+        }
+        let (k1, k2) = c.npc_circuit().converter_currents(&self.y);
+        let i = if leg < 3 { k1[leg] } else { k2[leg - 3] };
+        let (before, _, after) = half.leg_schedule(leg);
+        let (at, name) = match before.max(after) {
+            1 => (nx::C1, "v_C1"),
+            _ => (nx::C2, "v_C2"),
+        };
+        let energy = c.params.e_sw * self.y[at] * i.abs();
+        let c_half = npc::half_capacitance(&c.plant_c);
+        let left = self.y[at] * self.y[at] - 2.0 * energy / c_half;
+        if left <= 0.0 {
+            return Err(CoreError::DcHalfCollapsed {
+                half: name,
+                value: 0.0,
+                time: t,
+            });
+        }
+        self.y[at] = left.sqrt();
+        self.y[nx::LOSS + usize::from(leg >= 3)] += energy;
         Ok(())
     }
 
@@ -300,11 +439,10 @@ impl ThreeLevel {
         &mut self,
         c: &mut ClosedLoop,
         f: &Frame,
-        half: &HalfPeriod,
+        legs: npc::Legs,
         b: f64,
     ) -> Result<(), CoreError> {
         let a = c.time;
-        let legs = half.legs_at(half.fraction(0.5 * (a + b)));
         let circuit = c.npc_circuit();
         let w = circuit.elements.w;
         let rhs_from = |t0: f64| {
@@ -375,17 +513,14 @@ impl ThreeLevel {
     }
 
     /// Instantaneous P_r, Q_r, P_s, Q_s of the circuit now.
-    fn instantaneous_powers(&self, c: &ClosedLoop, f: &Frame) -> [f64; 4] {
+    fn instantaneous_powers(&self, c: &ClosedLoop, f: &Frame) -> [f64; MEANS] {
         let angle = c.plant_c.w * c.time;
         let (v_s, v_r) = (npc::rotate(&f.v_s, angle), npc::rotate(&f.v_r, angle));
         let unswitched = NpcCircuit {
             v_chopper: 0.0,
             ..c.npc_circuit()
         };
-        let d = unswitched.derivative(&self.y, &v_s, &v_r, &[0; 6]);
-        let mut p = [0.0; 4];
-        p.copy_from_slice(&d.as_slice()[nx::POWER..nx::POWER + 4]);
-        p
+        mean_integrals(&unswitched.derivative(&self.y, &v_s, &v_r, &self.half.legs_at(0.0)))
     }
     /// The outputs of the switching model: instantaneous quantities (dq ones by Park's
     /// transform), the held references and commands, and the port powers' means over the
@@ -398,16 +533,24 @@ impl ThreeLevel {
         let dq = |at: usize| npc::rotate(&pair(y, at), -angle);
         let (i, i_sh1, i_sh2, v_c) = (dq(nx::LINE), dq(nx::SH1), dq(nx::SH2), dq(nx::VC));
         let (v_c1, v_c2) = (y[nx::C1], y[nx::C2]);
-        let legs = tl.half.legs_at(tl.half.fraction(c.time));
+        let legs = tl.legs_during(&tl.half, c.time);
         let leg1 = npc::leg_voltages(&legs[..3], v_c1, v_c2);
         let leg2 = npc::leg_voltages(&legs[3..], v_c1, v_c2);
-        let u1 = npc::rotate(&npc::clarke(&leg1), -angle);
-        let u2 = npc::rotate(&npc::clarke(&leg2), -angle);
+        // The voltages that drive the grid side: the terminals' through the transformers.
+        let circuit = c.npc_circuit();
+        let (k1, k2) = circuit.converter_currents(y);
+        let (n1, n2) = (c.plant_c.n1, c.plant_c.n2);
+        let t1 = npc::terminal_voltages(&legs[..3], &k1, v_c1, v_c2, c.params.v_on);
+        let t2 = npc::terminal_voltages(&legs[3..], &k2, v_c1, v_c2, c.params.v_on);
+        let u1 = npc::rotate(&(npc::clarke(&t1) / n1), -angle);
+        let u2 = npc::rotate(&(npc::clarke(&t2) / n2), -angle);
         let (p_r, q_r) = port_power(&f.v_r, &i);
         let (p_s, q_s) = port_power(&f.v_s, &(i - i_sh2 - i_sh1));
         let (old, new) = (tl.power[0], tl.power[2]);
         let span = new.0 - old.0;
         let mean = |j: usize| (new.1[j] - old.1[j]) / span;
+        let (loss, delivered) = ([mean(4), mean(5)], [mean(6), mean(7)]);
+        let i0 = y[nx::I0];
         let held = &tl.held;
         let refs = held.refs.map(|r| Vector2::new(r[0], r[1]));
         let (c1, c2) = crate::control::converters(&c.params, &c.nominal_c);
@@ -447,8 +590,9 @@ impl ThreeLevel {
             u1_abc: leg1,
             u2_abc: leg2,
             i_abc: npc::phases(&pair(y, nx::LINE)),
-            i_sh1_abc: npc::phases(&pair(y, nx::SH1)),
-            i_sh2_abc: npc::phases(&pair(y, nx::SH2)),
+            i_sh1_abc: npc::phases(&pair(y, nx::SH1)).map(|x| x + i0),
+            i_sh2_abc: npc::phases(&pair(y, nx::SH2)).map(|x| x - i0),
+            i_0: i0,
             v_c1,
             v_c2,
             v_np: 0.5 * (v_c1 - v_c2),
@@ -456,7 +600,21 @@ impl ThreeLevel {
             q_r_inst: q_r,
             p_s_inst: p_s,
             q_s_inst: q_s,
+            p_loss: loss,
+            efficiency: efficiency(delivered),
         }
+    }
+}
+
+/// The efficiency of the power the converters pass through their DC link: what they
+/// deliver at their AC terminals over what they draw there (carrier-period means), or 1
+/// while neither draws active power.
+fn efficiency(delivered: [f64; 2]) -> f64 {
+    let drawn: f64 = delivered.iter().map(|p| (-p).max(0.0)).sum();
+    let given: f64 = delivered.iter().map(|p| p.max(0.0)).sum();
+    match drawn > 0.0 {
+        true => given / drawn,
+        false => 1.0,
     }
 }
 
