@@ -21,7 +21,7 @@ const PACKAGES: [&str; 3] = ["fmu-hpfc", "fmu-twobus", "fmu-packager"];
 const LIBRARY_SOURCES: [&str; 7] = [
     "fmu-core",
     "fmi-abi",
-    "modelDescription",
+    "fmi-model",
     "fmus",
     "twobus",
     "Cargo.toml",

@@ -3,8 +3,9 @@
 //! The workspace's root package. Its build script packages `target/fmu/hpfc.fmu`,
 //! `target/fmu/twobus.fmu` and `target/fmu/scenario2.ssp` (see `build.rs`); its `tests/`
 //! drive the FMUs' shared libraries through the C ABI exactly as a master would. The
-//! physics lives in `fmu-core` and `twobus`, the variable tables in `modelDescription` and
-//! `twobus`, the generic C ABI in `fmi-abi`, the two libraries in `fmus/`.
+//! physics lives in `fmu-core` and `twobus`, each with its variable table (`fmu_core::fmi`,
+//! `twobus::table`) behind `fmi-model`'s trait, the generic C ABI in `fmi-abi`, the two
+//! libraries in `fmus/`.
 
 /// Where `cargo build` left the FMU.
 pub const FMU_PATH: &str = env!("HPFC_FMU_PATH");

@@ -10,7 +10,7 @@ use crate::instance::{INSTANCE_TAG, Instance, MasterLog, StatusAnswer};
 use crate::model_exchange::fmi2EventInfo;
 use crate::snapshot::{Registry, Snapshot};
 use crate::state::Call;
-use model_description::FmuModel;
+use fmi_model::FmuModel;
 use std::ffi::{CStr, CString};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::ptr;
@@ -241,7 +241,7 @@ pub unsafe fn fmi2Instantiate<M: FmuModel>(
             );
             return ptr::null_mut();
         }
-        let guid = model_description::guid::<M>();
+        let guid = fmi_model::guid::<M>();
         let guid = guid.as_str();
         match text(fmu_guid) {
             Some(g) if g == guid => {}

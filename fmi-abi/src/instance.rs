@@ -5,10 +5,8 @@
 use crate::ffi::*;
 use crate::snapshot::{self, Registry, Snapshot, interface_name};
 use crate::state::{Call, FmiState};
-use model_description::xml::LOG_CATEGORIES;
-use model_description::{
-    Access, BaseType, Causality, FmuModel, Known, Unknown, Variability, Variable,
-};
+use fmi_model::xml::LOG_CATEGORIES;
+use fmi_model::{Access, BaseType, Causality, FmuModel, Known, Unknown, Variability, Variable};
 use std::ffi::CString;
 
 /// Marks a live [`Instance`] so that a foreign or freed pointer is likely to be caught.

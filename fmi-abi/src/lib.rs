@@ -1,13 +1,13 @@
 //! # fmi-abi: the FMI 2.0 C ABI of the FMUs of this workspace
 //!
 //! The 34 fmi2* functions of co-simulation and the 10 that Model Exchange adds
-//! ([`model_exchange`]), as generic functions over [`model_description::FmuModel`]
+//! ([`model_exchange`]), as generic functions over [`fmi_model::FmuModel`]
 //! ([`exports`]), and the [`export_fmi2!`] macro that emits them as the unmangled C symbols
 //! of one model. Each FMU is a thin `cdylib` crate that invokes the macro for its model
 //! (`fmus/hpfc`, `fmus/twobus`). It is generic glue: pointer and length checks, the call-sequence state
 //! machine ([`state`]), logging through the master's callback only, panic containment,
 //! and FMU-state snapshots with a versioned byte format ([`snapshot`]). It holds no physics
-//! (that is fmu-core) and no variable list (that is model-description). There is no global
+//! (that is fmu-core) and no variable list (that is each model's table). There is no global
 //! mutable state: every instance is independent and may be stepped from its own thread.
 //! One tolerance beyond the standard: a fixed parameter set after initialisation to the
 //! value it holds is fmi2OK with a warning line (OpenModelica's FMU import does this).
@@ -15,11 +15,11 @@
 //! fmi2GetDirectionalDerivative classifies its value references (outputs and, in Model
 //! Exchange, state derivatives as unknowns; inputs and, in Model Exchange, continuous
 //! states as knowns) and asks the model, if it provides them
-//! ([`model_description::FmuModel::PROVIDES_DIRECTIONAL_DERIVATIVE`]). Not provided,
+//! ([`fmi_model::FmuModel::PROVIDES_DIRECTIONAL_DERIVATIVE`]). Not provided,
 //! answered with fmi2Error and a log line: directional derivatives of a model without them
 //! and of the initial unknowns in Initialization Mode, input and output derivatives,
 //! asynchronous stepping (fmi2CancelStep), event indicators (the models have none). Model Exchange is declared only by a model with continuous states
-//! ([`model_description::FmuModel::CONTINUOUS_STATES`] > 0); a model refuses parameter sets
+//! ([`fmi_model::FmuModel::CONTINUOUS_STATES`] > 0); a model refuses parameter sets
 //! it has no Model Exchange form for at fmi2ExitInitializationMode with the reason.
 
 mod export_macro;

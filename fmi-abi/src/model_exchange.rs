@@ -4,7 +4,7 @@
 use crate::ffi::*;
 use crate::instance::Instance;
 use crate::state::{Call, FmiState};
-use model_description::FmuModel;
+use fmi_model::FmuModel;
 
 /// fmi2EventInfo as the standard lays it out.
 #[repr(C)]

@@ -14,7 +14,7 @@
 //! dereferenced.
 
 use crate::state::FmiState;
-use model_description::FmuModel;
+use fmi_model::FmuModel;
 use serde::{Deserialize, Serialize};
 use std::any::TypeId;
 use std::collections::{BTreeMap, HashSet};
@@ -230,7 +230,7 @@ mod tests {
     use fmu_core::Hpfc;
 
     fn blob() -> (Vec<u8>, String) {
-        let guid = model_description::guid::<Hpfc>();
+        let guid = fmi_model::guid::<Hpfc>();
         let mut m = Hpfc::default();
         m.initialize(0.0).unwrap();
         m.advance_to(1e-3).unwrap();
@@ -253,7 +253,7 @@ mod tests {
     #[test]
     fn round_trip_restores_the_model_exactly() {
         use fmu_core::{ControllerKind, ConverterModel, SolverKind};
-        let guid = model_description::guid::<Hpfc>();
+        let guid = fmi_model::guid::<Hpfc>();
         let mut configurations = 0;
         for converter_model in [ConverterModel::Average, ConverterModel::ThreeLevel] {
             for controller in ControllerKind::ALL {

@@ -6,7 +6,8 @@
 //! controllers FT-C, ECN-C, DFT-C and PI-C ([`control`]), the adaptive observer of the
 //! decentralised mode ([`observer`]), the communication delay of the centralised mode
 //! ([`delay`]), and the performance measures of the paper's Eq. 32, all stepped by
-//! [`Hpfc`]. Pure Rust on nalgebra; this crate knows nothing of FMI (that is `fmi-abi`).
+//! [`Hpfc`]. Pure Rust on nalgebra, no FFI: [`fmi`] is its variable table behind the
+//! `fmi-model` trait, and `fmi-abi` makes the C ABI of it.
 //!
 //! ## Solver
 //!
@@ -50,6 +51,7 @@ pub mod delay;
 pub mod dq;
 pub mod dual;
 pub mod error;
+pub mod fmi;
 pub mod model;
 pub mod npc;
 pub mod observer;

@@ -8,7 +8,7 @@
 
 use hpfc::exports::*;
 use hpfc::ffi::*;
-use model_description::{Causality, FmuModel};
+use fmi_model::{Causality, FmuModel};
 use std::ffi::{CStr, CString, c_char, c_void};
 use std::ptr;
 use std::sync::OnceLock;
@@ -65,7 +65,7 @@ pub struct Fmu {
 
 pub fn guid() -> &'static CString {
     static GUID: OnceLock<CString> = OnceLock::new();
-    GUID.get_or_init(|| CString::new(model_description::guid::<Model>()).unwrap())
+    GUID.get_or_init(|| CString::new(fmi_model::guid::<Model>()).unwrap())
 }
 
 /// Value references of the outputs.

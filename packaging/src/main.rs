@@ -12,7 +12,7 @@
 //!
 //! Each `--win64` library goes into the FMU of that identifier as `binaries/win64/`.
 
-use model_description::FmuModel;
+use fmi_model::FmuModel;
 use std::fs;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -136,7 +136,7 @@ fn package<M: FmuModel>(
         add(
             zip,
             "modelDescription.xml",
-            model_description::xml::model_description_xml::<M>().as_bytes(),
+            fmi_model::xml::model_description_xml::<M>().as_bytes(),
         )?;
         add(
             zip,
@@ -153,7 +153,7 @@ fn package<M: FmuModel>(
         add(
             zip,
             "documentation/index.html",
-            model_description::docs::documentation_html::<M>().as_bytes(),
+            fmi_model::docs::documentation_html::<M>().as_bytes(),
         )?;
         for (name, bytes) in M::resources() {
             add(zip, &format!("resources/{name}"), &bytes)?;

@@ -1,9 +1,7 @@
 //! The variable table of twobus.fmu and its `FmuModel` implementation.
 
 use crate::{Error, TwoBus, out_of_range};
-use model_description::{
-    Access, Causality, Feedthrough, FmuModel, ModelDocs, Variability, Variable,
-};
+use fmi_model::{Access, Causality, Feedthrough, FmuModel, ModelDocs, Variability, Variable};
 use std::f64::consts::PI;
 
 /// The domain of every settable Real: (name, min, max).
@@ -480,7 +478,7 @@ impl FmuModel for TwoBus {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use model_description::xml::model_description_xml;
+    use fmi_model::xml::model_description_xml;
 
     #[test]
     fn every_variable_has_a_unit_or_type_and_a_description_and_settables_a_domain() {

@@ -1,7 +1,7 @@
 //! # hpfc: the shared library of hpfc.fmu
 //!
 //! The 44 fmi2* symbols of [`fmi_abi`] for [`fmu_core::Hpfc`] (its variable table is
-//! `model_description::hpfc`). The FMI layer is re-exported under its usual module names
+//! `fmu_core::fmi`). The FMI layer is re-exported under its usual module names
 //! for in-process callers (the fuzz targets).
 
 pub use fmi_abi::{ffi, instance, model_exchange, snapshot, state};

@@ -34,8 +34,9 @@ impl Lcg {
     }
 }
 
-/// Every combination of the discrete parameters' values, as (table index, value) lists.
-fn configurations<M: FmuModel>() -> Vec<Vec<(usize, i32)>> {
+/// Every combination of the discrete parameters' values, as (table index, value) lists:
+/// what the probe visits.
+pub fn configurations<M: FmuModel>() -> Vec<Vec<(usize, i32)>> {
     let mut configs: Vec<Vec<(usize, i32)>> = vec![vec![]];
     for (k, v) in M::variables().iter().enumerate() {
         if v.causality != Causality::Parameter {
@@ -239,34 +240,5 @@ pub fn dependencies<M: FmuModel>() -> Dependencies {
     Dependencies {
         derivatives: found[..n].iter().map(to_indices).collect(),
         outputs: found[n..].iter().map(to_indices).collect(),
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use fmu_core::Hpfc;
-
-    /// The probe visits every combination of the discrete parameters: 4 controllers x 2
-    /// modes x 2 converter models x 2 solvers, each exactly once.
-    #[test]
-    fn the_probe_visits_every_discrete_configuration() {
-        let vars = Hpfc::variables();
-        let configs = configurations::<Hpfc>();
-        assert_eq!(configs.len(), 4 * 2 * 2 * 2);
-        let mut seen: Vec<Vec<(&str, i32)>> = configs
-            .iter()
-            .map(|c| c.iter().map(|&(k, x)| (vars[k].name, x)).collect())
-            .collect();
-        seen.sort();
-        seen.dedup();
-        assert_eq!(seen.len(), 32);
-        for c in &seen {
-            let names: Vec<&str> = c.iter().map(|p| p.0).collect();
-            assert_eq!(
-                names,
-                ["controller", "observer", "converter_model", "solver"]
-            );
-        }
     }
 }

@@ -161,22 +161,3 @@ fmi2Error with a log message that says why.</p>
         setting = setting_and_logging(),
     )
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use fmu_core::Hpfc;
-
-    /// Every attribute the XML's interface elements have is explained: a new one fails here,
-    /// not in the packaging.
-    #[test]
-    fn every_capability_attribute_is_explained_and_tabulated() {
-        let html = capability_table::<Hpfc>();
-        for (_, attributes) in interfaces::<Hpfc>().attributes() {
-            for (name, _) in attributes.expect("hpfc declares both interface types") {
-                assert!(!meaning(&name).is_empty());
-                assert!(html.contains(&format!("<code>{name}</code>")), "{name}");
-            }
-        }
-    }
-}
