@@ -52,11 +52,11 @@ fn meaning(attribute: &str) -> &'static str {
 
 /// A cell of the capability table: the attribute's value, "—" where the interface has no
 /// such attribute, "not provided" where the FMU does not declare the interface.
-fn cell(interface: &Option<Attributes>, attribute: &str) -> String {
+fn cell(interface: Option<&Attributes>, attribute: &str) -> String {
     let Some(attributes) = interface else {
         return "not provided".into();
     };
-    match attributes.iter().find(|(name, _)| name == attribute) {
+    match attributes.iter().find(|(name, _)| *name == attribute) {
         Some((_, value)) => escape(value),
         None => "—".into(),
     }
@@ -65,10 +65,11 @@ fn cell(interface: &Option<Attributes>, attribute: &str) -> String {
 /// The capability table: one row per attribute of either interface element, in the XML's
 /// order, with its value for each interface type.
 fn capability_table<M: FmuModel>() -> String {
-    let columns = interfaces::<M>().attributes();
+    let interfaces = interfaces::<M>();
+    let columns = interfaces.attributes();
     let mut names: Vec<&str> = Vec::new();
-    for (name, _) in columns.iter().filter_map(|c| c.1.as_ref()).flatten() {
-        if !names.contains(&name.as_str()) {
+    for &(name, _) in columns.iter().filter_map(|c| c.1).flatten() {
+        if !names.contains(&name) {
             names.push(name);
         }
     }
@@ -80,7 +81,7 @@ fn capability_table<M: FmuModel>() -> String {
     for name in names {
         html.push_str(&format!("<tr><td><code>{name}</code></td>"));
         for (_, attributes) in &columns {
-            html.push_str(&format!("<td>{}</td>", cell(attributes, name)));
+            html.push_str(&format!("<td>{}</td>", cell(*attributes, name)));
         }
         html.push_str(&format!("<td>{}</td></tr>\n", escape(meaning(name))));
     }

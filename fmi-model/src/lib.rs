@@ -17,9 +17,12 @@ pub mod structure;
 pub mod table;
 pub mod xml;
 
+#[cfg(test)]
+mod tests;
+
 pub use table::{
-    Access, BaseType, Causality, Feedthrough, FmuModel, Known, ModelDocs, Unknown, Variability,
-    Variable,
+    Access, BaseType, Causality, Feedthrough, FmuModel, Known, ModelDocs, UnitDefinition, Unknown,
+    Variability, Variable,
 };
 
 /// A GUID derived from everything the table declares and the model version: it changes

@@ -191,6 +191,53 @@ pub struct ModelDocs {
     pub capability_notes: &'static str,
 }
 
+/// A unit of modelDescription.xml's `<UnitDefinitions>` (FMI 2.0 section 2.2.2).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UnitDefinition {
+    pub name: &'static str,
+    /// The exponents of the SI base units (`<BaseUnit>`'s attributes `kg`, `m`, `s`, `A`,
+    /// `K`, `mol`, `cd`, `rad`) that are not zero; empty: no `<BaseUnit>` (a unit of its
+    /// own, such as pu).
+    pub base: &'static [(&'static str, i32)],
+    /// The `<DisplayUnit>`s: (name, factor), a value in the display unit being factor
+    /// times the value in this unit.
+    pub display: &'static [(&'static str, f64)],
+}
+
+impl UnitDefinition {
+    /// A unit without SI dimension or display units (pu, or a ratio).
+    pub const fn plain(name: &'static str) -> Self {
+        UnitDefinition {
+            name,
+            base: &[],
+            display: &[],
+        }
+    }
+
+    /// A rate: the SI base unit 1/s.
+    pub const fn per_second(name: &'static str) -> Self {
+        UnitDefinition {
+            name,
+            base: &[("s", -1)],
+            display: &[],
+        }
+    }
+
+    /// The second.
+    pub const SECOND: Self = UnitDefinition {
+        name: "s",
+        base: &[("s", 1)],
+        display: &[],
+    };
+
+    /// The radian, shown in degrees.
+    pub const RADIAN: Self = UnitDefinition {
+        name: "rad",
+        base: &[("rad", 1)],
+        display: &[("deg", 180.0 / std::f64::consts::PI)],
+    };
+}
+
 /// [`FmuModel::time_horizon`]'s default: 2^52 us, where the spacing of doubles reaches 1 us.
 pub const DEFAULT_TIME_HORIZON: f64 = 4_503_599_627.370_496;
 
@@ -207,6 +254,12 @@ pub trait FmuModel: Clone + Send + Serialize + DeserializeOwned + Sized + 'stati
     const DEFAULT_EXPERIMENT: (f64, f64, f64);
     /// The model's own part of documentation/index.html.
     const DOCS: ModelDocs;
+    /// The `generationTool` of modelDescription.xml: what made the FMU.
+    const GENERATION_TOOL: &'static str;
+    /// The units the table's Reals may have. The XML defines those the table uses, in this
+    /// order; a table unit (or display unit) missing here stops the XML's generation with
+    /// its name.
+    const UNITS: &'static [UnitDefinition];
 
     /// Files the FMU carries under `resources/`: (path below resources/, content).
     fn resources() -> Vec<(&'static str, Vec<u8>)> {

@@ -1,281 +1,135 @@
-//! modelDescription.xml, generated from the variable table with serde + quick-xml.
+//! modelDescription.xml, written from the variable table: elements with attributes only
+//! (FMI 2.0 has no text content), two spaces of indentation per level.
 
-use crate::table::{Access, Causality, Feedthrough, FmuModel, Variability, real_text};
-use quick_xml::events::Event;
-use serde::Serialize;
+use crate::table::{
+    Access, Causality, Feedthrough, FmuModel, UnitDefinition, Variability, real_text,
+};
 
-#[derive(Serialize)]
-#[serde(rename = "fmiModelDescription")]
-struct ModelDescription {
-    #[serde(rename = "@fmiVersion")]
-    fmi_version: &'static str,
-    #[serde(rename = "@modelName")]
-    model_name: &'static str,
-    #[serde(rename = "@guid")]
-    guid: String,
-    #[serde(rename = "@description")]
-    description: &'static str,
-    #[serde(rename = "@version")]
-    version: &'static str,
-    #[serde(rename = "@generationTool")]
-    generation_tool: &'static str,
-    #[serde(rename = "@variableNamingConvention")]
-    naming: &'static str,
-    #[serde(rename = "@numberOfEventIndicators")]
-    event_indicators: u32,
-    #[serde(rename = "ModelExchange", skip_serializing_if = "Option::is_none")]
-    model_exchange: Option<ModelExchange>,
-    #[serde(rename = "CoSimulation")]
-    co_simulation: CoSimulation,
-    #[serde(rename = "UnitDefinitions")]
-    units: UnitDefinitions,
-    #[serde(rename = "LogCategories")]
-    log_categories: LogCategories,
-    #[serde(rename = "DefaultExperiment")]
-    default_experiment: DefaultExperiment,
-    #[serde(rename = "ModelVariables")]
-    variables: ModelVariables,
-    #[serde(rename = "ModelStructure")]
-    structure: ModelStructure,
-}
+/// An element's attributes in document order: (name, value).
+pub type Attributes = Vec<(&'static str, String)>;
 
-/// The `<CoSimulation>` element: the interface's capability flags.
-#[derive(Serialize)]
-pub struct CoSimulation {
-    #[serde(rename = "@modelIdentifier")]
-    model_identifier: &'static str,
-    #[serde(rename = "@needsExecutionTool")]
-    needs_execution_tool: bool,
-    #[serde(rename = "@canHandleVariableCommunicationStepSize")]
-    variable_step: bool,
-    #[serde(rename = "@canInterpolateInputs")]
-    interpolate_inputs: bool,
-    #[serde(rename = "@maxOutputDerivativeOrder")]
-    max_output_derivative_order: u32,
-    #[serde(rename = "@canRunAsynchronuously")]
-    asynchronous: bool,
-    #[serde(rename = "@canBeInstantiatedOnlyOncePerProcess")]
-    only_once: bool,
-    #[serde(rename = "@canNotUseMemoryManagementFunctions")]
-    no_memory_functions: bool,
-    #[serde(rename = "@canGetAndSetFMUstate")]
-    get_set_state: bool,
-    #[serde(rename = "@canSerializeFMUstate")]
-    serialize_state: bool,
-    #[serde(rename = "@providesDirectionalDerivative")]
-    directional_derivative: bool,
-}
-
-/// The `<ModelExchange>` element: the interface's capability flags.
-#[derive(Serialize)]
-pub struct ModelExchange {
-    #[serde(rename = "@modelIdentifier")]
-    model_identifier: &'static str,
-    #[serde(rename = "@needsExecutionTool")]
-    needs_execution_tool: bool,
-    #[serde(rename = "@completedIntegratorStepNotNeeded")]
-    completed_step_not_needed: bool,
-    #[serde(rename = "@canBeInstantiatedOnlyOncePerProcess")]
-    only_once: bool,
-    #[serde(rename = "@canNotUseMemoryManagementFunctions")]
-    no_memory_functions: bool,
-    #[serde(rename = "@canGetAndSetFMUstate")]
-    get_set_state: bool,
-    #[serde(rename = "@canSerializeFMUstate")]
-    serialize_state: bool,
-    #[serde(rename = "@providesDirectionalDerivative")]
-    directional_derivative: bool,
-}
-
-#[derive(Serialize)]
-struct UnitDefinitions {
-    #[serde(rename = "Unit")]
-    units: Vec<Unit>,
-}
-
-#[derive(Serialize)]
-struct Unit {
-    #[serde(rename = "@name")]
+/// One element of the document.
+pub(crate) struct Element {
     name: &'static str,
-    #[serde(rename = "BaseUnit", skip_serializing_if = "Option::is_none")]
-    base: Option<BaseUnit>,
-    #[serde(rename = "DisplayUnit", skip_serializing_if = "Vec::is_empty")]
-    display: Vec<DisplayUnit>,
+    attributes: Attributes,
+    children: Vec<Element>,
 }
 
-#[derive(Serialize, Default)]
-struct BaseUnit {
-    #[serde(rename = "@s", skip_serializing_if = "Option::is_none")]
-    s: Option<i32>,
-    #[serde(rename = "@rad", skip_serializing_if = "Option::is_none")]
-    rad: Option<i32>,
+impl Element {
+    fn new(name: &'static str) -> Self {
+        Element {
+            name,
+            attributes: Vec::new(),
+            children: Vec::new(),
+        }
+    }
+
+    fn attr(mut self, name: &'static str, value: impl ToString) -> Self {
+        self.attributes.push((name, value.to_string()));
+        self
+    }
+
+    fn attr_opt(self, name: &'static str, value: Option<impl ToString>) -> Self {
+        match value {
+            Some(v) => self.attr(name, v),
+            None => self,
+        }
+    }
+
+    fn with_attributes(mut self, attributes: Attributes) -> Self {
+        self.attributes.extend(attributes);
+        self
+    }
+
+    fn child(mut self, child: Element) -> Self {
+        self.children.push(child);
+        self
+    }
+
+    fn children(mut self, children: impl IntoIterator<Item = Element>) -> Self {
+        self.children.extend(children);
+        self
+    }
+
+    /// Writes the element at `depth` levels of indentation; an element without children
+    /// is empty (`<name .../>`).
+    fn write(&self, out: &mut String, depth: usize) {
+        let indent = "  ".repeat(depth);
+        out.push_str(&indent);
+        out.push('<');
+        out.push_str(self.name);
+        for (name, value) in &self.attributes {
+            out.push(' ');
+            out.push_str(name);
+            out.push_str("=\"");
+            escape_attribute(value, out);
+            out.push('"');
+        }
+        if self.children.is_empty() {
+            out.push_str("/>");
+            return;
+        }
+        out.push('>');
+        for child in &self.children {
+            out.push('\n');
+            child.write(out, depth + 1);
+        }
+        out.push('\n');
+        out.push_str(&indent);
+        out.push_str("</");
+        out.push_str(self.name);
+        out.push('>');
+    }
 }
 
-#[derive(Serialize)]
-struct DisplayUnit {
-    #[serde(rename = "@name")]
-    name: &'static str,
-    #[serde(rename = "@factor")]
-    factor: String,
+/// Appends `value` as the content of a double-quoted attribute: the markup characters as
+/// entities, and tab, newline and carriage return as character references (a parser would
+/// otherwise read them as spaces). Other control characters cannot be written in XML 1.0;
+/// a table holding one is a bug of the table, found when the XML is generated.
+pub(crate) fn escape_attribute(value: &str, out: &mut String) {
+    for c in value.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\t' => out.push_str("&#9;"),
+            '\n' => out.push_str("&#10;"),
+            '\r' => out.push_str("&#13;"),
+            c if (c as u32) < 0x20 => {
+                panic!(
+                    "{value:?} holds the control character U+{:04X}, which XML 1.0 cannot hold",
+                    c as u32
+                )
+            }
+            c => out.push(c),
+        }
+    }
 }
 
-#[derive(Serialize)]
-struct LogCategories {
-    #[serde(rename = "Category")]
-    categories: Vec<Category>,
-}
+/// The SI base units of FMI 2.0's `<BaseUnit>` (section 2.2.2), in the standard's order.
+const BASE_UNITS: [&str; 8] = ["kg", "m", "s", "A", "K", "mol", "cd", "rad"];
 
-#[derive(Serialize)]
-struct Category {
-    #[serde(rename = "@name")]
-    name: &'static str,
-    #[serde(rename = "@description")]
-    description: &'static str,
-}
-
-#[derive(Serialize)]
-struct DefaultExperiment {
-    #[serde(rename = "@startTime")]
-    start: String,
-    #[serde(rename = "@stopTime")]
-    stop: String,
-    #[serde(rename = "@stepSize")]
-    step: String,
-}
-
-#[derive(Serialize)]
-struct ModelVariables {
-    #[serde(rename = "ScalarVariable")]
-    variables: Vec<ScalarVariable>,
-}
-
-#[derive(Serialize)]
-struct ScalarVariable {
-    #[serde(rename = "@name")]
-    name: &'static str,
-    #[serde(rename = "@valueReference")]
-    value_reference: u32,
-    #[serde(rename = "@description")]
-    description: &'static str,
-    #[serde(rename = "@causality")]
-    causality: &'static str,
-    #[serde(rename = "@variability")]
-    variability: &'static str,
-    #[serde(rename = "$value")]
-    ty: TypeElement,
-}
-
-#[derive(Serialize)]
-enum TypeElement {
-    Real(RealAttributes),
-    Integer(IntegerAttributes),
-    Boolean(BooleanAttributes),
-}
-
-#[derive(Serialize)]
-struct RealAttributes {
-    #[serde(rename = "@unit")]
-    unit: &'static str,
-    #[serde(rename = "@displayUnit", skip_serializing_if = "Option::is_none")]
-    display_unit: Option<&'static str>,
-    #[serde(rename = "@min", skip_serializing_if = "Option::is_none")]
-    min: Option<String>,
-    #[serde(rename = "@max", skip_serializing_if = "Option::is_none")]
-    max: Option<String>,
-    #[serde(rename = "@start", skip_serializing_if = "Option::is_none")]
-    start: Option<String>,
-    #[serde(rename = "@derivative", skip_serializing_if = "Option::is_none")]
-    derivative: Option<usize>,
-}
-
-#[derive(Serialize)]
-struct IntegerAttributes {
-    #[serde(rename = "@min")]
-    min: i32,
-    #[serde(rename = "@max")]
-    max: i32,
-    /// None for a computed (output) variable: FMI 2.0 allows no start with
-    /// initial="calculated".
-    #[serde(rename = "@start", skip_serializing_if = "Option::is_none")]
-    start: Option<i32>,
-}
-
-#[derive(Serialize)]
-struct BooleanAttributes {
-    #[serde(rename = "@start", skip_serializing_if = "Option::is_none")]
-    start: Option<bool>,
-}
-
-#[derive(Serialize)]
-struct ModelStructure {
-    #[serde(rename = "Outputs")]
-    outputs: Unknowns,
-    #[serde(rename = "Derivatives", skip_serializing_if = "Option::is_none")]
-    derivatives: Option<Unknowns>,
-    #[serde(rename = "InitialUnknowns")]
-    initial_unknowns: Unknowns,
-}
-
-#[derive(Serialize)]
-struct Unknowns {
-    #[serde(rename = "Unknown")]
-    unknowns: Vec<Unknown>,
-}
-
-#[derive(Serialize)]
-struct Unknown {
-    #[serde(rename = "@index")]
-    index: usize,
-    #[serde(rename = "@dependencies", skip_serializing_if = "Option::is_none")]
-    dependencies: Option<String>,
-}
-
-/// The catalogue of units a table may use (each table unit must be listed here); the XML
-/// declares those the model's table uses, in this order.
-fn unit_catalogue() -> Vec<Unit> {
-    let plain = |name| Unit {
-        name,
-        base: None,
-        display: vec![],
-    };
-    let per_second = |name| Unit {
-        name,
-        base: Some(BaseUnit {
-            s: Some(-1),
-            ..BaseUnit::default()
-        }),
-        display: vec![],
-    };
-    vec![
-        plain("pu"),
-        plain("pu2"),
-        plain("1"),
-        plain("pu.s"),
-        plain("pu2.s"),
-        plain("pu.s2"),
-        per_second("pu/s"),
-        per_second("1/s"),
-        per_second("Hz"),
-        Unit {
-            name: "s",
-            base: Some(BaseUnit {
-                s: Some(1),
-                ..BaseUnit::default()
-            }),
-            display: vec![],
-        },
-        Unit {
-            name: "rad",
-            base: Some(BaseUnit {
-                rad: Some(1),
-                ..BaseUnit::default()
-            }),
-            display: vec![DisplayUnit {
-                name: "deg",
-                factor: real_text(180.0 / std::f64::consts::PI),
-            }],
-        },
-    ]
+/// The `<Unit>` element of one definition of the model's catalogue.
+pub(crate) fn unit_element(unit: &UnitDefinition) -> Element {
+    let mut element = Element::new("Unit").attr("name", unit.name);
+    if !unit.base.is_empty() {
+        let mut base = Element::new("BaseUnit");
+        for &(name, exponent) in unit.base {
+            assert!(
+                BASE_UNITS.contains(&name),
+                "unit {}: {name} is none of FMI's base units {BASE_UNITS:?}",
+                unit.name
+            );
+            base = base.attr(name, exponent);
+        }
+        element = element.child(base);
+    }
+    element.children(unit.display.iter().map(|&(name, factor)| {
+        Element::new("DisplayUnit")
+            .attr("name", name)
+            .attr("factor", real_text(factor))
+    }))
 }
 
 /// Log categories the FMU declares and honours in fmi2SetDebugLogging.
@@ -299,18 +153,20 @@ pub const LOG_CATEGORIES: [(&str, &str); 5] = [
     ),
 ];
 
-/// What modelDescription.xml declares of the model's variables.
+/// What modelDescription.xml declares of the model's variables: the `UnitDefinitions`,
+/// `ModelVariables` and `ModelStructure` elements.
 struct Contents {
-    units: UnitDefinitions,
-    variables: ModelVariables,
-    structure: ModelStructure,
+    units: Element,
+    variables: Element,
+    structure: Element,
 }
 
 fn contents<M: FmuModel>() -> Contents {
     let start = M::with_start_values();
     let vars = M::variables();
-    let table_units: Vec<Unit> = unit_catalogue()
-        .into_iter()
+    // The catalogue's units the table uses, in the catalogue's order.
+    let table_units: Vec<&UnitDefinition> = M::UNITS
+        .iter()
         .filter(|u| vars.iter().any(|v| v.unit() == u.name))
         .collect();
     let index_of = |name: &str| {
@@ -326,49 +182,56 @@ fn contents<M: FmuModel>() -> Contents {
             Access::Real {
                 unit, display_unit, ..
             } => {
-                assert!(
-                    table_units.iter().any(|u| u.name == *unit),
-                    "unit {unit} of {} is not defined",
-                    v.name
-                );
+                let Some(defined) = table_units.iter().find(|u| u.name == *unit) else {
+                    panic!("unit {unit} of {} is not in the model's UNITS", v.name)
+                };
+                if let Some(display) = display_unit {
+                    assert!(
+                        defined.display.iter().any(|d| d.0 == *display),
+                        "display unit {display} of {} is not one of unit {unit}'s",
+                        v.name
+                    );
+                }
                 let domain = v.domain();
-                TypeElement::Real(RealAttributes {
-                    unit,
-                    display_unit: *display_unit,
-                    min: domain.map(|d| real_text(d.0)),
-                    max: domain.map(|d| real_text(d.1)),
-                    start: v.start_text(&start),
-                    derivative: v.derivative_of.map(&index_of),
-                })
+                Element::new("Real")
+                    .attr("unit", unit)
+                    .attr_opt("displayUnit", *display_unit)
+                    .attr_opt("min", domain.map(|d| real_text(d.0)))
+                    .attr_opt("max", domain.map(|d| real_text(d.1)))
+                    .attr_opt("start", v.start_text(&start))
+                    .attr_opt("derivative", v.derivative_of.map(index_of))
             }
-            Access::Integer { get, min, max, .. } => TypeElement::Integer(IntegerAttributes {
-                min: *min,
-                max: *max,
-                start: (!v.is_computed()).then(|| get(&start)),
-            }),
-            Access::Boolean { get, .. } => TypeElement::Boolean(BooleanAttributes {
-                start: (!v.is_computed()).then(|| get(&start)),
-            }),
+            // A computed variable has no start: FMI 2.0 allows none with
+            // initial="calculated".
+            Access::Integer { get, min, max, .. } => Element::new("Integer")
+                .attr("min", min)
+                .attr("max", max)
+                .attr_opt("start", (!v.is_computed()).then(|| get(&start))),
+            Access::Boolean { get, .. } => {
+                Element::new("Boolean").attr_opt("start", (!v.is_computed()).then(|| get(&start)))
+            }
         };
-        scalar.push(ScalarVariable {
-            name: v.name,
-            value_reference: vr as u32,
-            description: v.description,
-            causality: v.causality.as_str(),
-            variability: v.variability.as_str(),
-            ty,
-        });
+        scalar.push(
+            Element::new("ScalarVariable")
+                .attr("name", v.name)
+                .attr("valueReference", vr)
+                .attr("description", v.description)
+                .attr("causality", v.causality.as_str())
+                .attr("variability", v.variability.as_str())
+                .child(ty),
+        );
     }
     // Which states (and inputs) each derivative and output depends on, probed from the
     // model; the outputs' inputs are the table's declared feedthrough (tests check that the
     // probe finds no other).
     let deps = crate::structure::dependencies::<M>();
-    let list = |ks: &mut dyn Iterator<Item = usize>| {
-        ks.map(|k| (k + 1).to_string())
-            .collect::<Vec<_>>()
-            .join(" ")
+    let unknown = |index: usize, dependencies: &mut dyn Iterator<Item = usize>| {
+        let list: Vec<String> = dependencies.map(|k| (k + 1).to_string()).collect();
+        Element::new("Unknown")
+            .attr("index", index)
+            .attr("dependencies", list.join(" "))
     };
-    let outputs: Vec<Unknown> = vars
+    let outputs: Vec<Element> = vars
         .iter()
         .enumerate()
         .filter(|(_, v)| v.causality == Causality::Output)
@@ -384,123 +247,92 @@ fn contents<M: FmuModel>() -> Contents {
                 .filter(|&j| vars[j].causality == Causality::Local);
             let mut all: Vec<usize> = states.chain(declared).collect();
             all.sort_unstable();
-            Unknown {
-                index: k + 1,
-                dependencies: Some(list(&mut all.into_iter())),
-            }
+            unknown(k + 1, &mut all.into_iter())
         })
         .collect();
-    let derivatives: Vec<Unknown> = vars
+    let derivatives: Vec<Element> = vars
         .iter()
         .enumerate()
         .filter(|(_, v)| v.derivative_of.is_some())
         .zip(&deps.derivatives)
-        .map(|((k, _), probed)| Unknown {
-            index: k + 1,
-            dependencies: Some(list(&mut probed.iter().copied())),
-        })
+        .map(|((k, _), probed)| unknown(k + 1, &mut probed.iter().copied()))
         .collect();
-    let mut initial: Vec<Unknown> = vars
+    // Every computed variable, in table order.
+    let initial = vars
         .iter()
         .enumerate()
         .filter(|(_, v)| v.is_computed())
-        .map(|(k, _)| Unknown {
-            index: k + 1,
-            dependencies: None,
-        })
-        .collect();
-    initial.sort_by_key(|u| u.index);
+        .map(|(k, _)| Element::new("Unknown").attr("index", k + 1));
     debug_assert!(
         vars.iter().all(
             |v| v.causality != Causality::Parameter || v.variability != Variability::Continuous
         )
     );
 
+    let mut structure =
+        Element::new("ModelStructure").child(Element::new("Outputs").children(outputs));
+    if !derivatives.is_empty() {
+        structure = structure.child(Element::new("Derivatives").children(derivatives));
+    }
     Contents {
-        units: UnitDefinitions { units: table_units },
-        variables: ModelVariables { variables: scalar },
-        structure: ModelStructure {
-            outputs: Unknowns { unknowns: outputs },
-            derivatives: (!derivatives.is_empty()).then_some(Unknowns {
-                unknowns: derivatives,
-            }),
-            initial_unknowns: Unknowns { unknowns: initial },
-        },
+        units: Element::new("UnitDefinitions").children(table_units.into_iter().map(unit_element)),
+        variables: Element::new("ModelVariables").children(scalar),
+        structure: structure.child(Element::new("InitialUnknowns").children(initial)),
     }
 }
 
-/// The interface types the FMU declares, with their capability flags.
+/// The interface types the FMU declares: the attributes of their elements.
 pub struct Interfaces {
-    /// Declared for a model with continuous states.
-    pub model_exchange: Option<ModelExchange>,
-    pub co_simulation: CoSimulation,
+    /// `<ModelExchange>`, declared for a model with continuous states.
+    pub model_exchange: Option<Attributes>,
+    /// `<CoSimulation>`.
+    pub co_simulation: Attributes,
 }
 
 /// The one source of what the FMU can do: modelDescription.xml writes it and
 /// documentation/index.html tabulates it ([`crate::docs`]).
 pub fn interfaces<M: FmuModel>() -> Interfaces {
+    let b = |x: bool| x.to_string();
+    let id = || ("modelIdentifier", M::MODEL_IDENTIFIER.to_string());
+    let derivative = M::PROVIDES_DIRECTIONAL_DERIVATIVE;
     Interfaces {
-        model_exchange: (M::CONTINUOUS_STATES > 0).then_some(ModelExchange {
-            model_identifier: M::MODEL_IDENTIFIER,
-            needs_execution_tool: false,
-            completed_step_not_needed: true,
-            only_once: false,
-            no_memory_functions: true,
-            get_set_state: true,
-            serialize_state: true,
-            directional_derivative: M::PROVIDES_DIRECTIONAL_DERIVATIVE,
+        model_exchange: (M::CONTINUOUS_STATES > 0).then(|| {
+            vec![
+                id(),
+                ("needsExecutionTool", b(false)),
+                ("completedIntegratorStepNotNeeded", b(true)),
+                ("canBeInstantiatedOnlyOncePerProcess", b(false)),
+                ("canNotUseMemoryManagementFunctions", b(true)),
+                ("canGetAndSetFMUstate", b(true)),
+                ("canSerializeFMUstate", b(true)),
+                ("providesDirectionalDerivative", b(derivative)),
+            ]
         }),
-        co_simulation: CoSimulation {
-            model_identifier: M::MODEL_IDENTIFIER,
-            needs_execution_tool: false,
-            variable_step: true,
-            interpolate_inputs: false,
-            max_output_derivative_order: 0,
-            asynchronous: false,
-            only_once: false,
-            no_memory_functions: true,
-            get_set_state: true,
-            serialize_state: true,
-            directional_derivative: M::PROVIDES_DIRECTIONAL_DERIVATIVE,
-        },
+        co_simulation: vec![
+            id(),
+            ("needsExecutionTool", b(false)),
+            ("canHandleVariableCommunicationStepSize", b(true)),
+            ("canInterpolateInputs", b(false)),
+            ("maxOutputDerivativeOrder", 0.to_string()),
+            ("canRunAsynchronuously", b(false)),
+            ("canBeInstantiatedOnlyOncePerProcess", b(false)),
+            ("canNotUseMemoryManagementFunctions", b(true)),
+            ("canGetAndSetFMUstate", b(true)),
+            ("canSerializeFMUstate", b(true)),
+            ("providesDirectionalDerivative", b(derivative)),
+        ],
     }
 }
 
 impl Interfaces {
     /// Each interface type, Co-Simulation first, with its element's attributes as
     /// modelDescription.xml writes them; `None` if the FMU does not declare it.
-    pub fn attributes(&self) -> [(&'static str, Option<Attributes>); 2] {
+    pub fn attributes(&self) -> [(&'static str, Option<&Attributes>); 2] {
         [
-            ("Co-Simulation", Some(attributes_of(&self.co_simulation))),
-            (
-                "Model Exchange",
-                self.model_exchange.as_ref().map(attributes_of),
-            ),
+            ("Co-Simulation", Some(&self.co_simulation)),
+            ("Model Exchange", self.model_exchange.as_ref()),
         ]
     }
-}
-
-/// An element's attributes in document order: (name, value).
-pub type Attributes = Vec<(String, String)>;
-
-/// The attributes of `element`, read back from its serialised form so that their names
-/// and values are the XML's, not a second list of them.
-fn attributes_of<T: Serialize>(element: &T) -> Attributes {
-    let text = quick_xml::se::to_string(element).expect("an interface element serialises");
-    let mut reader = quick_xml::Reader::from_str(&text);
-    let (Ok(Event::Empty(e)) | Ok(Event::Start(e))) = reader.read_event() else {
-        panic!("{text} is not an element");
-    };
-    e.attributes()
-        .map(|a| {
-            let a = a.expect("a serialised attribute is well formed");
-            let value = a.unescape_value().expect("a serialised value unescapes");
-            (
-                String::from_utf8_lossy(a.key.as_ref()).into_owned(),
-                value.into_owned(),
-            )
-        })
-        .collect()
 }
 
 /// The complete modelDescription.xml of model `M`.
@@ -514,35 +346,41 @@ pub fn model_description_xml<M: FmuModel>() -> String {
         model_exchange,
         co_simulation,
     } = interfaces::<M>();
-    let md = ModelDescription {
-        fmi_version: "2.0",
-        model_name: M::MODEL_NAME,
-        guid: crate::guid::<M>(),
-        description: M::DESCRIPTION,
-        version: M::VERSION,
-        generation_tool: "hpfc-fmu modelDescription crate",
-        naming: "structured",
-        event_indicators: 0,
-        model_exchange,
-        co_simulation,
-        units,
-        log_categories: LogCategories {
-            categories: LOG_CATEGORIES
-                .iter()
-                .map(|&(name, description)| Category { name, description })
-                .collect(),
-        },
-        default_experiment: DefaultExperiment {
-            start: real_text(M::DEFAULT_EXPERIMENT.0),
-            stop: real_text(M::DEFAULT_EXPERIMENT.1),
-            step: real_text(M::DEFAULT_EXPERIMENT.2),
-        },
-        variables,
-        structure,
-    };
-    let mut body = String::new();
-    let mut ser = quick_xml::se::Serializer::new(&mut body);
-    ser.indent(' ', 2);
-    md.serialize(ser).expect("the model description serialises");
-    format!("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n{body}\n")
+    let (start, stop, step) = M::DEFAULT_EXPERIMENT;
+    let mut root = Element::new("fmiModelDescription")
+        .attr("fmiVersion", "2.0")
+        .attr("modelName", M::MODEL_NAME)
+        .attr("guid", crate::guid::<M>())
+        .attr("description", M::DESCRIPTION)
+        .attr("version", M::VERSION)
+        .attr("generationTool", M::GENERATION_TOOL)
+        .attr("variableNamingConvention", "structured")
+        .attr("numberOfEventIndicators", 0);
+    if let Some(me) = model_exchange {
+        root = root.child(Element::new("ModelExchange").with_attributes(me));
+    }
+    let root = root
+        .child(Element::new("CoSimulation").with_attributes(co_simulation))
+        .child(units)
+        .child(
+            Element::new("LogCategories").children(LOG_CATEGORIES.iter().map(
+                |&(name, description)| {
+                    Element::new("Category")
+                        .attr("name", name)
+                        .attr("description", description)
+                },
+            )),
+        )
+        .child(
+            Element::new("DefaultExperiment")
+                .attr("startTime", real_text(start))
+                .attr("stopTime", real_text(stop))
+                .attr("stepSize", real_text(step)),
+        )
+        .child(variables)
+        .child(structure);
+    let mut xml = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+    root.write(&mut xml, 0);
+    xml.push('\n');
+    xml
 }

@@ -1,7 +1,9 @@
 //! The variable table of twobus.fmu and its `FmuModel` implementation.
 
 use crate::{Error, TwoBus, out_of_range};
-use fmi_model::{Access, Causality, Feedthrough, FmuModel, ModelDocs, Variability, Variable};
+use fmi_model::{
+    Access, Causality, Feedthrough, FmuModel, ModelDocs, UnitDefinition, Variability, Variable,
+};
 use std::f64::consts::PI;
 
 /// The domain of every settable Real: (name, min, max).
@@ -439,6 +441,14 @@ impl FmuModel for TwoBus {
     /// Scenario 2: 0 to 0.4 s (the fault 0.2 to 0.3 s) at the HPFC's macro step.
     const DEFAULT_EXPERIMENT: (f64, f64, f64) = (0.0, 0.4, 1e-4);
     const DOCS: ModelDocs = DOCS;
+    /// The same project writes both FMUs.
+    const GENERATION_TOOL: &'static str = "hpfc-fmu fmi-model crate";
+    /// Powers, currents, voltages and impedances in pu, times in s, angles in rad.
+    const UNITS: &'static [UnitDefinition] = &[
+        UnitDefinition::plain("pu"),
+        UnitDefinition::SECOND,
+        UnitDefinition::RADIAN,
+    ];
 
     fn with_start_values() -> Self {
         TwoBus::default()

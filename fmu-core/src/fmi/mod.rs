@@ -13,7 +13,7 @@ pub use table::VARIABLES;
 use crate::model::jacobian;
 use crate::model::{INPUT_NAMES, N_CONTINUOUS};
 use crate::{CoreError, Hpfc};
-use fmi_model::{Causality, FmuModel, Known, ModelDocs, Unknown, Variable};
+use fmi_model::{Causality, FmuModel, Known, ModelDocs, UnitDefinition, Unknown, Variable};
 
 impl FmuModel for Hpfc {
     type Error = CoreError;
@@ -24,6 +24,8 @@ impl FmuModel for Hpfc {
     /// Scenario 1 of MODEL.md section 8 at the communication step the tests use.
     const DEFAULT_EXPERIMENT: (f64, f64, f64) = (0.0, 0.7, 1e-4);
     const DOCS: ModelDocs = HPFC_DOCS;
+    const GENERATION_TOOL: &'static str = GENERATION_TOOL;
+    const UNITS: &'static [UnitDefinition] = UNITS;
 
     /// Scenario 1's input table (fmpy's CSV input format).
     fn resources() -> Vec<(&'static str, Vec<u8>)> {
@@ -152,6 +154,25 @@ impl FmuModel for Hpfc {
         ))
     }
 }
+
+/// What writes hpfc.fmu: this project, through its fmi-model crate.
+const GENERATION_TOOL: &str = "hpfc-fmu fmi-model crate";
+
+/// The units of the table: per-unit quantities, their products with time, and the
+/// rates and angles with their SI base units.
+const UNITS: &[UnitDefinition] = &[
+    UnitDefinition::plain("pu"),
+    UnitDefinition::plain("pu2"),
+    UnitDefinition::plain("1"),
+    UnitDefinition::plain("pu.s"),
+    UnitDefinition::plain("pu2.s"),
+    UnitDefinition::plain("pu.s2"),
+    UnitDefinition::per_second("pu/s"),
+    UnitDefinition::per_second("1/s"),
+    UnitDefinition::per_second("Hz"),
+    UnitDefinition::SECOND,
+    UnitDefinition::RADIAN,
+];
 
 /// The HPFC's part of documentation/index.html.
 const HPFC_DOCS: ModelDocs = ModelDocs {
