@@ -1,11 +1,18 @@
 //! Saved FMU states (fmi2GetFMUstate) and their serialised form.
 //!
-//! Byte format, version 4 (little endian; 2 added the error-controlled solver's state, 3
-//! the interface type, 4 the stiff solver's step in flight and Jacobian): magic (the model's [`magic`]: `"hpfcSTAT"` for hpfc) | u16 format version | u16 GUID length | GUID | u64
-//! payload length | payload (CBOR, self-describing: FMI state, interface type, start time,
-//! the model) | u64 FNV-1a of all preceding bytes. A blob of another model, another
-//! version of the variable table, a truncated or corrupted one is refused with a message
-//! saying which check failed.
+//! Byte format, version 5 (little endian; 2 added the error-controlled solver's state, 3
+//! the interface type, 4 the stiff solver's step in flight and Jacobian, 5 the payload in
+//! bincode instead of CBOR): magic (the model's [`magic`]: `"hpfcSTAT"` for hpfc) | u16
+//! format version | u16 GUID length | GUID | u64 payload length | payload | u64 FNV-1a of
+//! all preceding bytes. The payload is the [`Snapshot`] (FMI state, interface type, start
+//! time, the model) in bincode 1's fixed-width little-endian encoding, read with a size
+//! limit of the payload's own length and no bytes left over. A blob of another model,
+//! another version of the variable table, a truncated or corrupted one is refused with a
+//! message saying which check failed.
+//!
+//! bincode is not self-describing: the field order is the format, and serde attributes
+//! that need a self-describing format (`untagged`, `flatten`, `skip_serializing_if`) cannot
+//! be used by a model's state. The round-trip tests below decode every configuration.
 //!
 //! A live state belongs to the instance that made it ([`Registry`]): fmi2FreeInstance
 //! frees the states the master did not free. Every live state of the library is also
@@ -33,7 +40,18 @@ pub fn magic<M: FmuModel>() -> [u8; 8] {
     }
     m
 }
-const FORMAT_VERSION: u16 = 4;
+const FORMAT_VERSION: u16 = 5;
+
+/// bincode's options for the payload: fixed-width integers, little endian, at most `limit`
+/// bytes read, none left over.
+fn payload_options(limit: u64) -> impl bincode::Options {
+    use bincode::Options;
+    bincode::DefaultOptions::new()
+        .with_fixint_encoding()
+        .with_little_endian()
+        .with_limit(limit)
+        .reject_trailing_bytes()
+}
 
 /// Every live state of this library by address, with the model type it holds: the one
 /// place that decides whether a pointer from the master may be dereferenced.
@@ -148,8 +166,9 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 
 /// Serialises a snapshot for a model whose GUID is `guid`.
 pub fn to_bytes<M: FmuModel>(snap: &Snapshot<M>, guid: &str) -> Result<Vec<u8>, String> {
-    let mut payload = Vec::new();
-    ciborium::into_writer(snap, &mut payload)
+    use bincode::Options;
+    let payload = payload_options(u64::MAX)
+        .serialize(snap)
         .map_err(|e| format!("cannot encode the FMU state: {e}"))?;
     let mut out = Vec::with_capacity(payload.len() + 64);
     out.extend_from_slice(&magic::<M>());
@@ -220,7 +239,9 @@ pub fn from_bytes<M: FmuModel>(bytes: &[u8], guid: &str) -> Result<Snapshot<M>, 
     if sum != fnv1a(&bytes[..body_end]) {
         return Err("serialized FMU state is corrupted (checksum mismatch)".into());
     }
-    ciborium::from_reader(payload)
+    use bincode::Options;
+    payload_options(payload.len() as u64)
+        .deserialize(payload)
         .map_err(|e| format!("serialized FMU state cannot be decoded: {e}"))
 }
 

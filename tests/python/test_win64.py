@@ -377,7 +377,7 @@ def test_state_replays_bit_for_bit(key, runs):
 
 @pytest.mark.parametrize("platform,other", [("win64", "linux64"), ("linux64", "win64")])
 def test_state_serialised_on_one_platform_restores_on_the_other(platform, other, runs):
-    """The serialised state is the same bytes on both (little endian, CBOR, no pointers):
+    """The serialised state is the same bytes on both (little endian, bincode, no pointers):
     a linux64 state continues on win64 and back, as the saving platform would go on."""
     restored = load(runs, ("restore", platform))
     assert "restored" in runs[("restore", platform)][2]

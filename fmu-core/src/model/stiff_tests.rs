@@ -198,13 +198,11 @@ fn an_input_change_in_flight_restarts_from_the_interpolated_point() {
 }
 
 fn encode(m: &Hpfc) -> Vec<u8> {
-    let mut out = Vec::new();
-    ciborium::into_writer(m, &mut out).unwrap();
-    out
+    bincode::serialize(m).unwrap()
 }
 
 fn decode(bytes: &[u8]) -> Hpfc {
-    ciborium::from_reader(bytes).unwrap()
+    bincode::deserialize(bytes).unwrap()
 }
 
 /// fmpy interpolates inputs between equal table values and hands them back an ulp off:
