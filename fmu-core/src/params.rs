@@ -100,8 +100,10 @@ pub mod domain {
     pub const LEAKAGE: Range = Range::new(0.0, 1.0);
     /// Coupling transformers' turns ratio, converter side to grid side (pu).
     pub const TURNS_RATIO: Range = Range::new(0.5, 2.0);
-    /// Dead time of the three-level legs (s); at most a tenth of the sampling period too.
-    pub const DEAD_TIME: Range = Range::new(0.0, 1e-5);
+    /// Dead time of the three-level legs (s): at most a tenth of the shortest sampling
+    /// period (1 / (2 f_carrier) at 20 kHz), so that a delayed commutation ends well within
+    /// the half period it starts in.
+    pub const DEAD_TIME: Range = Range::new(0.0, 2.5e-6);
     /// On-state voltage of one device (pu).
     pub const ON_STATE: Range = Range::new(0.0, 0.1);
     /// Switching energy of one commutation per pu of voltage step and of current (pu s).
@@ -497,14 +499,6 @@ impl Parameters {
         }
         domain::SOLVER_STEP.check("solver_step", self.solver_step)?;
         domain::SOLVER_TOLERANCE.check("solver_tolerance", self.solver_tolerance)?;
-        // A commutation's dead time must end well within the half period it starts in.
-        if self.t_dead > 0.1 * 0.5 / self.f_carrier {
-            return Err(CoreError::InvalidParameter {
-                name: "t_dead",
-                value: self.t_dead,
-                reason: "must be at most a tenth of the sampling period 1 / (2 f_carrier)",
-            });
-        }
         if self.metric_t_end <= self.metric_t_start {
             return Err(CoreError::InvalidParameter {
                 name: "metric_t_end",

@@ -1,6 +1,6 @@
 //! hpfc.fmu's FMI face: `impl FmuModel for Hpfc` (the narrow interface of the `fmi-model`
 //! crate that fmi-abi exports), the model's documentation prose, and its variable table
-//! ([`table`]): every parameter, input and output with its FMI name (MODEL.md section 9),
+//! ([`table`]): every parameter, input and output with its FMI name (the interface of docs/model.md),
 //! unit, description and accessor. Pure data and glue: no FFI here (that is fmi-abi).
 
 mod table;
@@ -21,7 +21,7 @@ impl FmuModel for Hpfc {
     const MODEL_IDENTIFIER: &'static str = "hpfc";
     const DESCRIPTION: &'static str = "Hybrid power flow controller (two shunt VSCs and a series capacitor) with FT-C, ECN-C, DFT-C and PI-C current control and an adaptive observer (Shotorbani et al., JOAPE 2017)";
     const VERSION: &'static str = env!("CARGO_PKG_VERSION");
-    /// Scenario 1 of MODEL.md section 8 at the communication step the tests use.
+    /// Scenario 1 of docs/model.md section 9 at the communication step the tests use.
     const DEFAULT_EXPERIMENT: (f64, f64, f64) = (0.0, 0.7, 1e-4);
     const DOCS: ModelDocs = HPFC_DOCS;
     const GENERATION_TOOL: &'static str = GENERATION_TOOL;
@@ -40,7 +40,7 @@ impl FmuModel for Hpfc {
     }
 
     fn variables() -> &'static [Variable<Self>] {
-        VARIABLES
+        VARIABLES.as_slice()
     }
 
     fn domain(name: &str) -> Option<(f64, f64)> {

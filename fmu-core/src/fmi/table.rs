@@ -1,7 +1,10 @@
 //! The variable table of hpfc.fmu. Value reference = position in [`VARIABLES`].
 
+use crate::model::{LOOP_STATES, N_CONTINUOUS};
+use crate::observer::PACKED_STATES;
 use crate::{ControllerKind, ConverterModel, CoreError, Hpfc, Outputs, SolverKind};
 use fmi_model::{Access, Causality, Feedthrough, Variability, Variable};
+use std::sync::LazyLock;
 
 macro_rules! param {
     ($name:literal, $var:ident, $unit:literal, $desc:literal, $($field:tt).+) => {
@@ -63,46 +66,6 @@ macro_rules! output {
     };
 }
 
-macro_rules! state_var {
-    ($name:literal, $k:literal, $unit:literal, $desc:literal) => {
-        Variable {
-            name: $name,
-            causality: Causality::Local,
-            variability: Variability::Continuous,
-            description: concat!("continuous state: ", $desc),
-            access: Access::Real {
-                unit: $unit,
-                display_unit: None,
-                get: |m| m.continuous_states()[$k],
-                set: None,
-            },
-            feedthrough: Feedthrough::None,
-            derivative_of: None,
-        }
-    };
-}
-
-macro_rules! derivative_var {
-    ($state:literal, $k:literal, $unit:literal) => {
-        Variable {
-            name: concat!("der(", $state, ")"),
-            causality: Causality::Local,
-            variability: Variability::Continuous,
-            description: concat!("time derivative of ", $state),
-            access: Access::Real {
-                unit: $unit,
-                display_unit: None,
-                get: |m| m.derivatives()[$k],
-                set: None,
-            },
-            feedthrough: Feedthrough::None,
-            derivative_of: Some($state),
-        }
-    };
-}
-
-/// The field of [`Outputs`] an output row reads: how a directional derivative picks it from
-/// the derivatives of all outputs.
 macro_rules! output_field {
     ($name:literal, $unit:literal, $deps:expr, $desc:literal, |$o:ident| $value:expr) => {
         |$o: &Outputs| -> f64 { $value }
@@ -113,19 +76,77 @@ macro_rules! output_field {
 /// derivative.
 macro_rules! table {
     ([$($row:expr),* $(,)?]
-     outputs [$(output!($($out:tt)*)),* $(,)?]
-     states [$(($name:literal, $k:literal, $unit:literal, $dunit:literal, $desc:literal)),* $(,)?]) => {
-        /// The table. Value reference = position; append new rows at the end of their group.
-        pub static VARIABLES: &[Variable<Hpfc>] = &[
-            $($row,)*
-            $(output!($($out)*),)*
-            $(state_var!($name, $k, $unit, $desc), derivative_var!($name, $k, $dunit),)*
-        ];
+     outputs [$(output!($($out:tt)*)),* $(,)?]) => {
+        /// The parameters', inputs' and outputs' rows, in table order.
+        fn leading_rows() -> Vec<Variable<Hpfc>> {
+            vec![$($row,)* $(output!($($out)*),)*]
+        }
 
         /// The outputs' fields, in table order.
         pub(super) static OUTPUT_FIELDS: &[fn(&Outputs) -> f64] = &[$(output_field!($($out)*)),*];
     };
 }
+
+/// `[|m| m.$read()[0], |m| m.$read()[1], ...]` for the positions listed.
+macro_rules! readers {
+    ($read:ident; $($k:literal)*) => {
+        [$(|m: &Hpfc| m.$read()[$k]),*]
+    };
+}
+
+/// The continuous states' values and derivatives by position (the facts of each state are
+/// in [`crate::model::LOOP_STATES`] and [`crate::observer::PACKED_STATES`]).
+const STATE_VALUES: [fn(&Hpfc) -> f64; N_CONTINUOUS] = readers!(continuous_states;
+    0 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23
+    24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40 41);
+const STATE_RATES: [fn(&Hpfc) -> f64; N_CONTINUOUS] = readers!(derivatives;
+    0 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23
+    24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40 41);
+
+/// A name or description made once for the process's table.
+fn made(text: String) -> &'static str {
+    Box::leak(text.into_boxed_str())
+}
+
+/// The table. Value reference = position; append new rows at the end of their group. The
+/// continuous states and their derivatives come last, one pair per state, named and
+/// described by the states' facts.
+pub static VARIABLES: LazyLock<Vec<Variable<Hpfc>>> = LazyLock::new(|| {
+    let mut rows = leading_rows();
+    let facts = LOOP_STATES.iter().chain(&PACKED_STATES);
+    for (k, fact) in facts.enumerate() {
+        let name = made(format!("state.{}", fact.name));
+        rows.push(Variable {
+            name,
+            causality: Causality::Local,
+            variability: Variability::Continuous,
+            description: made(format!("continuous state: {}", fact.description)),
+            access: Access::Real {
+                unit: fact.unit,
+                display_unit: None,
+                get: STATE_VALUES[k],
+                set: None,
+            },
+            feedthrough: Feedthrough::None,
+            derivative_of: None,
+        });
+        rows.push(Variable {
+            name: made(format!("der({name})")),
+            causality: Causality::Local,
+            variability: Variability::Continuous,
+            description: made(format!("time derivative of {name}")),
+            access: Access::Real {
+                unit: fact.rate_unit,
+                display_unit: None,
+                get: STATE_RATES[k],
+                set: None,
+            },
+            feedthrough: Feedthrough::None,
+            derivative_of: Some(name),
+        });
+    }
+    rows
+});
 
 const VS: Feedthrough = Feedthrough::Inputs(&["Vs_mag", "Vs_angle"]);
 const VR: Feedthrough = Feedthrough::Inputs(&["Vr_mag", "Vr_angle"]);
@@ -371,7 +392,7 @@ table! {[
         "DC chopper threshold: above it a braking resistor takes 20 (v_dc - v_chopper) v_dc pu from the link; 0 = none",
         v_chopper
     ),
-    // The three-level converters (MODEL.md section 10).
+    // The three-level converters (docs/model.md section 2.2).
     Variable {
         name: "converter_model",
         causality: Causality::Parameter,
@@ -516,6 +537,94 @@ table! {[
         feedthrough: NONE,
         derivative_of: None,
     },
+    // Coupling transformers and the three-level converters' devices (docs/model.md 2.3).
+    param!(
+        "R_t1",
+        Fixed,
+        "pu",
+        "VSC1 coupling transformer: leakage resistance added to R_sh1 (plant and controllers); 0: the paper's R_sh1 is all of it",
+        r_t1
+    ),
+    param!(
+        "X_t1",
+        Fixed,
+        "pu",
+        "VSC1 coupling transformer: leakage reactance added to X_sh1 (plant and controllers); 0: the paper's X_sh1 is all of it",
+        x_t1
+    ),
+    param!(
+        "n_t1",
+        Fixed,
+        "1",
+        "VSC1 coupling transformer: turns ratio, converter side to grid side (the voltage limit u_max and the modulator are on the converter side)",
+        n_t1
+    ),
+    param!(
+        "R_t2",
+        Fixed,
+        "pu",
+        "VSC2 coupling transformer: leakage resistance added to R_sh2 (plant and controllers)",
+        r_t2
+    ),
+    param!(
+        "X_t2",
+        Fixed,
+        "pu",
+        "VSC2 coupling transformer: leakage reactance added to X_sh2 (plant and controllers)",
+        x_t2
+    ),
+    param!(
+        "n_t2",
+        Fixed,
+        "1",
+        "VSC2 coupling transformer: turns ratio, converter side to grid side",
+        n_t2
+    ),
+    Variable {
+        name: "transformers",
+        causality: Causality::Parameter,
+        variability: Variability::Fixed,
+        description: "three-level model: the coupling transformers' windings break the zero-sequence path through the shared DC link (true, as a delta or ungrounded winding does); false: no such transformers, and a common-mode current i_0 circulates VSC1 - series capacitor - VSC2",
+        access: Access::Boolean {
+            get: |m| m.params().transformers,
+            set: Some(|m, v| m.set_params(|p| p.transformers = v)),
+        },
+        feedthrough: NONE,
+        derivative_of: None,
+    },
+    Variable {
+        name: "computation_delay",
+        causality: Causality::Parameter,
+        variability: Variability::Fixed,
+        description: "three-level model: the sampled controller's command applies one sample after it was sampled, as a digital controller's does (true); false applies it at once",
+        access: Access::Boolean {
+            get: |m| m.params().computation_delay,
+            set: Some(|m, v| m.set_params(|p| p.computation_delay = v)),
+        },
+        feedthrough: NONE,
+        derivative_of: None,
+    },
+    param!(
+        "t_dead",
+        Fixed,
+        "s",
+        "three-level model: dead time of a leg's commutation (at most 2.5 us, a tenth of the sampling period at the highest carrier); 0: none",
+        t_dead
+    ),
+    param!(
+        "v_on",
+        Fixed,
+        "pu",
+        "three-level model: on-state voltage of one device (two conduct in every state of a leg); 0: ideal",
+        v_on
+    ),
+    param!(
+        "e_sw",
+        Fixed,
+        "pu.s",
+        "three-level model: energy of one commutation per pu of voltage step and of current, taken from the DC half it switches across; 0: ideal",
+        e_sw
+    ),
     // Inputs.
     input!(
         "Vs_mag",
@@ -823,7 +932,7 @@ table! {[
         "control effort (1/t_d) int u2_q^2 dt over the window",
         |o| o.effort[3]
     ),
-    // Three-phase quantities (MODEL.md 10.4); in the average model, those of the dq vectors.
+    // Three-phase quantities (docs/model.md section 2.2); in the average model, those of the dq vectors.
     output!("u1_a", "pu", ALL, "VSC1 leg voltage, phase a, relative to the DC neutral point (three-level: +v_C1, 0 or -v_C2)", |o| o.u1_abc[0]),
     output!("u1_b", "pu", ALL, "VSC1 leg voltage, phase b, relative to the DC neutral point", |o| o.u1_abc[1]),
     output!("u1_c", "pu", ALL, "VSC1 leg voltage, phase c, relative to the DC neutral point", |o| o.u1_abc[2]),
@@ -846,47 +955,9 @@ table! {[
     output!("Q_r_inst", "pu", VR, "instantaneous reactive power into bus r", |o| o.q_r_inst),
     output!("P_s_inst", "pu", VS, "instantaneous active power drawn from bus s", |o| o.p_s_inst),
     output!("Q_s_inst", "pu", VS, "instantaneous reactive power drawn from bus s", |o| o.q_s_inst),
-] states [
-    ("state.i_d", 0, "pu", "pu/s", "line current, d"),
-    ("state.i_q", 1, "pu", "pu/s", "line current, q"),
-    ("state.i_sh1d", 2, "pu", "pu/s", "VSC1 current, d"),
-    ("state.i_sh1q", 3, "pu", "pu/s", "VSC1 current, q"),
-    ("state.i_sh2d", 4, "pu", "pu/s", "VSC2 current, d"),
-    ("state.i_sh2q", 5, "pu", "pu/s", "VSC2 current, q"),
-    ("state.v_cd", 6, "pu", "pu/s", "capacitor voltage, d"),
-    ("state.v_cq", 7, "pu", "pu/s", "capacitor voltage, q"),
-    ("state.dc_energy", 8, "pu.s", "pu", "DC-link energy C_dc v_dc^2 / 2"),
-    ("state.x_dc", 9, "pu.s", "pu", "DC-voltage PI integrator"),
-    ("state.x_pi_sh1d", 10, "pu.s", "pu", "PI-C integrator, VSC1 d"),
-    ("state.x_pi_sh1q", 11, "pu.s", "pu", "PI-C integrator, VSC1 q"),
-    ("state.x_pi_sh2d", 12, "pu.s", "pu", "PI-C integrator, VSC2 d"),
-    ("state.x_pi_sh2q", 13, "pu.s", "pu", "PI-C integrator, VSC2 q"),
-    ("state.int_eP2", 14, "pu2.s", "pu2", "integral of e_P^2 over the metric window"),
-    ("state.int_abs_eP", 15, "pu.s", "pu", "integral of |e_P|"),
-    ("state.int_t_abs_eP", 16, "pu.s2", "pu.s", "integral of (t - t_a)|e_P|"),
-    ("state.int_eQ2", 17, "pu2.s", "pu2", "integral of e_Q^2"),
-    ("state.int_abs_eQ", 18, "pu.s", "pu", "integral of |e_Q|"),
-    ("state.int_t_abs_eQ", 19, "pu.s2", "pu.s", "integral of (t - t_a)|e_Q|"),
-    ("state.int_u1d2", 20, "pu2.s", "pu2", "integral of u1_d^2"),
-    ("state.int_u1q2", 21, "pu2.s", "pu2", "integral of u1_q^2"),
-    ("state.int_u2d2", 22, "pu2.s", "pu2", "integral of u2_d^2"),
-    ("state.int_u2q2", 23, "pu2.s", "pu2", "integral of u2_q^2"),
-    ("state.S_x11", 24, "1", "1/s", "observer matrix S_x, entry 11"),
-    ("state.S_x21", 25, "1", "1/s", "observer matrix S_x, entry 21"),
-    ("state.S_x12", 26, "1", "1/s", "observer matrix S_x, entry 12"),
-    ("state.S_x22", 27, "1", "1/s", "observer matrix S_x, entry 22"),
-    ("state.Lambda11", 28, "1", "1/s", "observer matrix Lambda, entry 11"),
-    ("state.Lambda21", 29, "1", "1/s", "observer matrix Lambda, entry 21"),
-    ("state.Lambda12", 30, "1", "1/s", "observer matrix Lambda, entry 12"),
-    ("state.Lambda22", 31, "1", "1/s", "observer matrix Lambda, entry 22"),
-    ("state.S_th11", 32, "1", "1/s", "observer matrix S_theta, entry 11"),
-    ("state.S_th21", 33, "1", "1/s", "observer matrix S_theta, entry 21"),
-    ("state.S_th12", 34, "1", "1/s", "observer matrix S_theta, entry 12"),
-    ("state.S_th22", 35, "1", "1/s", "observer matrix S_theta, entry 22"),
-    ("state.z_hat_d", 36, "pu", "pu/s", "observer estimate of the line current, d"),
-    ("state.z_hat_q", 37, "pu", "pu/s", "observer estimate of the line current, q"),
-    ("state.theta_hat_d", 38, "pu", "pu/s", "observer estimate of v_r, d"),
-    ("state.theta_hat_q", 39, "pu", "pu/s", "observer estimate of v_r, q"),
-    ("state.vr_u_d", 40, "pu", "pu/s", "filtered estimate v_r^u, d"),
-    ("state.vr_u_q", 41, "pu", "pu/s", "filtered estimate v_r^u, q"),
+    // Losses and the zero sequence (docs/model.md 2.3); in the average model 0, 1 and 0.
+    output!("P_loss1", "pu", NONE, "VSC1 losses, conduction and switching (carrier-period mean)", |o| o.p_loss[0]),
+    output!("P_loss2", "pu", NONE, "VSC2 losses, conduction and switching (carrier-period mean)", |o| o.p_loss[1]),
+    output!("efficiency", "1", NONE, "active power the converters deliver at their AC terminals over what they draw there (carrier-period means; 1 while neither draws any)", |o| o.efficiency),
+    output!("i_0", "pu", NONE, "zero-sequence current VSC1 - series capacitor - VSC2 (transformers = false; else 0)", |o| o.i_0),
 ]}

@@ -376,24 +376,32 @@ fn the_exact_jacobian_lies_inside_the_declared_model_structure() {
 }
 
 /// The probe visits every combination of the discrete parameters: 4 controllers x 2
-/// modes x 2 converter models x 2 solvers, each exactly once.
+/// modes x 2 converter models x 2 solvers x transformers x computation delay, each exactly
+/// once.
 #[test]
 fn the_probe_visits_every_discrete_configuration() {
     let vars = Hpfc::variables();
     let configs = structure::configurations::<Hpfc>();
-    assert_eq!(configs.len(), 4 * 2 * 2 * 2);
+    assert_eq!(configs.len(), 4 * 2 * 2 * 2 * 2 * 2);
     let mut seen: Vec<Vec<(&str, i32)>> = configs
         .iter()
         .map(|c| c.iter().map(|&(k, x)| (vars[k].name, x)).collect())
         .collect();
     seen.sort();
     seen.dedup();
-    assert_eq!(seen.len(), 32);
+    assert_eq!(seen.len(), 128);
     for c in &seen {
         let names: Vec<&str> = c.iter().map(|p| p.0).collect();
         assert_eq!(
             names,
-            ["controller", "observer", "converter_model", "solver"]
+            [
+                "controller",
+                "observer",
+                "converter_model",
+                "solver",
+                "transformers",
+                "computation_delay"
+            ]
         );
     }
 }
