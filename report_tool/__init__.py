@@ -22,6 +22,7 @@ PROMISED_FILES = (
     "fig10_u2.png",
     "fig11_i_sh2.png",
     "fig_fault_power.png",
+    "fig_carrier.png",
     "fig12_settling.png",
     "fig13_bode_pi.png",
     "fig13_bode_ecn.png",

@@ -396,8 +396,9 @@ def prediction(f_carriers, delays=(False, True)):
     """Per delay setting and carrier: the high-gain limit K_max, K_max T_s / L_sh2 (plant),
     the spectral radius and dominant mode of the K-laws' linear part (K = mu + rho g_m eps,
     ECN-C's small-signal gain) and of PI-C, and the predicted outcome per controller:
-    "stable", "limit cycle A" (the finite-time laws, A the error amplitude at which their
-    describing gain meets K_max) or "unstable"."""
+    "stable", "limit cycle A" (A the error amplitude at which the law's describing gain
+    falls to K_max: FT-C and DFT-C always, ECN-C beyond its small-signal limit) or
+    "unstable"."""
     l_sh = elements(PLANT)["l_sh2"]
     mu = GAINS["mu"]
     out = {}
@@ -409,12 +410,14 @@ def prediction(f_carriers, delays=(False, True)):
             r_k, f_k = dominant_mode(fc, Law("K"), delay)
             r_pi, f_pi = dominant_mode(fc, Law("PI"), delay)
             r_mu = spectral_radius(fc, Law("K", mu), delay)
-            verdict = {"ECN-C": "stable" if r_k < 1 else "unstable",
-                       "PI-C": "stable" if r_pi < 1 else "unstable"}
-            for name in ("FT-C", "DFT-C"):
-                # no small-signal stability (sig^alpha's slope is infinite at 0): a limit
-                # cycle where the describing gain meets K_max, if the loop is stable at the
-                # gain the law falls to for large errors (mu)
+            verdict = {"PI-C": "stable" if r_pi < 1 else "unstable"}
+            for name in ("FT-C", "ECN-C", "DFT-C"):
+                if name == "ECN-C" and r_k < 1:
+                    verdict[name] = "stable"
+                    continue
+                # beyond the small-signal limit (FT-C's and DFT-C's slope at e = 0 is
+                # infinite): a limit cycle where the describing gain falls to K_max, if the
+                # loop is stable at the gain the law falls to for large errors (mu)
                 a = limit_cycle_amplitude(name, kmax) if r_mu < 1 else math.inf
                 verdict[name] = f"limit cycle {a:.2g}" if math.isfinite(a) else "unstable"
             rows.append({"f_carrier": fc, "T_s": T, "K_max": kmax, "KT_L": kmax * T / l_sh,

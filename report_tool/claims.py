@@ -45,6 +45,8 @@ CLAIMS = [
                            "clearance"),
     ("F5", "4.2, Fig. 11", "The 3-level VSC2 injects a sinusoidal current (THD of the VSC2 and line "
                            "currents against IEEE 519's 5 %)"),
+    ("C1", "4.2, three-level VSCs", "The current laws work with the three-level converters at "
+                                    "the specified 2 kHz carrier (carrier sweep, constant inputs)"),
     # section 4.3
     ("G1", "4.3, Fig. 12a", "A larger beta shortens the settling time"),
     ("G2", "4.3, Fig. 12b", "A smaller alpha shortens the settling time"),

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from . import PROMISED_FILES
+from . import carrier_sweep as cs
 from . import claims as cl
 from . import experiments as ex
 from . import figures as fg
@@ -85,6 +86,11 @@ def run_experiments(runner, cfg, fmu_path, out_dir, log):
     R["ident_raw"] = res
     res = runner.map("Fig. 13 time domain", "simulate", ex.delay_run_specs(cfg))
     R["delay_runs"] = {r["tag"][1:]: with_ok(r) for r in res}
+
+    from fmpy import read_model_description
+
+    R["fmu_variables"] = {v.name for v in read_model_description(str(fmu_path)).modelVariables}
+    R["carrier_raw"] = runner.map("carrier sweep", "simulate", cs.specs(cfg, R["fmu_variables"]))
     return R
 
 
@@ -255,6 +261,9 @@ def analyse(R):
         wins[m] = (w, n)
     A["mc"] = {"values": mc, "stats": stats, "failures": failures, "wins": wins,
                "n": len(R["mc_plants"])}
+
+    # the carrier sweep and the sampled loop's prediction
+    A["carrier"] = cs.analyse(R["carrier_raw"], R["cfg"], R["fmu_variables"])
 
     # Fig. 13
     A["bode"] = analyse_bode(R)
@@ -586,6 +595,7 @@ def verdicts(R, A, ieee):
 
     for cid, verdict in sc2.verdicts(A["s2"], R["s2_info"], fmt).items():
         V[cid] = verdict
+    put("C1", lambda: cs.verdict(A["carrier"]))
 
     rows = [r for r in A["settle"] if math.isfinite(r.get("T_meas", math.nan))]
 
@@ -699,6 +709,7 @@ def make_figures(R, A, ieee, out):
     do("fig6_chattering.png", fg.fig6_chattering, R["fine"], s1)
     do("fig7_observer.png", fg.fig7_observer, s1runs, s1, A.get("observer", {}).get("bias"))
     sc2.figures(out, R["s2"], do)
+    do("fig_carrier.png", cs.figure, A["carrier"])
     do("fig12_settling.png", fg.fig12_settling, A["settle"], A["settle_example"])
     B = A["bode"]
     for fam, name in (("PI-C", "fig13_bode_pi.png"), ("ECN-C", "fig13_bode_ecn.png")):
@@ -822,6 +833,7 @@ def write_index(R, A, V, ieee, runner, out, args, walls, fig_errors, fmu_path):
     w("![Fig. 7](fig7_observer.png)\n")
 
     sc2.index_section(w, A["s2"], R["s2_info"], R["s2"], fmt, md_table)
+    cs.index_section(w, A["carrier"], fmt, md_table)
 
     w("## Fig. 12 - settling time against beta and alpha (paper 4.3)\n")
     w("A clean one-channel experiment: nominal plant (plant.* = nominal.*), FT-C with mu = rho = 0, "
@@ -1035,7 +1047,8 @@ def main(argv=None):
         [{"id": cid, "source": src, "claim": text, "verdict": V[cid][0], "detail": V[cid][1]}
          for cid, src, text in cl.CLAIMS], indent=1))
     summary = {"tables": A["table"], "steps": A["steps"], "bounds": A["bounds"], "chatter": A["chatter"],
-               "scenario2": A["s2"], "settle": A["settle"], "mc_stats": A["mc"]["stats"],
+               "scenario2": A["s2"], "carrier": {k: A["carrier"][k] for k in ("runs", "table", "confusion")},
+               "settle": A["settle"], "mc_stats": A["mc"]["stats"],
                "mc_wins": A["mc"]["wins"], "margins": A["bode"]["margins"], "delay_runs": A["delay"],
                "sweeps": [{"name": s.name, "runs": s.runs, "failed": s.failed, "wall_s": s.wall,
                            "runs_per_s": s.rate} for s in runner.sweeps],
