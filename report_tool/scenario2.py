@@ -47,13 +47,14 @@ def run_all(cfg, fmu_path, log, progress=False):
                     runs.append(r)
                     log(f"report: scenario 2 {r.label()}: {r.runtime_s:.2f} s"
                         + ("" if r.ok else f", {r.error}"))
-                if not cfg.quick:  # FT-C again at the FMU's defaults, without the protections
-                    r = m.run(converter_model=model, observer=obs, controller=1, fault=fault,
-                              stop=STOP, fmu_path=fmu_path, protections=False)
-                    r.extra.update(fault_key=fkey, variant=NO_PROTECTION)
-                    runs.append(r)
-                    log(f"report: scenario 2 {r.label()}: {r.runtime_s:.2f} s"
-                        + ("" if r.ok else f", {r.error}"))
+                # FT-C again at the FMU's defaults, without the protections (the paper has none)
+                r = m.run(converter_model=model, observer=obs, controller=1, fault=fault,
+                          stop=STOP, fmu_path=fmu_path, protections=False,
+                          fine_windows=FINE_WINDOWS if model == 2 else ())
+                r.extra.update(fault_key=fkey, variant=NO_PROTECTION)
+                runs.append(r)
+                log(f"report: scenario 2 {r.label()}: {r.runtime_s:.2f} s"
+                    + ("" if r.ok else f", {r.error}"))
     info["wall"] = time.perf_counter() - started
     info["runs"] = len(runs)
     return runs, info
@@ -91,8 +92,43 @@ def analyse(runs):
         d["i_max"] = r.settings.get("i_max")
         if r.settings["converter_model"] == 2 and r.ok:
             d["thd"] = thd_of(r)
+        d.update(fault_figures(r))
         A[key(r)] = d
     return A
+
+
+def fault_figures(r):
+    """P_r, Q_r (min, mean, max) over the fault after its first cycle, v_dc (min, mean,
+    max) over the whole fault, and for a failed run how long after the fault's start."""
+    tab, s = r.table, r.settings
+    out = {}
+    if not len(tab):
+        return out
+    t = tab["time"].to_numpy()
+    on, off = s["t_on"], s["t_off"]
+    held = (t > on + m.CYCLE + m.T_EPS) & (t <= off + m.T_EPS)
+    during = (t > on + m.T_EPS) & (t <= off + m.T_EPS)
+    for name in ("P_r", "Q_r"):
+        if held.any():
+            x = tab[name].to_numpy()[held]
+            out[f"{name}_fault"] = (float(x.min()), float(x.mean()), float(x.max()))
+    if during.any():
+        x = tab["v_dc"].to_numpy()[during]
+        out["vdc_fault"] = (float(x.min()), float(x.mean()), float(x.max()))
+    if not r.ok and t[-1] >= on:
+        out["t_fail_after_on"] = float(t[-1] - on)
+    return out
+
+
+# The paper's claims about the fault (section 4.2) the table checks, with the criteria
+PAPER_CLAIMS = (
+    ("flows held", "P and Q are restored immediately despite the voltage sag: during the fault (after its "
+     "first cycle) P_r within 1 % of P* and |Q_r - Q*| <= 0.01 pu"),
+    ("v_dc", "VSC1 regulates the DC link through the sag: v_dc within +-20 % of 1 over the whole run"),
+    ("after clearance", "P and Q are back at their pre-fault values immediately after the fault: within "
+     "one cycle (20 ms), bands 1 % / 0.01 pu"),
+    ("no protections", "the paper's HPFC has no protections: the run completes without them"),
+)
 
 
 def _ms(x):
@@ -106,8 +142,9 @@ def _model(k):
 def short_error(text):
     """The FMU's own log message of an error (or the network's), without the call chain."""
     text = str(text)
-    if "[ERROR] " in text:
-        text = text.rsplit("[ERROR] ", 1)[1]
+    at = text.lower().rfind("[error] ")  # the log's level label, in either case
+    if at >= 0:
+        text = text[at + len("[error] "):]
         text = text.split(": ", 1)[-1] if text.startswith("fmi2DoStep from") else text
     return text if len(text) <= 90 else text[:87] + "..."
 
@@ -223,6 +260,66 @@ def verdicts(A, info, fmt):
     return V
 
 
+def paper_rows(A, fmt):
+    """The verdict table against the paper's claims: one row per FT-C run (model, fault,
+    mode, with or without the protections)."""
+    rows = []
+    for k in sorted(A, key=lambda k: (k[0], k[3] != "paper", k[1], k[4])):
+        mo, mode, ctrl, fault, variant = k
+        if ctrl != "FT-C":
+            continue
+        d = A[k]
+        prot = variant != NO_PROTECTION
+        if not d.get("ok"):
+            ta = d.get("t_fail_after_on")
+            outcome = (f"collapsed {ta * 1e3:.2g} ms into the fault" if ta is not None
+                       else f"error at {fmt(d.get('t_end'))} s") + f": {short_error(d.get('error'))}"
+        else:
+            outcome = "completed"
+        P, Q, V = d.get("P_r_fault"), d.get("Q_r_fault"), d.get("vdc_fault")
+        held = (P is not None and Q is not None and d.get("ok")
+                and max(abs(P[0] - m.P_REF), abs(P[2] - m.P_REF)) <= 0.01 * m.P_REF
+                and max(abs(Q[0] - m.Q_REF), abs(Q[2] - m.Q_REF)) <= 0.01)
+        vdc_ok = bool(d.get("ok") and d.get("vdc_min", 0) >= 0.8 and d.get("vdc_max", 9) <= 1.2)
+        t_back = max(d.get("t_restore_P", math.inf), d.get("t_restore_Q", math.inf))
+        thd = d.get("thd", {}).get("i_sh2|fault")
+
+        def rng(x):
+            return "-" if x is None else f"{fmt(x[0])}..{fmt(x[2])} (mean {fmt(x[1])})"
+
+        rows.append([_model(mo), fault, mode, "yes" if prot else "no", outcome,
+                     f"{fmt(d.get('v_s_fault'))}, {fmt(d.get('v_r_fault'))}",
+                     rng(P) + (" **met**" if held else " not met"), rng(Q),
+                     rng(V) + f"; run {fmt(d.get('vdc_min'))}..{fmt(d.get('vdc_max'))}"
+                     + (" **met**" if vdc_ok else " not met"),
+                     _ms(t_back) + (" **met**" if d.get("ok") and t_back <= m.CYCLE + 1e-9 else " not met"),
+                     "-" if thd is None else f"{100 * thd:.3g} %"])
+    return rows
+
+
+def paper_summary(A):
+    """Per claim of PAPER_CLAIMS: (met, total) over the FT-C runs it applies to."""
+    out = {c: [0, 0] for c, _ in PAPER_CLAIMS}
+    for k, d in A.items():
+        if k[2] != "FT-C":
+            continue
+        prot = k[4] != NO_PROTECTION
+        P, Q = d.get("P_r_fault"), d.get("Q_r_fault")
+        ok = bool(d.get("ok"))
+        if prot:
+            out["flows held"][1] += 1
+            out["flows held"][0] += bool(ok and P and Q and max(abs(P[0] - m.P_REF), abs(P[2] - m.P_REF))
+                                         <= 0.01 * m.P_REF and max(abs(Q[0]), abs(Q[2])) <= 0.01)
+            out["v_dc"][1] += 1
+            out["v_dc"][0] += bool(ok and d["vdc_min"] >= 0.8 and d["vdc_max"] <= 1.2)
+            out["after clearance"][1] += 1
+            out["after clearance"][0] += bool(ok and max(d["t_restore_P"], d["t_restore_Q"]) <= m.CYCLE + 1e-9)
+        else:
+            out["no protections"][1] += 1
+            out["no protections"][0] += ok
+    return out
+
+
 def figures(out, runs, do):
     """The report's scenario-2 figures through report.make_figures' `do` (placeholders on
     failure). Figs. 8, 9 and P, Q show FT-C's runs; Figs. 10-11 the featured run."""
@@ -263,13 +360,27 @@ def index_section(w, A, info, runs, fmt, md_table):
       "PROTECTIONS, the FMU's scenario::with_ride_through, docs/model.md section 5: "
       + ", ".join(f"{k} = {v:g}" for k, v in m.PROTECTIONS.items())
       + "; the FMU's defaults have none of them). The verdicts F1-F5 use FT-C. "
-      + ("" if info.get("quick") else f"The rows marked '{NO_PROTECTION}' repeat FT-C at the FMU's defaults, "
-         "for comparison. ")
+      + f"The rows marked '{NO_PROTECTION}' repeat FT-C at the FMU's defaults, for comparison. "
       + "Restoration times count from the clearance until P_r stays within 1 % and Q_r within 0.01 pu "
         "of their means over the last cycle before the fault (|i_sh2| within 1 %) to the end, 0.4 s.\n")
     w(md_table(["model", "mode", "controller", "fault", "R_f [pu]", "run", "mean |v_s|, |v_r| in fault",
                 "v_dc min..max", "P_r restored", "Q_r restored", "|i_sh2| restored",
                 "THD i_sh2 / i in fault"], rows))
+    w("\n### Scenario 2 against the paper's claims\n")
+    w("The paper (section 4.2) says the flows are restored 'immediately' despite the sag, with VSC1 "
+      "holding the DC link, and its HPFC has no protections. FT-C, every model, fault and mode, with "
+      "the protections and without them (the FMU's defaults). P_r, Q_r over the fault after its first "
+      f"cycle against P* = {m.P_REF:g}, Q* = {m.Q_REF:g}; v_dc over the fault and over the run; "
+      "restoration after clearance as above.\n")
+    summ = paper_summary(A)
+    for cid, text in PAPER_CLAIMS:
+        met, n = summ[cid]
+        verdict = "met" if n and met == n else ("partly met" if met else "not met")
+        w(f"- **{cid}**: {text}: **{verdict}** in {met} of {n} runs")
+    w("")
+    w(md_table(["model", "fault", "mode", "protections", "run", "mean |v_s|, |v_r| in fault",
+                "P_r in fault", "Q_r in fault", "v_dc in fault; whole run", "P_r, Q_r back after clearance",
+                "THD i_sh2 in fault"], paper_rows(A, fmt)))
     kinds = {}
     for d in A.values():
         if d.get("error"):
