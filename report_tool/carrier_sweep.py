@@ -125,7 +125,7 @@ def analyse(raw, cfg, variables):
         _, delay, name, fc = res["tag"]
         runs[(delay, name, fc)] = metrics(res, stop)
     delays = delay_settings(variables)
-    pred = predicted_ranges(delays)
+    pred = predicted_ranges(delays, n=41 if cfg.quick else 81)
     table = th.prediction(grid(cfg), delays=(False, True))
     confusion = {(p, m): 0 for p in PREDICTED for m in MEASURED}
     for (delay, name, fc), m in runs.items():

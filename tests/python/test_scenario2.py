@@ -197,8 +197,13 @@ def needs_model(fmu_path, model):
 
 # The runs use scenario 2's protections (master.PROTECTIONS). Measured on main 86491c0: the
 # three-level model's DC link dips to 0.786 (centralised) and 0.782 (decentralised) in the
-# deep fault, 2 % below the band. The marker is strict: the day the FMU meets the criterion
-# the XPASS fails the suite and the marker goes. It is not a skip: the case runs and every
+# deep fault, 2 % below the band (0.787 and 0.782 on 8303125). The protections' settings
+# cannot lift it with room to spare (issue 26): i_max 1.2 or 1.8 and u_max 1.3 leave it at
+# 0.779-0.786; v_dc_min 0.77 lifts it to 0.802 / 0.801 with every other case still passing,
+# 0.78 to 0.812 / 0.809 but then the average model's decentralised P_r is not back within
+# 1 % (the support scales the line's reference while v_dc < v_dc_min + 0.2), and 0.79-0.85
+# break more restorations. The marker is strict: the day the FMU meets the criterion the
+# XPASS fails the suite and the marker goes. It is not a skip: the case runs and every
 # assertion is evaluated.
 NOT_YET = pytest.mark.xfail(strict=True, reason=(
     "issue 13: in the network's deep fault (0.3 pu, phase jump -13/-24 deg) the three-level "
