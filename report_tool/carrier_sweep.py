@@ -118,6 +118,13 @@ MEASURED = ("tracks", "bounded, off", "collapsed")
 PREDICTED = ("stable", "limit cycle", "unstable")
 
 
+def _disagreements(confusion):
+    """Runs the prediction gets wrong: predicted unstable but tracking, or predicted
+    stable or in a limit cycle but collapsed."""
+    return (confusion[("unstable", "tracks")] + confusion[("stable", "collapsed")]
+            + confusion[("limit cycle", "collapsed")])
+
+
 def analyse(raw, cfg, variables):
     stop = stop_time(cfg)
     runs = {}
@@ -125,15 +132,38 @@ def analyse(raw, cfg, variables):
         _, delay, name, fc = res["tag"]
         runs[(delay, name, fc)] = metrics(res, stop)
     delays = delay_settings(variables)
-    pred = predicted_ranges(delays, n=41 if cfg.quick else 81)
     table = th.prediction(grid(cfg), delays=(False, True))
-    confusion = {(p, m): 0 for p in PREDICTED for m in MEASURED}
+
+    def confusion_for(assume):
+        """The confusion matrix with each run compared to the prediction of `assume(delay)`."""
+        cm = {(p, m): 0 for p in PREDICTED for m in MEASURED}
+        for (delay, name, fc), m in runs.items():
+            row = next(r for r in table[assume(delay)] if r["f_carrier"] == fc)
+            cm[(predicted_class(row["verdict"][name]), m["verdict"])] += 1
+        return cm
+
+    # An FMU without the parameter has one timing: identify it as the prediction that gets
+    # fewer runs wrong (and say so).
+    identified = None
+    if delays == (None,):
+        wrong = {d: _disagreements(confusion_for(lambda _: d)) for d in (False, True)}
+        identified = min(wrong, key=wrong.get)
+
+    def assume(delay):
+        return identified if delay is None else bool(delay)
+
+    confusion = confusion_for(assume)
     for (delay, name, fc), m in runs.items():
-        row = next(r for r in table[bool(delay)] if r["f_carrier"] == fc)
+        row = next(r for r in table[assume(delay)] if r["f_carrier"] == fc)
         m["predicted"] = row["verdict"][name]
-        confusion[(predicted_class(m["predicted"]), m["verdict"])] += 1
-    return {"runs": runs, "pred": pred, "table": table, "delays": delays, "grid": grid(cfg),
-            "stop": stop, "confusion": confusion, "resonances": th.resonances()}
+    ranges = predicted_ranges((False, True), n=41 if cfg.quick else 81)
+    pred = {(d, n): ranges[(assume(d), n)] for d in delays for n in ex.CONTROLLERS}
+    out = {"runs": runs, "pred": pred, "table": table, "delays": delays, "grid": grid(cfg),
+           "stop": stop, "confusion": confusion, "resonances": th.resonances(),
+           "identified": identified}
+    if identified is not None:
+        out["wrong"] = wrong
+    return out
 
 
 def agreement(C):
@@ -154,9 +184,12 @@ def _fmt_ranges(ranges):
     return ", ".join(f"{a / 1e3:.3g}-{b / 1e3:.3g}" for a, b in ranges) + " kHz"
 
 
-def _delay_label(delay):
-    return {None: "the FMU's timing (no computation delay)", False: "computation_delay = 0",
-            True: "computation_delay = 1"}[delay]
+def _delay_label(delay, identified=None):
+    if delay is None:
+        return ("the FMU's own timing (it has no computation_delay parameter), "
+                + ("identified as one sample of delay" if identified else
+                   "identified as no delay" if identified is not None else "unknown"))
+    return {False: "computation_delay = 0", True: "computation_delay = 1"}[delay]
 
 
 def verdict(C):
@@ -172,7 +205,7 @@ def verdict(C):
             good += m["verdict"] == "tracks"
             detail = (f"error at {m['t_end'] * 1e3:.3g} ms" if not m["ok"] else
                       f"P_r {100 * m['P_err']:+.3g} %, max |v_dc - 1| {m['vdc_dev']:.3g}")
-            parts.append(f"{name}{'' if delay is None else (' delay' if delay else '')}: {detail}")
+            parts.append(f"{name}{' delay' if delay else ''}: {detail}")
     res = C["resonances"]
     text = ("three-level model, constant inputs, at 2 kHz: " + "; ".join(parts)
             + f" (criterion: v_dc within {100 * VDC_BAND:g} %, mean P_r within {100 * P_BAND:g} %); "
@@ -230,7 +263,7 @@ def figure(path, C):
         top.set_ylabel("max |v_dc - 1| [pu]  (x: FMU error, plotted at 3)")
         bot.set_ylabel("|mean P_r - P*| / P* over the second half")
         bot.set_xlabel("f_carrier [Hz]  (sampling at 2 f_carrier)")
-        top.set_title(f"{_delay_label(delay)}\nbars: carriers predicted stable; VSC2's resonance "
+        top.set_title(f"{_delay_label(delay, C.get('identified'))}\nbars: carriers predicted stable; VSC2's resonance "
                       f"f_2 = {f2:.0f} Hz aliased\nto the Nyquist frequency at f_c = f_2/(2n+1) "
                       "(dotted), to 0 Hz at f_c = f_2/(2n) (dash-dot)", fontsize=9)
         top.legend(fontsize=8, loc="lower left")
@@ -256,11 +289,13 @@ def index_section(w, C, fmt, md_table):
       f"resonates at {res['L_sh2_C_line']:.0f} Hz (L_sh2 in series with C || L_line; the line with C "
       f"alone at {res['line_C']:.0f} Hz).\n")
     if C["delays"] == (None,):
-        w("This FMU has no `computation_delay` parameter: the command applies in the half period it "
-          "was sampled in, and only that setting is swept (the prediction with one sample of delay is "
-          "in the table below).\n")
+        wrong = C["wrong"]
+        w("This FMU has no `computation_delay` parameter, so only its own timing is swept; it is "
+          "compared with the prediction that gets fewer runs wrong (predicted unstable but tracking, "
+          f"or predicted stable or in a limit cycle but collapsed): {wrong[False]} runs wrong without "
+          f"a delay, {wrong[True]} with one sample of delay.\n")
     for delay in C["delays"]:
-        w(f"**{_delay_label(delay)}**. Predicted stable carriers: "
+        w(f"**{_delay_label(delay, C.get('identified'))}**. Predicted stable carriers: "
           + "; ".join(f"{n} {_fmt_ranges(C['pred'][(delay, n)])}" for n in ex.CONTROLLERS) + ".\n")
         rows = []
         for fc in C["grid"]:

@@ -1047,7 +1047,7 @@ def main(argv=None):
         [{"id": cid, "source": src, "claim": text, "verdict": V[cid][0], "detail": V[cid][1]}
          for cid, src, text in cl.CLAIMS], indent=1))
     summary = {"tables": A["table"], "steps": A["steps"], "bounds": A["bounds"], "chatter": A["chatter"],
-               "scenario2": A["s2"], "carrier": {k: A["carrier"][k] for k in ("runs", "table", "confusion")},
+               "scenario2": A["s2"], "carrier": {k: A["carrier"].get(k) for k in ("runs", "table", "confusion", "identified", "wrong")},
                "settle": A["settle"], "mc_stats": A["mc"]["stats"],
                "mc_wins": A["mc"]["wins"], "margins": A["bode"]["margins"], "delay_runs": A["delay"],
                "sweeps": [{"name": s.name, "runs": s.runs, "failed": s.failed, "wall_s": s.wall,
