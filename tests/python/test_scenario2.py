@@ -209,11 +209,37 @@ NOT_YET = pytest.mark.xfail(strict=True, reason=(
     "issue 13: in the network's deep fault (0.3 pu, phase jump -13/-24 deg) the three-level "
     "model's v_dc dips to 0.78-0.79 pu with the protections, below the 0.8 pu of the "
     "criterion; everything else is met"))
+# Measured on main after issue 26's devices (20 kHz, computation delay, 2 us dead time,
+# losses): after the paper's fault the three-level model's P_r is back within 1 % 48 ms
+# (centralised) and 21 ms (decentralised) after clearance and Q_r within 0.01 pu after
+# 59 ms, against one cycle: the DC PI refills the link that the losses drain, and the dead
+# time's voltage error moves with the currents. With ideal devices and no delay the same
+# runs restore in 6-8 ms (test_ideal_three_level_converters_restore_within_a_cycle).
+SLOWER = pytest.mark.xfail(strict=True, reason=(
+    "issue 26: with the computation delay, dead time and losses the three-level model "
+    "restores P_r in 21-48 ms and Q_r in 59 ms after the paper's fault, not within a cycle"))
 CASES = [pytest.param(model, obs, fault, id=f"{'npc' if model == 2 else 'average'}-"
                       f"{'dec' if obs else 'cen'}-{fault}",
                       marks=([pytest.mark.converter_model_2] if model == 2 else [])
-                      + ([NOT_YET] if (model, fault) == (2, "deep") else []))
+                      + ([NOT_YET] if (model, fault) == (2, "deep") else [])
+                      + ([SLOWER] if (model, fault) == (2, "paper") else []))
          for model in (1, 2) for obs in (False, True) for fault in ("paper", "deep")]
+
+
+@pytest.mark.converter_model_2
+@pytest.mark.parametrize("observer", [False, True], ids=["cen", "dec"])
+def test_ideal_three_level_converters_restore_within_a_cycle(fmu_path, observer):
+    """The three-level model with ideal devices and an immediate command restores P_r and
+    Q_r within a cycle after the paper's fault (measured 6-8 ms): what slows the default
+    model is its devices (docs/model.md section 2.3)."""
+    needs_model(fmu_path, 2)
+    ideal = dict(computation_delay=False, t_dead=0.0, v_on=0.0, e_sw=0.0)
+    r = m.run(converter_model=2, observer=observer, controller=1,
+              fault=nw.paper_fault(t_on=T_ON, duration=DURATION), stop=STOP,
+              fmu_path=fmu_path, start_values=ideal)
+    rt = m.ride_through(r)
+    assert r.ok, r.error
+    assert rt["t_restore_P"] <= CYCLE and rt["t_restore_Q"] <= CYCLE, rt
 
 
 @pytest.mark.parametrize("model, observer, fault", CASES)
