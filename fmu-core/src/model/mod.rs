@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 mod average;
 mod closed_loop;
 mod exchange;
+mod explicit;
 mod io;
 pub mod jacobian;
 mod operating_point;

@@ -21,8 +21,8 @@
 //! and keeps the step ([`Flight`]); the next call continues from it if nothing changed, and
 //! restarts from the interpolated state if an input or parameter did.
 
-use super::average::{Explicit, MIN_RUNG};
 use super::closed_loop::{ClosedLoop, Frame, State, measurements};
+use super::explicit::{Explicit, MIN_RUNG};
 use super::states::{N, ix};
 use crate::dual::{Dual, Real};
 use crate::error::CoreError;

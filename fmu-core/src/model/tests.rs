@@ -1,4 +1,4 @@
-use super::average::{MAX_RUNG, MIN_RUNG};
+use super::explicit::{MAX_RUNG, MIN_RUNG};
 use super::states::STATE_NAMES;
 use super::*;
 use crate::params::BranchParams;
