@@ -3,6 +3,7 @@
 //! ([`table`]): every parameter, input and output with its FMI name (the interface of docs/model.md),
 //! unit, description and accessor. Pure data and glue: no FFI here (that is fmi-abi).
 
+mod parameters;
 mod table;
 #[cfg(test)]
 mod tests;
