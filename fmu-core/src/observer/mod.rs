@@ -1,21 +1,26 @@
-//! The adaptive observer of the decentralised mode (MODEL.md section 6, paper Eqs. 29-31) and
+//! The adaptive observer of the decentralised mode (docs/model.md section 6, paper Eqs. 29-31) and
 //! the low-pass filter on its estimate.
 //!
 //! It estimates theta = v_r from the local line current z = i and node voltage v_2. Its 2x2
 //! matrices (S_x, Lambda, S_theta) obey ODEs that do not depend on the measurements, so they
 //! settle to a fixed point within tens of microseconds at the paper's gains. Until then the
 //! whole observer is integrated with classical RK4 sub-steps sized to its stiffness. Once
-//! the matrices stop moving (relative change per step below 1e-12, near round-off) they are frozen, and the
-//! remaining observer (z_hat, theta_hat, filter) is linear time-invariant: it is then
-//! advanced exactly by a matrix exponential, with the measurements taken as linear over the
-//! step (first-order hold). Its ~1 us time constants therefore cost nothing in accuracy or
+//! the matrices stop moving (relative change per step below 1e-12, near round-off) they are
+//! frozen, and the remaining observer (z_hat, theta_hat, filter) is linear time-invariant: it
+//! is then advanced exactly by a matrix exponential, with the measurements taken as linear over
+//! the step (first-order hold). Its ~1 us time constants therefore cost nothing in accuracy or
 //! step size.
 
-use crate::dq::{divide, scale, scale_matrix};
 use crate::dual::Real;
-use crate::plant::Circuit;
+use crate::facts::{ErrorScale, StateFact};
 use nalgebra::{Matrix2, SMatrix, SVector, Vector2};
 use serde::{Deserialize, Serialize};
+
+mod equations;
+
+pub use equations::ObserverGains;
+pub(crate) use equations::packed_rate;
+use equations::{estimate_rates, gains, matrix_rates};
 
 /// Observer block states in the frozen phase: z_hat (2), theta_hat (2), filtered v_r^u (2).
 const NO: usize = 6;
@@ -75,38 +80,6 @@ impl Hold {
             d[3 * NW + k] = 6.0 * c3;
         }
         d
-    }
-}
-
-/// The constant data of Eqs. 29-31.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct ObserverGains {
-    /// A_z = [[-R/L, w], [-w, -R/L]] with the nominal line.
-    pub az: Matrix2<f64>,
-    /// 1 / L_hat of the line.
-    pub inv_l: f64,
-    pub m: f64,
-    pub rho_x: f64,
-    pub rho_th: f64,
-    /// Filter time constant tau_f (0: no filter, v_r^u = theta_hat).
-    pub tau_f: f64,
-}
-
-impl ObserverGains {
-    pub fn new(nominal: &Circuit, m: f64, rho_x: f64, rho_th: f64, tau_f: f64) -> ObserverGains {
-        let a = -nominal.r_line / nominal.l_line;
-        ObserverGains {
-            az: Matrix2::new(a, nominal.w, -nominal.w, a),
-            inv_l: 1.0 / nominal.l_line,
-            m,
-            rho_x,
-            rho_th,
-            tau_f,
-        }
-    }
-
-    fn phi(&self) -> Matrix2<f64> {
-        -self.inv_l * Matrix2::identity()
     }
 }
 
@@ -177,29 +150,59 @@ pub type Packed = SVector<f64, N_OBSERVER>;
 
 /// Where theta_hat and v_r^u start in [`Packed`].
 pub const PACKED_THETA_HAT: usize = 14;
+/// Where the estimates (z_hat, theta_hat, v_r^u: [`Estimates`]) start in [`Packed`].
+pub const PACKED_ESTIMATES: usize = 12;
 pub const PACKED_V_RU: usize = 16;
 
-/// Names of the packed observer states.
-pub const PACKED_NAMES: [&str; N_OBSERVER] = [
-    "S_x11",
-    "S_x21",
-    "S_x12",
-    "S_x22",
-    "Lambda11",
-    "Lambda21",
-    "Lambda12",
-    "Lambda22",
-    "S_th11",
-    "S_th21",
-    "S_th12",
-    "S_th22",
-    "z_hat_d",
-    "z_hat_q",
-    "theta_hat_d",
-    "theta_hat_q",
-    "vr_u_d",
-    "vr_u_q",
+const fn matrix(name: &'static str, description: &'static str, nominal: f64) -> StateFact {
+    StateFact {
+        name,
+        unit: "1",
+        rate_unit: "1/s",
+        description,
+        scale: ErrorScale::Unweighed,
+        nominal,
+        bound: None,
+    }
+}
+
+const fn estimate(name: &'static str, description: &'static str) -> StateFact {
+    StateFact {
+        name,
+        unit: "pu",
+        rate_unit: "pu/s",
+        description,
+        scale: ErrorScale::Magnitude,
+        nominal: 1.0,
+        bound: Some(crate::facts::DIVERGENCE_LIMIT),
+    }
+}
+
+/// The packed observer states: the matrices are integrated by RK4 sub-steps sized to their
+/// stiffness (no error control), the estimates by the plant's solver or exactly.
+pub const PACKED_STATES: [StateFact; N_OBSERVER] = [
+    matrix("S_x11", "observer matrix S_x, entry 11", 1e-4),
+    matrix("S_x21", "observer matrix S_x, entry 21", 1e-4),
+    matrix("S_x12", "observer matrix S_x, entry 12", 1e-4),
+    matrix("S_x22", "observer matrix S_x, entry 22", 1e-4),
+    matrix("Lambda11", "observer matrix Lambda, entry 11", 1e-3),
+    matrix("Lambda21", "observer matrix Lambda, entry 21", 1e-3),
+    matrix("Lambda12", "observer matrix Lambda, entry 12", 1e-3),
+    matrix("Lambda22", "observer matrix Lambda, entry 22", 1e-3),
+    matrix("S_th11", "observer matrix S_theta, entry 11", 1e-10),
+    matrix("S_th21", "observer matrix S_theta, entry 21", 1e-10),
+    matrix("S_th12", "observer matrix S_theta, entry 12", 1e-10),
+    matrix("S_th22", "observer matrix S_theta, entry 22", 1e-10),
+    estimate("z_hat_d", "observer estimate of the line current, d"),
+    estimate("z_hat_q", "observer estimate of the line current, q"),
+    estimate("theta_hat_d", "observer estimate of v_r, d"),
+    estimate("theta_hat_q", "observer estimate of v_r, q"),
+    estimate("vr_u_d", "filtered estimate v_r^u, d"),
+    estimate("vr_u_q", "filtered estimate v_r^u, q"),
 ];
+
+/// Names of the packed observer states.
+pub const PACKED_NAMES: [&str; N_OBSERVER] = crate::facts::names(&PACKED_STATES);
 
 impl AdaptiveObserver {
     /// Initial state of Table 3: identity matrices, z_hat = z(0), theta_hat = (V_nom, 0).
@@ -299,11 +302,7 @@ impl AdaptiveObserver {
     /// Typical magnitudes of the packed states, for a variable-step solver's error control:
     /// at the paper's gains S_x settles near 1e-4 I, Lambda near 1e-3 I, S_theta near 1e-10 I.
     pub fn nominals() -> Packed {
-        let mut n = Packed::from_element(1.0);
-        n.fixed_rows_mut::<4>(0).fill(1e-4);
-        n.fixed_rows_mut::<4>(4).fill(1e-3);
-        n.fixed_rows_mut::<4>(8).fill(1e-10);
-        n
+        Packed::from_fn(|k, _| PACKED_STATES[k].nominal)
     }
 
     /// Whether the gain matrices have reached their fixed point.
@@ -585,293 +584,5 @@ impl AdaptiveObserver {
     }
 }
 
-/// The inverse of a 2x2 matrix by nalgebra's `try_inverse` formula; NaN if it is singular.
-fn inverse<T: Real>(m: &Matrix2<T>) -> Matrix2<T> {
-    // S_x and S_theta stay symmetric positive definite for positive m, so they are invertible.
-    let (m11, m12, m21, m22) = (m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]);
-    let det = m11 * m22 - m21 * m12;
-    if det.value() == 0.0 {
-        return Matrix2::from_element(T::from(f64::NAN));
-    }
-    Matrix2::new(m22 / det, -m12 / det, -m21 / det, m11 / det)
-}
-
-fn gains<T: Real>(
-    g: &ObserverGains,
-    s_x: &Matrix2<T>,
-    lam: &Matrix2<T>,
-    s_th: &Matrix2<T>,
-) -> (Matrix2<T>, Matrix2<T>) {
-    let sth_inv = inverse(s_th);
-    let k1 = scale_matrix(&(lam * sth_inv * lam.transpose() + inverse(s_x)), g.m);
-    let k2 = scale_matrix(&sth_inv, g.m) * lam.transpose();
-    (k1, k2)
-}
-
-/// Rates of S_x, Lambda and S_theta (Eqs. 30-31).
-fn matrix_rates<T: Real>(
-    g: &ObserverGains,
-    s_x: &Matrix2<T>,
-    lam: &Matrix2<T>,
-    s_th: &Matrix2<T>,
-) -> (Matrix2<T>, Matrix2<T>, Matrix2<T>) {
-    let i2 = Matrix2::<T>::identity();
-    let az: Matrix2<T> = g.az.map(T::from);
-    let dsx =
-        scale_matrix(s_x, -g.rho_x) - az.transpose() * s_x - s_x * az + scale_matrix(&i2, g.m);
-    let dl = (az - scale_matrix(&inverse(s_x), g.m)) * lam + g.phi().map(T::from);
-    let dst = scale_matrix(s_th, -g.rho_th) + scale_matrix(&lam.transpose(), g.m) * lam;
-    (dsx, dl, dst)
-}
-
-/// Time derivative of the packed observer state `p` (S_x, Lambda, S_theta, z_hat,
-/// theta_hat, v_r^u) for measurements `w = [i_d, i_q, v_2d, v_2q]`: Eqs. 29-31 and the
-/// filter.
-pub(crate) fn packed_rate<T: Real>(
-    g: &ObserverGains,
-    p: &SVector<T, N_OBSERVER>,
-    w: &SVector<T, NW>,
-) -> SVector<T, N_OBSERVER> {
-    let s_x = Matrix2::from_column_slice(&p.as_slice()[0..4]);
-    let lam = Matrix2::from_column_slice(&p.as_slice()[4..8]);
-    let s_th = Matrix2::from_column_slice(&p.as_slice()[8..12]);
-
-    let (dsx, dl, dst) = matrix_rates(g, &s_x, &lam, &s_th);
-    let (k1, k2) = gains(g, &s_x, &lam, &s_th);
-    let mut d = SVector::<T, N_OBSERVER>::zeros();
-    d.fixed_rows_mut::<4>(0).copy_from_slice(dsx.as_slice());
-    d.fixed_rows_mut::<4>(4).copy_from_slice(dl.as_slice());
-    d.fixed_rows_mut::<4>(8).copy_from_slice(dst.as_slice());
-    d.fixed_rows_mut::<NO>(12).copy_from(&estimate_rates(
-        g,
-        &k1,
-        &k2,
-        &p.fixed_rows::<NO>(12).into(),
-        w,
-    ));
-    d
-}
-
-/// Time derivative of z_hat, theta_hat and v_r^u (Eq. 29 and the filter) with the output
-/// injection gains `k1`, `k2`, for measurements `w`.
-fn estimate_rates<T: Real>(
-    g: &ObserverGains,
-    k1: &Matrix2<T>,
-    k2: &Matrix2<T>,
-    e: &SVector<T, NO>,
-    w: &SVector<T, NW>,
-) -> SVector<T, NO> {
-    let z_hat: Vector2<T> = e.fixed_rows::<2>(0).into();
-    let theta: Vector2<T> = e.fixed_rows::<2>(2).into();
-    let v_ru: Vector2<T> = e.fixed_rows::<2>(4).into();
-    let z: Vector2<T> = w.fixed_rows::<2>(0).into();
-    let v_2: Vector2<T> = w.fixed_rows::<2>(2).into();
-    let innovation = z - z_hat;
-    let dz = g.az.map(T::from) * z_hat
-        + scale(&v_2, g.inv_l)
-        + g.phi().map(T::from) * theta
-        + k1 * innovation;
-    let dth = k2 * innovation;
-    let dv = if g.tau_f > 0.0 {
-        divide(&(theta - v_ru), g.tau_f)
-    } else {
-        Vector2::zeros()
-    };
-    let mut d = SVector::<T, NO>::zeros();
-    d.fixed_rows_mut::<2>(0).copy_from(&dz);
-    d.fixed_rows_mut::<2>(2).copy_from(&dth);
-    d.fixed_rows_mut::<2>(4).copy_from(&dv);
-    d
-}
-
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::params::BranchParams;
-
-    fn gains() -> ObserverGains {
-        ObserverGains::new(
-            &Circuit::new(&BranchParams::NOMINAL, 50.0),
-            100.0,
-            1e6,
-            1e6,
-            1e-3,
-        )
-    }
-
-    /// Feeds the observer the exact line dynamics with a constant v_r and checks that
-    /// theta_hat converges and the matrices reach the analytic fixed point.
-    #[test]
-    fn estimates_a_constant_receiving_voltage() {
-        let g = gains();
-        let v_r = Vector2::new(0.99, 0.087);
-        let v_2 = Vector2::new(1.02, 0.25);
-        // Steady line current for these voltages: (R + jwL) i = v_2 - v_r.
-        let c = Circuit::new(&BranchParams::NOMINAL, 50.0);
-        let zl = nalgebra::Complex::new(c.r_line, c.w * c.l_line);
-        let dv = nalgebra::Complex::new(v_2.x - v_r.x, v_2.y - v_r.y);
-        let i = dv / zl;
-        let z = Vector2::new(i.re, i.im);
-        let w = SVector::<f64, 4>::new(z.x, z.y, v_2.x, v_2.y);
-        let mut obs = AdaptiveObserver::new(z, Vector2::new(1.0, 0.0));
-        let h = 5e-6;
-        for _ in 0..200 {
-            obs.advance(&g, h, 0.0, h, &Hold::linear(&w, &w, h))
-                .unwrap();
-        }
-        assert!(obs.is_frozen());
-        assert!(
-            (obs.theta_hat - v_r).norm() < 1e-9,
-            "theta_hat {:?}",
-            obs.theta_hat
-        );
-        // S_x fixed point: rho_x S + Az^T S + S Az = m I.
-        let res = g.rho_x * obs.s_x + g.az.transpose() * obs.s_x + obs.s_x * g.az
-            - g.m * Matrix2::identity();
-        assert!(res.norm() < 1e-9 * g.m, "{res:?}");
-        assert!((obs.s_x[(0, 0)] - 1e-4).abs() < 1e-6, "S_x {:?}", obs.s_x);
-        assert!(
-            obs.s_th[(0, 0)] > 1e-11 && obs.s_th[(0, 0)] < 1e-9,
-            "S_th {:?}",
-            obs.s_th
-        );
-    }
-
-    /// At the frozen fixed point S_th = m Lam^T Lam / rho_th, so the theta gain
-    /// K2 = m S_th^-1 Lam^T is exactly rho_th Lam^-1, with Lam from its own fixed point
-    /// Lam = -(Az - m S_x^-1)^-1 Phi and S_x from the Lyapunov equation. Computed here from
-    /// those equations alone; and the estimate's early transient, which K2 sets, is pinned:
-    /// 40 us after a 1 % error in theta_hat(0) it is below 1e-6 (1.9e-8 measured; half the
-    /// gain leaves 4.9e-4).
-    #[test]
-    fn the_theta_gain_is_rho_th_times_lambda_inverse_and_sets_the_early_transient() {
-        let g = gains();
-        let v_r = Vector2::new(0.99, 0.087);
-        let v_2 = Vector2::new(1.02, 0.25);
-        let c = Circuit::new(&BranchParams::NOMINAL, 50.0);
-        let zl = nalgebra::Complex::new(c.r_line, c.w * c.l_line);
-        let i = nalgebra::Complex::new(v_2.x - v_r.x, v_2.y - v_r.y) / zl;
-        let z = Vector2::new(i.re, i.im);
-        let w = SVector::<f64, 4>::new(z.x, z.y, v_2.x, v_2.y);
-        let mut obs = AdaptiveObserver::new(z, Vector2::new(1.0, 0.0));
-        let h = 5e-6;
-        let mut at_40us = f64::NAN;
-        for k in 0..200 {
-            obs.advance(&g, h, 0.0, h, &Hold::linear(&w, &w, h))
-                .unwrap();
-            if k == 7 {
-                at_40us = (obs.theta_hat - v_r).norm();
-            }
-        }
-        assert!(at_40us < 1e-6, "theta_hat error at 40 us: {at_40us:e}");
-        // S_x solves rho_x S + Az^T S + S Az = m I: for Az = -a I + w J it is m/(rho_x - 2a) I.
-        let a = c.r_line / c.l_line;
-        let s_x = Matrix2::identity() * (100.0 / (1e6 - 2.0 * a));
-        let az = Matrix2::new(-a, c.w, -c.w, -a);
-        let phi = -Matrix2::identity() / c.l_line;
-        let lam = -(az - 100.0 * s_x.try_inverse().unwrap())
-            .try_inverse()
-            .unwrap()
-            * phi;
-        let k2_exact = 1e6 * lam.try_inverse().unwrap();
-        let (_, k2) = obs.gains(&g);
-        assert!(
-            (k2 - k2_exact).norm() < 1e-6 * k2_exact.norm(),
-            "K2 {k2:?} against {k2_exact:?}"
-        );
-    }
-
-    /// An observer whose matrices have settled under constant measurements `w`, and the
-    /// measurements `w1` a step later.
-    fn frozen_with_measurements(
-        g: &ObserverGains,
-    ) -> (AdaptiveObserver, SVector<f64, 4>, SVector<f64, 4>) {
-        let z = Vector2::new(0.5, -0.3);
-        let w = SVector::<f64, 4>::new(z.x, z.y, 1.0, 0.2);
-        let mut obs = AdaptiveObserver::new(z, Vector2::new(1.0, 0.0));
-        for _ in 0..100 {
-            obs.advance(g, 5e-6, 0.0, 5e-6, &Hold::linear(&w, &w, 5e-6))
-                .unwrap();
-        }
-        assert!(obs.is_frozen());
-        (obs, w, SVector::<f64, 4>::new(0.52, -0.29, 1.01, 0.18))
-    }
-
-    /// The exact frozen propagator agrees with fine RK4 sub-steps of the same equations.
-    #[test]
-    fn frozen_propagator_matches_fine_integration() {
-        let g = gains();
-        let (mut obs, w, w1) = frozen_with_measurements(&g);
-        let mut fine = obs.clone();
-        fine.frozen = false;
-        obs.advance(&g, 5e-6, 0.0, 5e-6, &Hold::linear(&w, &w1, 5e-6))
-            .unwrap();
-        fine.advance_rk4(&g, 5e-6, &Hold::linear(&w, &w1, 5e-6))
-            .unwrap();
-        assert!(
-            (obs.theta_hat - fine.theta_hat).norm() < 1e-6,
-            "{:?} vs {:?}",
-            obs.theta_hat,
-            fine.theta_hat
-        );
-        assert!((obs.v_ru - fine.v_ru).norm() < 1e-9);
-    }
-
-    /// A long step cut into the ladder's pieces (100 us = 256 + 64 units of 5 us / 16)
-    /// agrees with fine RK4 sub-steps, and with the same step taken in two calls.
-    #[test]
-    fn long_steps_compose_from_the_ladder() {
-        let g = gains();
-        let (mut obs, w, w1) = frozen_with_measurements(&g);
-        let mut fine = obs.clone();
-        fine.frozen = false;
-        let mut halves = obs.clone();
-        obs.advance(&g, 1e-4, 0.0, 5e-6, &Hold::linear(&w, &w1, 1e-4))
-            .unwrap();
-        fine.advance_rk4(&g, 1e-4, &Hold::linear(&w, &w1, 1e-4))
-            .unwrap();
-        let mid = (w + w1) / 2.0;
-        halves
-            .advance(&g, 5e-5, 0.0, 5e-6, &Hold::linear(&w, &mid, 5e-5))
-            .unwrap();
-        halves
-            .advance(&g, 5e-5, 0.0, 5e-6, &Hold::linear(&mid, &w1, 5e-5))
-            .unwrap();
-        for other in [&fine, &halves] {
-            assert!(
-                (obs.theta_hat - other.theta_hat).norm() < 1e-8,
-                "{:?} vs {:?}",
-                obs.theta_hat,
-                other.theta_hat
-            );
-            assert!((obs.v_ru - other.v_ru).norm() < 1e-10);
-        }
-        // An off-ladder remainder (1e-4 + 1 ns) takes its own propagator.
-        let mut odd = halves.clone();
-        odd.advance(
-            &g,
-            1e-4 + 1e-9,
-            0.0,
-            5e-6,
-            &Hold::linear(&w1, &w1, 1e-4 + 1e-9),
-        )
-        .unwrap();
-        assert!(odd.partial.is_some_and(|p| (p.h - 1e-9).abs() < 1e-15));
-        // A remainder of another length does not reuse it: the same steps from a copy whose
-        // cache was emptied give the same bits.
-        let mut fresh = odd.clone();
-        fresh.invalidate();
-        for o in [&mut odd, &mut fresh] {
-            o.advance(
-                &g,
-                1e-4 + 3e-9,
-                0.0,
-                5e-6,
-                &Hold::linear(&w1, &w, 1e-4 + 3e-9),
-            )
-            .unwrap();
-        }
-        assert_eq!(odd.theta_hat, fresh.theta_hat);
-        assert_eq!(odd.z_hat, fresh.z_hat);
-    }
-}
+mod tests;
