@@ -86,6 +86,18 @@ fn one_euler_step(s: &Slave, h: f64) {
     }
 }
 
+/// fmi2CompletedIntegratorStep with the same variable for enterEventMode and
+/// terminateSimulation: answered (both false), not two aliasing writes through references.
+#[test]
+fn completed_integrator_step_takes_one_variable_for_both_answers() {
+    let a = api();
+    let s = in_state(CONTINUOUS);
+    let mut both = 7;
+    let status = unsafe { (a.completed_integrator_step)(s.c, 1, &mut both, &mut both) };
+    assert_eq!(status, OK, "{}", s.last_message());
+    assert_eq!(both, 0);
+}
+
 /// OpenModelica's Model Exchange import writes the fixed parameters again after
 /// fmi2ExitInitializationMode (its issue 12893): the value they hold is accepted in Event
 /// Mode and, for Reals (the only type the standard lets a master set there), in

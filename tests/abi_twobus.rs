@@ -67,6 +67,11 @@ fn bad_value_references_and_null_pointers_are_errors_naming_them() {
 }
 
 #[test]
+fn misaligned_arrays_are_refused_without_being_touched() {
+    generic::misaligned_arrays_are_refused_without_being_touched(setup());
+}
+
+#[test]
 fn non_finite_and_out_of_range_values_are_discarded_and_kept_out() {
     generic::non_finite_and_out_of_range_values_are_discarded_and_kept_out(setup());
 }

@@ -36,6 +36,8 @@ macro_rules! export_fmi2 {
             visible: $crate::ffi::fmi2Boolean,
             logging_on: $crate::ffi::fmi2Boolean,
         ) -> $crate::ffi::fmi2Component {
+            // SAFETY: the master calls fmi2Instantiate under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe {
                 $crate::exports::fmi2Instantiate::<$model>(
                     instance_name,
@@ -52,6 +54,8 @@ macro_rules! export_fmi2 {
         /// The FMI 2.0 contract of `fmi2FreeInstance`.
         #[unsafe(no_mangle)]
         pub unsafe extern "C" fn fmi2FreeInstance(c: $crate::ffi::fmi2Component) {
+            // SAFETY: the master calls fmi2FreeInstance under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe { $crate::exports::fmi2FreeInstance::<$model>(c) }
         }
         /// # Safety
@@ -63,6 +67,8 @@ macro_rules! export_fmi2 {
             n: usize,
             categories: *const $crate::ffi::fmi2String,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2SetDebugLogging under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe { $crate::exports::fmi2SetDebugLogging::<$model>(c, logging_on, n, categories) }
         }
         /// # Safety
@@ -76,6 +82,8 @@ macro_rules! export_fmi2 {
             stop_time_defined: $crate::ffi::fmi2Boolean,
             stop_time: $crate::ffi::fmi2Real,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2SetupExperiment under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe {
                 $crate::exports::fmi2SetupExperiment::<$model>(
                     c,
@@ -93,6 +101,8 @@ macro_rules! export_fmi2 {
         pub unsafe extern "C" fn fmi2EnterInitializationMode(
             c: $crate::ffi::fmi2Component,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2EnterInitializationMode under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe { $crate::exports::fmi2EnterInitializationMode::<$model>(c) }
         }
         /// # Safety
@@ -101,6 +111,8 @@ macro_rules! export_fmi2 {
         pub unsafe extern "C" fn fmi2ExitInitializationMode(
             c: $crate::ffi::fmi2Component,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2ExitInitializationMode under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe { $crate::exports::fmi2ExitInitializationMode::<$model>(c) }
         }
         /// # Safety
@@ -109,6 +121,8 @@ macro_rules! export_fmi2 {
         pub unsafe extern "C" fn fmi2Terminate(
             c: $crate::ffi::fmi2Component,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2Terminate under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe { $crate::exports::fmi2Terminate::<$model>(c) }
         }
         /// # Safety
@@ -117,6 +131,8 @@ macro_rules! export_fmi2 {
         pub unsafe extern "C" fn fmi2Reset(
             c: $crate::ffi::fmi2Component,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2Reset under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe { $crate::exports::fmi2Reset::<$model>(c) }
         }
         /// # Safety
@@ -128,6 +144,8 @@ macro_rules! export_fmi2 {
             nvr: usize,
             value: *mut $crate::ffi::fmi2String,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2GetString under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe { $crate::exports::fmi2GetString::<$model>(c, vr, nvr, value) }
         }
         /// # Safety
@@ -139,6 +157,8 @@ macro_rules! export_fmi2 {
             nvr: usize,
             value: *const $crate::ffi::fmi2String,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2SetString under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe { $crate::exports::fmi2SetString::<$model>(c, vr, nvr, value) }
         }
         /// # Safety
@@ -148,6 +168,8 @@ macro_rules! export_fmi2 {
             c: $crate::ffi::fmi2Component,
             state: *mut $crate::ffi::fmi2FMUstate,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2GetFMUstate under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe { $crate::exports::fmi2GetFMUstate::<$model>(c, state) }
         }
         /// # Safety
@@ -157,6 +179,8 @@ macro_rules! export_fmi2 {
             c: $crate::ffi::fmi2Component,
             state: $crate::ffi::fmi2FMUstate,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2SetFMUstate under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe { $crate::exports::fmi2SetFMUstate::<$model>(c, state) }
         }
         /// # Safety
@@ -166,6 +190,8 @@ macro_rules! export_fmi2 {
             c: $crate::ffi::fmi2Component,
             state: *mut $crate::ffi::fmi2FMUstate,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2FreeFMUstate under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe { $crate::exports::fmi2FreeFMUstate::<$model>(c, state) }
         }
         /// # Safety
@@ -176,6 +202,8 @@ macro_rules! export_fmi2 {
             state: $crate::ffi::fmi2FMUstate,
             size: *mut usize,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2SerializedFMUstateSize under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe { $crate::exports::fmi2SerializedFMUstateSize::<$model>(c, state, size) }
         }
         /// # Safety
@@ -187,6 +215,8 @@ macro_rules! export_fmi2 {
             bytes: *mut $crate::ffi::fmi2Byte,
             size: usize,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2SerializeFMUstate under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe { $crate::exports::fmi2SerializeFMUstate::<$model>(c, state, bytes, size) }
         }
         /// # Safety
@@ -198,6 +228,8 @@ macro_rules! export_fmi2 {
             size: usize,
             state: *mut $crate::ffi::fmi2FMUstate,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2DeSerializeFMUstate under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe { $crate::exports::fmi2DeSerializeFMUstate::<$model>(c, bytes, size, state) }
         }
         /// # Safety
@@ -212,6 +244,8 @@ macro_rules! export_fmi2 {
             dv_known: *const $crate::ffi::fmi2Real,
             dv_unknown: *mut $crate::ffi::fmi2Real,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2GetDirectionalDerivative under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe {
                 $crate::exports::fmi2GetDirectionalDerivative::<$model>(
                     c, unknown, n_unknown, known, n_known, dv_known, dv_unknown,
@@ -228,6 +262,8 @@ macro_rules! export_fmi2 {
             order: *const $crate::ffi::fmi2Integer,
             value: *const $crate::ffi::fmi2Real,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2SetRealInputDerivatives under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe {
                 $crate::exports::fmi2SetRealInputDerivatives::<$model>(c, vr, nvr, order, value)
             }
@@ -242,6 +278,8 @@ macro_rules! export_fmi2 {
             order: *const $crate::ffi::fmi2Integer,
             value: *mut $crate::ffi::fmi2Real,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2GetRealOutputDerivatives under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe {
                 $crate::exports::fmi2GetRealOutputDerivatives::<$model>(c, vr, nvr, order, value)
             }
@@ -255,6 +293,8 @@ macro_rules! export_fmi2 {
             h: $crate::ffi::fmi2Real,
             no_set_prior: $crate::ffi::fmi2Boolean,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2DoStep under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe { $crate::exports::fmi2DoStep::<$model>(c, t, h, no_set_prior) }
         }
         /// # Safety
@@ -263,6 +303,8 @@ macro_rules! export_fmi2 {
         pub unsafe extern "C" fn fmi2CancelStep(
             c: $crate::ffi::fmi2Component,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2CancelStep under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe { $crate::exports::fmi2CancelStep::<$model>(c) }
         }
         /// # Safety
@@ -273,6 +315,8 @@ macro_rules! export_fmi2 {
             kind: $crate::ffi::fmi2StatusKind,
             value: *mut $crate::ffi::fmi2Status,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2GetStatus under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe { $crate::exports::fmi2GetStatus::<$model>(c, kind, value) }
         }
         /// # Safety
@@ -283,6 +327,8 @@ macro_rules! export_fmi2 {
             kind: $crate::ffi::fmi2StatusKind,
             value: *mut $crate::ffi::fmi2Real,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2GetRealStatus under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe { $crate::exports::fmi2GetRealStatus::<$model>(c, kind, value) }
         }
         /// # Safety
@@ -293,6 +339,8 @@ macro_rules! export_fmi2 {
             kind: $crate::ffi::fmi2StatusKind,
             value: *mut $crate::ffi::fmi2Integer,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2GetIntegerStatus under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe { $crate::exports::fmi2GetIntegerStatus::<$model>(c, kind, value) }
         }
         /// # Safety
@@ -303,6 +351,8 @@ macro_rules! export_fmi2 {
             kind: $crate::ffi::fmi2StatusKind,
             value: *mut $crate::ffi::fmi2Boolean,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2GetBooleanStatus under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe { $crate::exports::fmi2GetBooleanStatus::<$model>(c, kind, value) }
         }
         /// # Safety
@@ -313,6 +363,8 @@ macro_rules! export_fmi2 {
             kind: $crate::ffi::fmi2StatusKind,
             value: *mut $crate::ffi::fmi2String,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2GetStringStatus under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe { $crate::exports::fmi2GetStringStatus::<$model>(c, kind, value) }
         }
         /// # Safety
@@ -321,6 +373,8 @@ macro_rules! export_fmi2 {
         pub unsafe extern "C" fn fmi2EnterEventMode(
             c: $crate::ffi::fmi2Component,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2EnterEventMode under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe { $crate::exports::fmi2EnterEventMode::<$model>(c) }
         }
         /// # Safety
@@ -330,6 +384,8 @@ macro_rules! export_fmi2 {
             c: $crate::ffi::fmi2Component,
             info: *mut $crate::model_exchange::fmi2EventInfo,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2NewDiscreteStates under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe { $crate::exports::fmi2NewDiscreteStates::<$model>(c, info) }
         }
         /// # Safety
@@ -338,6 +394,8 @@ macro_rules! export_fmi2 {
         pub unsafe extern "C" fn fmi2EnterContinuousTimeMode(
             c: $crate::ffi::fmi2Component,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2EnterContinuousTimeMode under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe { $crate::exports::fmi2EnterContinuousTimeMode::<$model>(c) }
         }
         /// # Safety
@@ -349,6 +407,8 @@ macro_rules! export_fmi2 {
             enter_event_mode: *mut $crate::ffi::fmi2Boolean,
             terminate: *mut $crate::ffi::fmi2Boolean,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2CompletedIntegratorStep under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe {
                 $crate::exports::fmi2CompletedIntegratorStep::<$model>(
                     c,
@@ -365,6 +425,8 @@ macro_rules! export_fmi2 {
             c: $crate::ffi::fmi2Component,
             time: $crate::ffi::fmi2Real,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2SetTime under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe { $crate::exports::fmi2SetTime::<$model>(c, time) }
         }
         /// # Safety
@@ -375,6 +437,8 @@ macro_rules! export_fmi2 {
             x: *const $crate::ffi::fmi2Real,
             nx: usize,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2SetContinuousStates under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe { $crate::exports::fmi2SetContinuousStates::<$model>(c, x, nx) }
         }
         /// # Safety
@@ -385,6 +449,8 @@ macro_rules! export_fmi2 {
             indicators: *mut $crate::ffi::fmi2Real,
             ni: usize,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2GetEventIndicators under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe { $crate::exports::fmi2GetEventIndicators::<$model>(c, indicators, ni) }
         }
         /// # Safety
@@ -395,6 +461,8 @@ macro_rules! export_fmi2 {
             x: *mut $crate::ffi::fmi2Real,
             nx: usize,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2GetContinuousStates under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe { $crate::exports::fmi2GetContinuousStates::<$model>(c, x, nx) }
         }
         /// # Safety
@@ -405,6 +473,8 @@ macro_rules! export_fmi2 {
             dx: *mut $crate::ffi::fmi2Real,
             nx: usize,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2GetDerivatives under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe { $crate::exports::fmi2GetDerivatives::<$model>(c, dx, nx) }
         }
         /// # Safety
@@ -415,6 +485,8 @@ macro_rules! export_fmi2 {
             x: *mut $crate::ffi::fmi2Real,
             nx: usize,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2GetNominalsOfContinuousStates under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe { $crate::exports::fmi2GetNominalsOfContinuousStates::<$model>(c, x, nx) }
         }
         /// # Safety
@@ -426,6 +498,8 @@ macro_rules! export_fmi2 {
             nvr: usize,
             value: *mut $crate::ffi::fmi2Real,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2GetReal under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe { $crate::exports::fmi2GetReal::<$model>(c, vr, nvr, value) }
         }
         /// # Safety
@@ -437,6 +511,8 @@ macro_rules! export_fmi2 {
             nvr: usize,
             value: *mut $crate::ffi::fmi2Integer,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2GetInteger under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe { $crate::exports::fmi2GetInteger::<$model>(c, vr, nvr, value) }
         }
         /// # Safety
@@ -448,6 +524,8 @@ macro_rules! export_fmi2 {
             nvr: usize,
             value: *mut $crate::ffi::fmi2Boolean,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2GetBoolean under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe { $crate::exports::fmi2GetBoolean::<$model>(c, vr, nvr, value) }
         }
         /// # Safety
@@ -459,6 +537,8 @@ macro_rules! export_fmi2 {
             nvr: usize,
             value: *const $crate::ffi::fmi2Real,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2SetReal under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe { $crate::exports::fmi2SetReal::<$model>(c, vr, nvr, value) }
         }
         /// # Safety
@@ -470,6 +550,8 @@ macro_rules! export_fmi2 {
             nvr: usize,
             value: *const $crate::ffi::fmi2Integer,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2SetInteger under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe { $crate::exports::fmi2SetInteger::<$model>(c, vr, nvr, value) }
         }
         /// # Safety
@@ -481,6 +563,8 @@ macro_rules! export_fmi2 {
             nvr: usize,
             value: *const $crate::ffi::fmi2Boolean,
         ) -> $crate::ffi::fmi2Status {
+            // SAFETY: the master calls fmi2SetBoolean under the FMI 2.0 contract, which is
+            // the `# Safety` requirement of the generic function.
             unsafe { $crate::exports::fmi2SetBoolean::<$model>(c, vr, nvr, value) }
         }
     };

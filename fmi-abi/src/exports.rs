@@ -2,6 +2,13 @@
 //! that Model Exchange adds. [`crate::export_fmi2!`] exports them as C symbols for one
 //! model. Each one converts its C arguments (checking every pointer and length), catches
 //! panics so that none crosses into the master, and delegates to [`Instance`].
+//!
+//! What the checks cannot see is the master's side of the FMI contract, and every
+//! `unsafe` below rests on it: a non-null pointer it passes points to live, initialised
+//! memory of the announced type and length that nothing else touches during the call, and
+//! an instance is used by one thread at a time. What can be checked without reading the
+//! memory is checked first: NULL, alignment, implausible lengths, the instance tag, and
+//! FMU states against the registry of live states.
 
 #![allow(non_snake_case)]
 
@@ -19,7 +26,7 @@ type Inst<M> = Instance<M>;
 type Snap<M> = Snapshot<M>;
 
 /// Longer arrays than this are taken for a corrupted length, not a request.
-const MAX_LEN: usize = 1 << 24;
+pub(crate) const MAX_LEN: usize = 1 << 24;
 
 macro_rules! tri {
     ($e:expr) => {
@@ -37,21 +44,46 @@ fn panic_text(p: Box<dyn std::any::Any + Send>) -> String {
         .unwrap_or_else(|| "unknown panic".into())
 }
 
-/// Runs `f` on the instance behind `c`; a NULL or foreign pointer is fmi2Error, a panic
-/// is fmi2Fatal with a log line.
-fn guarded<M: FmuModel>(
-    c: fmi2Component,
+/// The instance behind `c`, if `c` can be one: non-null, aligned, and tagged as live.
+///
+/// # Safety
+/// `c` is NULL or a pointer the master got from this library's instantiate function (FMI
+/// contract); the instance is not used by another thread during the returned borrow.
+pub(crate) unsafe fn instance<'a, M: FmuModel>(
+    c: *mut std::ffi::c_void,
+) -> Option<&'a mut Inst<M>> {
+    let p = c as *mut Inst<M>;
+    if p.is_null() || !p.is_aligned() {
+        return None;
+    }
+    // SAFETY: non-null and aligned, and by the caller's contract a pointer this library
+    // returned from instantiation: an `Instance<M>` that is live, or freed with its tag
+    // cleared (a freed one is refused here unless the allocator reused its memory).
+    if unsafe { (*p).tag } != INSTANCE_TAG {
+        return None;
+    }
+    // SAFETY: checked above to be a live instance; the caller guarantees exclusive use.
+    Some(unsafe { &mut *p })
+}
+
+/// Runs `f` on `inst` (from [`instance`]); none is fmi2Error, a panic is fmi2Fatal with a
+/// log line.
+pub(crate) fn guarded<M: FmuModel>(
+    inst: Option<&mut Inst<M>>,
     f: impl FnOnce(&mut Inst<M>) -> fmi2Status,
 ) -> fmi2Status {
-    let p = c as *mut Inst<M>;
-    // SAFETY: a non-null component is, by the FMI contract, a pointer this library returned
-    // from fmi2Instantiate; the tag catches most foreign or freed pointers.
-    if p.is_null() || unsafe { (*p).tag } != INSTANCE_TAG {
+    let Some(inst) = inst else {
         return fmi2Status::fmi2Error;
-    }
-    match catch_unwind(AssertUnwindSafe(|| f(unsafe { &mut *p }))) {
+    };
+    let p: *mut Inst<M> = inst;
+    let run = || {
+        // SAFETY: `p` is the exclusive borrow `inst`, not used otherwise.
+        f(unsafe { &mut *p })
+    };
+    match catch_unwind(AssertUnwindSafe(run)) {
         Ok(status) => status,
         Err(panic) => {
+            // SAFETY: as above; the closure's reborrow ended when it unwound.
             let inst = unsafe { &mut *p };
             inst.fail(
                 fmi2Status::fmi2Fatal,
@@ -65,119 +97,169 @@ fn check_len<M: FmuModel>(inst: &mut Inst<M>, call: Call, n: usize) -> Result<()
     if n > MAX_LEN {
         return Err(inst.fail(
             fmi2Status::fmi2Error,
-            &format!("{}: array length {n} is implausible", call.name()),
+            &format!("{}: array length {n} is implausible", inst.fname(call)),
         ));
     }
     Ok(())
 }
 
+/// NULL (with `n > 0`) and misaligned array pointers, refused with a log line: neither may
+/// become a slice.
+fn check_array<M: FmuModel, T>(
+    inst: &mut Inst<M>,
+    call: Call,
+    p: *const T,
+    n: usize,
+    what: &str,
+) -> Result<(), fmi2Status> {
+    check_len(inst, call, n)?;
+    let problem = if p.is_null() {
+        "is NULL"
+    } else if !p.is_aligned() {
+        "is not aligned for its element type"
+    } else {
+        return Ok(());
+    };
+    Err(inst.fail(
+        fmi2Status::fmi2Error,
+        &format!(
+            "{}: {what} {problem} but {n} elements were announced",
+            inst.fname(call)
+        ),
+    ))
+}
+
 /// `n` elements at `p` as a slice; NULL is accepted only for `n == 0`.
-unsafe fn slice_in<'a, M: FmuModel, T>(
+///
+/// # Safety
+/// If `p` is non-null and aligned, it points to `n` initialised elements that nothing
+/// writes during `'a` (the FMI contract for the master's input arrays).
+pub(crate) unsafe fn slice_in<'a, M: FmuModel, T>(
     inst: &mut Inst<M>,
     call: Call,
     p: *const T,
     n: usize,
     what: &str,
 ) -> Result<&'a [T], fmi2Status> {
-    check_len(inst, call, n)?;
     if n == 0 {
-        return Ok(&[]);
+        return check_len(inst, call, n).map(|()| &[][..]);
     }
-    if p.is_null() {
-        return Err(inst.fail(
-            fmi2Status::fmi2Error,
-            &format!(
-                "{}: {what} is NULL but {n} elements were announced",
-                call.name()
-            ),
-        ));
-    }
-    // SAFETY: the caller passes n valid elements (FMI contract), checked non-null above.
+    check_array(inst, call, p, n, what)?;
+    // SAFETY: non-null, aligned, n <= MAX_LEN (so the size fits an isize), and by the
+    // caller's contract n initialised elements nobody writes meanwhile.
     Ok(unsafe { std::slice::from_raw_parts(p, n) })
 }
 
-unsafe fn slice_out<'a, M: FmuModel, T>(
+/// `n` elements at `p` as a mutable slice; NULL is accepted only for `n == 0`.
+///
+/// # Safety
+/// If `p` is non-null and aligned, it points to `n` elements that the master lends
+/// exclusively for `'a` and that overlap no other argument; `T` is a type for which any
+/// bit pattern is valid (numbers and pointers: all the FMI output arrays), so that the
+/// buffer's previous content may be seen through the slice.
+pub(crate) unsafe fn slice_out<'a, M: FmuModel, T>(
     inst: &mut Inst<M>,
     call: Call,
     p: *mut T,
     n: usize,
     what: &str,
 ) -> Result<&'a mut [T], fmi2Status> {
-    check_len(inst, call, n)?;
     if n == 0 {
-        return Ok(&mut []);
+        return check_len(inst, call, n).map(|()| &mut [][..]);
     }
-    if p.is_null() {
-        return Err(inst.fail(
-            fmi2Status::fmi2Error,
-            &format!(
-                "{}: {what} is NULL but {n} elements were announced",
-                call.name()
-            ),
-        ));
-    }
-    // SAFETY: as for slice_in, and the master gives us exclusive use of its buffer.
+    check_array(inst, call, p, n, what)?;
+    // SAFETY: as for `slice_in`, and the caller guarantees exclusive use of the buffer.
     Ok(unsafe { std::slice::from_raw_parts_mut(p, n) })
 }
 
-fn non_null<'a, M: FmuModel, T>(
+/// `p` unless it is NULL or misaligned (refused with a log line); not read.
+pub(crate) fn checked_ptr<M: FmuModel, T>(
+    inst: &mut Inst<M>,
+    call: Call,
+    p: *mut T,
+    what: &str,
+) -> Result<*mut T, fmi2Status> {
+    let problem = if p.is_null() {
+        "is NULL"
+    } else if !p.is_aligned() {
+        "is not aligned for its type"
+    } else {
+        return Ok(p);
+    };
+    Err(inst.fail(
+        fmi2Status::fmi2Error,
+        &format!("{}: {what} {problem}", inst.fname(call)),
+    ))
+}
+
+/// One object at `p`, refused with a log line if NULL or misaligned.
+///
+/// # Safety
+/// If `p` is non-null and aligned, it points to a valid `T` that the master lends
+/// exclusively for `'a` and that overlaps no other argument.
+pub(crate) unsafe fn non_null<'a, M: FmuModel, T>(
     inst: &mut Inst<M>,
     call: Call,
     p: *mut T,
     what: &str,
 ) -> Result<&'a mut T, fmi2Status> {
-    if p.is_null() {
-        return Err(inst.fail(
-            fmi2Status::fmi2Error,
-            &format!("{}: {what} is NULL", call.name()),
-        ));
-    }
-    // SAFETY: non-null, and by the FMI contract it points to a valid object of type T.
+    let p = checked_ptr(inst, call, p, what)?;
+    // SAFETY: non-null and aligned; valid and exclusive by the caller's contract.
     Ok(unsafe { &mut *p })
 }
 
 /// A snapshot pointer handed back by the master, looked up among the library's live states
 /// before it is read: NULL, a pointer never handed out, a freed state and a state of
 /// another model are refused without being dereferenced.
-fn snapshot<'a, M: FmuModel>(
+///
+/// # Safety
+/// No other borrow of the same state lives during `'a`: the master uses a state from one
+/// thread at a time and does not free it meanwhile (FMI contract).
+pub(crate) unsafe fn snapshot<'a, M: FmuModel>(
     inst: &mut Inst<M>,
     call: Call,
-    state: fmi2FMUstate,
+    state: *mut std::ffi::c_void,
 ) -> Result<&'a mut Snap<M>, fmi2Status> {
     let p = state as *mut Snap<M>;
     if p.is_null() {
         return Err(inst.fail(
             fmi2Status::fmi2Error,
-            &format!("{}: FMUstate is NULL", call.name()),
+            &format!("{}: FMUstate is NULL", inst.fname(call)),
         ));
     }
     if !Registry::is_live(p) {
         return Err(inst.fail(
             fmi2Status::fmi2Error,
             &format!(
-                "{}: FMUstate {p:p} is not a live state of this FMU (not handed out by fmi2GetFMUstate or fmi2DeSerializeFMUstate, or already freed)",
-                call.name()
+                "{}: FMUstate {p:p} is not a live state of this FMU (not handed out by {}, or already freed)",
+                inst.fname(call),
+                inst.state_makers()
             ),
         ));
     }
-    // SAFETY: `p` is a live `Snapshot<M>` allocated by `Registry::adopt` (checked above),
-    // and a master uses an instance and its states from one thread at a time (FMI 2.0).
+    // SAFETY: `p` is a live `Snapshot<M>` allocated by `Registry::adopt` (the registry
+    // keys its addresses by model type, checked above); exclusive by the caller's contract.
     Ok(unsafe { &mut *p })
 }
 
 /// Stores `snap` into `*slot`: into the state already there if any (it keeps its owner),
 /// else a new one owned by `inst`.
-fn store<M: FmuModel>(
+///
+/// # Safety
+/// As for [`non_null`] (`slot`) and [`snapshot`] (`*slot`).
+pub(crate) unsafe fn store<M: FmuModel>(
     inst: &mut Inst<M>,
     call: Call,
-    slot: *mut fmi2FMUstate,
+    slot: *mut *mut std::ffi::c_void,
     mut snap: Snap<M>,
 ) -> fmi2Status {
-    let slot = tri!(non_null(inst, call, slot, "FMUstate*"));
+    // SAFETY: the caller's contract.
+    let slot = tri!(unsafe { non_null(inst, call, slot, "FMUstate*") });
     if slot.is_null() {
-        *slot = inst.states.adopt(snap) as fmi2FMUstate;
+        *slot = inst.states.adopt(snap) as *mut std::ffi::c_void;
     } else {
-        let old = tri!(snapshot(inst, call, *slot));
+        // SAFETY: the caller's contract; looked up in the registry before it is read.
+        let old = tri!(unsafe { snapshot(inst, call, *slot) });
         snap.owner = old.owner.take();
         *old = snap;
     }
@@ -204,13 +286,18 @@ pub unsafe fn fmi2Instantiate<M: FmuModel>(
     logging_on: fmi2Boolean,
 ) -> fmi2Component {
     let result = catch_unwind(|| {
-        if functions.is_null() {
+        // Nobody to tell: without callbacks there is no logger.
+        if functions.is_null() || !functions.is_aligned() {
             return ptr::null_mut();
         }
-        // SAFETY: non-null, FMI contract.
+        // SAFETY: `functions` is non-null and aligned, and by the FMI contract points to a
+        // valid fmi2CallbackFunctions whose logger stays callable with its environment
+        // until fmi2FreeInstance (MasterLog::new's requirement).
         let logger =
             unsafe { MasterLog::new((*functions).logger, (*functions).component_environment) };
         let text = |s: fmi2String| {
+            // SAFETY: non-null, and by the FMI contract a NUL-terminated string that lives
+            // through the call.
             (!s.is_null()).then(|| unsafe { CStr::from_ptr(s) }.to_string_lossy().into_owned())
         };
         let fallback = CString::new(M::MODEL_IDENTIFIER).unwrap();
@@ -281,14 +368,16 @@ pub unsafe fn fmi2Instantiate<M: FmuModel>(
 /// # Safety
 /// `c` is NULL or an instance of this library that has not been freed.
 pub unsafe fn fmi2FreeInstance<M: FmuModel>(c: fmi2Component) {
-    let p = c as *mut Inst<M>;
-    // SAFETY: see `guarded`.
-    if p.is_null() || unsafe { (*p).tag } != INSTANCE_TAG {
+    // SAFETY: the caller's contract is `instance`'s.
+    let Some(inst) = (unsafe { instance::<M>(c) }) else {
         return;
-    }
+    };
+    let p: *mut Inst<M> = inst;
     let _ = catch_unwind(AssertUnwindSafe(|| {
-        // SAFETY: ours and live; the tag is cleared so a second free is ignored as long as
-        // the allocator has not reused the memory.
+        // SAFETY: a live instance, allocated by `Box::into_raw` in instantiation (checked
+        // by `instance`) and not borrowed elsewhere. The tag is cleared first, so that a
+        // second free of the same pointer is refused as long as the allocator has not
+        // reused the memory (a double free is the master's contract violation either way).
         unsafe {
             (*p).tag = 0;
             drop(Box::from_raw(p));
@@ -304,7 +393,9 @@ pub unsafe fn fmi2SetDebugLogging<M: FmuModel>(
     n: usize,
     categories: *const fmi2String,
 ) -> fmi2Status {
-    guarded::<M>(c, |inst| {
+    // SAFETY: FMI contract: `c` is NULL or came from fmi2Instantiate; one thread at a time.
+    guarded(unsafe { instance::<M>(c) }, |inst| {
+        // SAFETY: FMI contract: `categories` holds `n` string pointers.
         let cats =
             tri!(unsafe { slice_in(inst, Call::SetDebugLogging, categories, n, "categories[]") });
         let mut names = Vec::with_capacity(cats.len());
@@ -315,6 +406,7 @@ pub unsafe fn fmi2SetDebugLogging<M: FmuModel>(
                     "fmi2SetDebugLogging: a category is NULL",
                 );
             }
+            // SAFETY: non-null, and by the FMI contract a NUL-terminated string.
             names.push(unsafe { CStr::from_ptr(s) }.to_string_lossy().into_owned());
         }
         inst.set_debug_logging(logging_on != FMI2_FALSE, &names)
@@ -331,7 +423,8 @@ pub unsafe fn fmi2SetupExperiment<M: FmuModel>(
     stop_time_defined: fmi2Boolean,
     stop_time: fmi2Real,
 ) -> fmi2Status {
-    guarded::<M>(c, |inst| {
+    // SAFETY: FMI contract: `c` is NULL or came from fmi2Instantiate; one thread at a time.
+    guarded(unsafe { instance::<M>(c) }, |inst| {
         let tol = (tolerance_defined != FMI2_FALSE).then_some(tolerance);
         let stop = (stop_time_defined != FMI2_FALSE).then_some(stop_time);
         inst.setup_experiment(tol, start_time, stop)
@@ -341,25 +434,33 @@ pub unsafe fn fmi2SetupExperiment<M: FmuModel>(
 /// # Safety
 /// FMI 2.0 contract.
 pub unsafe fn fmi2EnterInitializationMode<M: FmuModel>(c: fmi2Component) -> fmi2Status {
-    guarded::<M>(c, |inst| inst.enter_initialization_mode())
+    // SAFETY: FMI contract: `c` is NULL or came from fmi2Instantiate; one thread at a time.
+    guarded(unsafe { instance::<M>(c) }, |inst| {
+        inst.enter_initialization_mode()
+    })
 }
 
 /// # Safety
 /// FMI 2.0 contract.
 pub unsafe fn fmi2ExitInitializationMode<M: FmuModel>(c: fmi2Component) -> fmi2Status {
-    guarded::<M>(c, |inst| inst.exit_initialization_mode())
+    // SAFETY: FMI contract: `c` is NULL or came from fmi2Instantiate; one thread at a time.
+    guarded(unsafe { instance::<M>(c) }, |inst| {
+        inst.exit_initialization_mode()
+    })
 }
 
 /// # Safety
 /// FMI 2.0 contract.
 pub unsafe fn fmi2Terminate<M: FmuModel>(c: fmi2Component) -> fmi2Status {
-    guarded::<M>(c, |inst| inst.terminate())
+    // SAFETY: FMI contract: `c` is NULL or came from fmi2Instantiate; one thread at a time.
+    guarded(unsafe { instance::<M>(c) }, |inst| inst.terminate())
 }
 
 /// # Safety
 /// FMI 2.0 contract.
 pub unsafe fn fmi2Reset<M: FmuModel>(c: fmi2Component) -> fmi2Status {
-    guarded::<M>(c, |inst| inst.reset())
+    // SAFETY: FMI contract: `c` is NULL or came from fmi2Instantiate; one thread at a time.
+    guarded(unsafe { instance::<M>(c) }, |inst| inst.reset())
 }
 
 macro_rules! getter {
@@ -372,8 +473,12 @@ macro_rules! getter {
             nvr: usize,
             value: *mut $t,
         ) -> fmi2Status {
-            guarded::<M>(c, |inst| {
+            // SAFETY: FMI contract: `c` is NULL or came from fmi2Instantiate; one thread at a time.
+            guarded(unsafe { instance::<M>(c) }, |inst| {
+                // SAFETY: FMI contract: `vr` and `value` are separate arrays of
+                // `nvr` elements, `value` the master's to write into.
                 let vrs = tri!(unsafe { slice_in(inst, $call, vr, nvr, "vr[]") });
+                // SAFETY: as for `vr`: `value` holds `nvr` elements, lent for writing.
                 let out = tri!(unsafe { slice_out(inst, $call, value, nvr, "value[]") });
                 inst.$method(vrs, out)
             })
@@ -391,8 +496,11 @@ macro_rules! setter {
             nvr: usize,
             value: *const $t,
         ) -> fmi2Status {
-            guarded::<M>(c, |inst| {
+            // SAFETY: FMI contract: `c` is NULL or came from fmi2Instantiate; one thread at a time.
+            guarded(unsafe { instance::<M>(c) }, |inst| {
+                // SAFETY: FMI contract: `vr` and `value` hold `nvr` elements each.
                 let vrs = tri!(unsafe { slice_in(inst, $call, vr, nvr, "vr[]") });
+                // SAFETY: as for `vr`: `value` holds `nvr` elements.
                 let vals = tri!(unsafe { slice_in(inst, $call, value, nvr, "value[]") });
                 inst.$method(vrs, vals)
             })
@@ -415,8 +523,12 @@ pub unsafe fn fmi2GetString<M: FmuModel>(
     nvr: usize,
     value: *mut fmi2String,
 ) -> fmi2Status {
-    guarded::<M>(c, |inst| {
+    // SAFETY: FMI contract: `c` is NULL or came from fmi2Instantiate; one thread at a time.
+    guarded(unsafe { instance::<M>(c) }, |inst| {
+        // SAFETY: FMI contract: `vr` and `value` are separate arrays of `nvr`
+        // elements (checked only: this FMU has no String variable to write).
         let vrs = tri!(unsafe { slice_in(inst, Call::GetString, vr, nvr, "vr[]") });
+        // SAFETY: as for `vr`: `value` holds `nvr` elements, lent for writing.
         tri!(unsafe { slice_out(inst, Call::GetString, value, nvr, "value[]") });
         inst.get_or_set_string(Call::GetString, vrs)
     })
@@ -430,8 +542,11 @@ pub unsafe fn fmi2SetString<M: FmuModel>(
     nvr: usize,
     value: *const fmi2String,
 ) -> fmi2Status {
-    guarded::<M>(c, |inst| {
+    // SAFETY: FMI contract: `c` is NULL or came from fmi2Instantiate; one thread at a time.
+    guarded(unsafe { instance::<M>(c) }, |inst| {
+        // SAFETY: FMI contract: `vr` and `value` hold `nvr` elements each.
         let vrs = tri!(unsafe { slice_in(inst, Call::SetString, vr, nvr, "vr[]") });
+        // SAFETY: as for `vr`: `value` holds `nvr` elements.
         tri!(unsafe { slice_in(inst, Call::SetString, value, nvr, "value[]") });
         inst.get_or_set_string(Call::SetString, vrs)
     })
@@ -443,19 +558,24 @@ pub unsafe fn fmi2GetFMUstate<M: FmuModel>(
     c: fmi2Component,
     state: *mut fmi2FMUstate,
 ) -> fmi2Status {
-    guarded::<M>(c, |inst| {
+    // SAFETY: FMI contract: `c` is NULL or came from fmi2Instantiate; one thread at a time.
+    guarded(unsafe { instance::<M>(c) }, |inst| {
         tri!(inst.check(Call::GetFMUstate));
         let snap = inst.snapshot();
-        store(inst, Call::GetFMUstate, state, snap)
+        // SAFETY: FMI contract: `state` points to the master's FMUstate variable, which
+        // holds NULL or a state of this FMU used by nobody else meanwhile.
+        unsafe { store(inst, Call::GetFMUstate, state, snap) }
     })
 }
 
 /// # Safety
 /// FMI 2.0 contract.
 pub unsafe fn fmi2SetFMUstate<M: FmuModel>(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
-    guarded::<M>(c, |inst| {
+    // SAFETY: FMI contract: `c` is NULL or came from fmi2Instantiate; one thread at a time.
+    guarded(unsafe { instance::<M>(c) }, |inst| {
         tri!(inst.check(Call::SetFMUstate));
-        let snap = tri!(snapshot(inst, Call::SetFMUstate, state));
+        // SAFETY: FMI contract: a state is used from one thread at a time.
+        let snap = tri!(unsafe { snapshot(inst, Call::SetFMUstate, state) });
         inst.restore(snap)
     })
 }
@@ -466,14 +586,18 @@ pub unsafe fn fmi2FreeFMUstate<M: FmuModel>(
     c: fmi2Component,
     state: *mut fmi2FMUstate,
 ) -> fmi2Status {
-    guarded::<M>(c, |inst| {
+    // SAFETY: FMI contract: `c` is NULL or came from fmi2Instantiate; one thread at a time.
+    guarded(unsafe { instance::<M>(c) }, |inst| {
         tri!(inst.check(Call::FreeFMUstate));
-        let slot = tri!(non_null(inst, Call::FreeFMUstate, state, "FMUstate*"));
+        // SAFETY: FMI contract: `state` points to the master's FMUstate variable.
+        let slot = tri!(unsafe { non_null(inst, Call::FreeFMUstate, state, "FMUstate*") });
         if slot.is_null() {
             return fmi2Status::fmi2OK;
         }
-        let snap = tri!(snapshot(inst, Call::FreeFMUstate, *slot));
-        // SAFETY: checked to be a live snapshot allocated by `store`.
+        // SAFETY: FMI contract: a state is used from one thread at a time.
+        let snap = tri!(unsafe { snapshot(inst, Call::FreeFMUstate, *slot) });
+        // SAFETY: `snapshot` found it live in the registry, so it came from
+        // `Registry::adopt` and has not been released; the borrow `snap` ends here.
         unsafe { Registry::release(snap as *mut Snap<M>) };
         *slot = ptr::null_mut();
         fmi2Status::fmi2OK
@@ -487,11 +611,14 @@ pub unsafe fn fmi2SerializedFMUstateSize<M: FmuModel>(
     state: fmi2FMUstate,
     size: *mut usize,
 ) -> fmi2Status {
-    guarded::<M>(c, |inst| {
+    // SAFETY: FMI contract: `c` is NULL or came from fmi2Instantiate; one thread at a time.
+    guarded(unsafe { instance::<M>(c) }, |inst| {
         tri!(inst.check(Call::SerializedFMUstateSize));
-        let snap = tri!(snapshot(inst, Call::SerializedFMUstateSize, state)).clone();
+        // SAFETY: FMI contract: a state is used from one thread at a time.
+        let snap = tri!(unsafe { snapshot(inst, Call::SerializedFMUstateSize, state) }).clone();
         let bytes = tri!(inst.serialize(Call::SerializedFMUstateSize, &snap));
-        *tri!(non_null(inst, Call::SerializedFMUstateSize, size, "size")) = bytes.len();
+        // SAFETY: FMI contract: `size` points to the master's size_t.
+        *tri!(unsafe { non_null(inst, Call::SerializedFMUstateSize, size, "size") }) = bytes.len();
         fmi2Status::fmi2OK
     })
 }
@@ -504,9 +631,11 @@ pub unsafe fn fmi2SerializeFMUstate<M: FmuModel>(
     bytes: *mut fmi2Byte,
     size: usize,
 ) -> fmi2Status {
-    guarded::<M>(c, |inst| {
+    // SAFETY: FMI contract: `c` is NULL or came from fmi2Instantiate; one thread at a time.
+    guarded(unsafe { instance::<M>(c) }, |inst| {
         tri!(inst.check(Call::SerializeFMUstate));
-        let snap = tri!(snapshot(inst, Call::SerializeFMUstate, state)).clone();
+        // SAFETY: FMI contract: a state is used from one thread at a time.
+        let snap = tri!(unsafe { snapshot(inst, Call::SerializeFMUstate, state) }).clone();
         let data = tri!(inst.serialize(Call::SerializeFMUstate, &snap));
         if size < data.len() {
             let msg = format!(
@@ -515,6 +644,8 @@ pub unsafe fn fmi2SerializeFMUstate<M: FmuModel>(
             );
             return inst.fail(fmi2Status::fmi2Error, &msg);
         }
+        // SAFETY: FMI contract: `bytes` holds `size` bytes, and `size` is at least
+        // `data.len()` (checked above).
         let out = tri!(unsafe {
             slice_out(
                 inst,
@@ -537,8 +668,10 @@ pub unsafe fn fmi2DeSerializeFMUstate<M: FmuModel>(
     size: usize,
     state: *mut fmi2FMUstate,
 ) -> fmi2Status {
-    guarded::<M>(c, |inst| {
+    // SAFETY: FMI contract: `c` is NULL or came from fmi2Instantiate; one thread at a time.
+    guarded(unsafe { instance::<M>(c) }, |inst| {
         tri!(inst.check(Call::DeSerializeFMUstate));
+        // SAFETY: FMI contract: `bytes` holds `size` bytes.
         let data = tri!(unsafe {
             slice_in(
                 inst,
@@ -549,7 +682,8 @@ pub unsafe fn fmi2DeSerializeFMUstate<M: FmuModel>(
             )
         });
         let snap = tri!(inst.deserialize(data));
-        store(inst, Call::DeSerializeFMUstate, state, snap)
+        // SAFETY: as in fmi2GetFMUstate.
+        unsafe { store(inst, Call::DeSerializeFMUstate, state, snap) }
     })
 }
 
@@ -564,11 +698,18 @@ pub unsafe fn fmi2GetDirectionalDerivative<M: FmuModel>(
     dv_known: *const fmi2Real,
     dv_unknown: *mut fmi2Real,
 ) -> fmi2Status {
-    guarded::<M>(c, |inst| {
+    // SAFETY: FMI contract: `c` is NULL or came from fmi2Instantiate; one thread at a time.
+    guarded(unsafe { instance::<M>(c) }, |inst| {
         let call = Call::GetDirectionalDerivative;
+        // SAFETY: FMI contract: `unknown` and `dv_unknown` hold `n_unknown`
+        // elements, `known` and `dv_known` `n_known`; `dv_unknown` is the master's to write
+        // and overlaps none of the others.
         let unknowns = tri!(unsafe { slice_in(inst, call, unknown, n_unknown, "vUnknown_ref[]") });
+        // SAFETY: as above, `known` with its n_known elements.
         let knowns = tri!(unsafe { slice_in(inst, call, known, n_known, "vKnown_ref[]") });
+        // SAFETY: as above, `dv_known` with its n_known elements.
         let seed = tri!(unsafe { slice_in(inst, call, dv_known, n_known, "dvKnown[]") });
+        // SAFETY: as above, `dv_unknown` with its n_unknown elements, lent for writing.
         let out = tri!(unsafe { slice_out(inst, call, dv_unknown, n_unknown, "dvUnknown[]") });
         inst.directional_derivative(unknowns, knowns, seed, out)
     })
@@ -583,7 +724,8 @@ pub unsafe fn fmi2SetRealInputDerivatives<M: FmuModel>(
     _order: *const fmi2Integer,
     _value: *const fmi2Real,
 ) -> fmi2Status {
-    guarded::<M>(c, |inst| {
+    // SAFETY: FMI contract: `c` is NULL or came from fmi2Instantiate; one thread at a time.
+    guarded(unsafe { instance::<M>(c) }, |inst| {
         inst.unsupported(
             Call::SetRealInputDerivatives,
             "canInterpolateInputs=\"false\": inputs are held over a step",
@@ -600,7 +742,8 @@ pub unsafe fn fmi2GetRealOutputDerivatives<M: FmuModel>(
     _order: *const fmi2Integer,
     _value: *mut fmi2Real,
 ) -> fmi2Status {
-    guarded::<M>(c, |inst| {
+    // SAFETY: FMI contract: `c` is NULL or came from fmi2Instantiate; one thread at a time.
+    guarded(unsafe { instance::<M>(c) }, |inst| {
         inst.unsupported(
             Call::GetRealOutputDerivatives,
             "maxOutputDerivativeOrder=\"0\"",
@@ -616,7 +759,8 @@ pub unsafe fn fmi2DoStep<M: FmuModel>(
     h: fmi2Real,
     _no_set_prior: fmi2Boolean,
 ) -> fmi2Status {
-    guarded::<M>(c, |inst| inst.do_step(t, h))
+    // SAFETY: FMI contract: `c` is NULL or came from fmi2Instantiate; one thread at a time.
+    guarded(unsafe { instance::<M>(c) }, |inst| inst.do_step(t, h))
 }
 
 /// # Safety
@@ -624,7 +768,8 @@ pub unsafe fn fmi2DoStep<M: FmuModel>(
 pub unsafe fn fmi2CancelStep<M: FmuModel>(c: fmi2Component) -> fmi2Status {
     // fmi2DoStep never returns fmi2Pending, so there is never a step to cancel: the state
     // check refuses every call.
-    guarded::<M>(c, |inst| {
+    // SAFETY: FMI contract: `c` is NULL or came from fmi2Instantiate; one thread at a time.
+    guarded(unsafe { instance::<M>(c) }, |inst| {
         inst.check(Call::CancelStep)
             .err()
             .unwrap_or(fmi2Status::fmi2OK)
@@ -639,9 +784,12 @@ fn status_into<M: FmuModel, T>(
     put: impl FnOnce(StatusAnswer) -> Option<T>,
 ) -> fmi2Status {
     let answer = tri!(inst.status_query(call, kind));
-    let slot = tri!(non_null(inst, call, value, "value"));
+    let slot = tri!(checked_ptr(inst, call, value, "value"));
     if let Some(v) = answer.and_then(put) {
-        *slot = v;
+        // SAFETY: non-null and aligned, and by the FMI contract the master's variable of
+        // type T. Written, never read or referenced: a `*mut fmi2Status` may point to
+        // memory that holds no valid fmi2Status yet.
+        unsafe { slot.write(v) };
     }
     fmi2Status::fmi2OK
 }
@@ -653,7 +801,8 @@ pub unsafe fn fmi2GetStatus<M: FmuModel>(
     kind: fmi2StatusKind,
     value: *mut fmi2Status,
 ) -> fmi2Status {
-    guarded::<M>(c, |inst| {
+    // SAFETY: FMI contract: `c` is NULL or came from fmi2Instantiate; one thread at a time.
+    guarded(unsafe { instance::<M>(c) }, |inst| {
         status_into(inst, Call::GetStatus, kind, value, |_| None)
     })
 }
@@ -665,7 +814,8 @@ pub unsafe fn fmi2GetRealStatus<M: FmuModel>(
     kind: fmi2StatusKind,
     value: *mut fmi2Real,
 ) -> fmi2Status {
-    guarded::<M>(c, |inst| {
+    // SAFETY: FMI contract: `c` is NULL or came from fmi2Instantiate; one thread at a time.
+    guarded(unsafe { instance::<M>(c) }, |inst| {
         status_into(inst, Call::GetRealStatus, kind, value, |a| match a {
             StatusAnswer::Real(x) => Some(x),
             StatusAnswer::Boolean(_) => None,
@@ -680,7 +830,8 @@ pub unsafe fn fmi2GetIntegerStatus<M: FmuModel>(
     kind: fmi2StatusKind,
     value: *mut fmi2Integer,
 ) -> fmi2Status {
-    guarded::<M>(c, |inst| {
+    // SAFETY: FMI contract: `c` is NULL or came from fmi2Instantiate; one thread at a time.
+    guarded(unsafe { instance::<M>(c) }, |inst| {
         status_into(inst, Call::GetIntegerStatus, kind, value, |_| None)
     })
 }
@@ -692,7 +843,8 @@ pub unsafe fn fmi2GetBooleanStatus<M: FmuModel>(
     kind: fmi2StatusKind,
     value: *mut fmi2Boolean,
 ) -> fmi2Status {
-    guarded::<M>(c, |inst| {
+    // SAFETY: FMI contract: `c` is NULL or came from fmi2Instantiate; one thread at a time.
+    guarded(unsafe { instance::<M>(c) }, |inst| {
         status_into(inst, Call::GetBooleanStatus, kind, value, |a| match a {
             StatusAnswer::Boolean(b) => Some(b as fmi2Boolean),
             StatusAnswer::Real(_) => None,
@@ -707,7 +859,8 @@ pub unsafe fn fmi2GetStringStatus<M: FmuModel>(
     kind: fmi2StatusKind,
     value: *mut fmi2String,
 ) -> fmi2Status {
-    guarded::<M>(c, |inst| {
+    // SAFETY: FMI contract: `c` is NULL or came from fmi2Instantiate; one thread at a time.
+    guarded(unsafe { instance::<M>(c) }, |inst| {
         status_into(inst, Call::GetStringStatus, kind, value, |_| None)
     })
 }
@@ -717,7 +870,8 @@ pub unsafe fn fmi2GetStringStatus<M: FmuModel>(
 /// # Safety
 /// FMI 2.0 contract.
 pub unsafe fn fmi2EnterEventMode<M: FmuModel>(c: fmi2Component) -> fmi2Status {
-    guarded::<M>(c, |inst| inst.enter_event_mode())
+    // SAFETY: FMI contract: `c` is NULL or came from fmi2Instantiate; one thread at a time.
+    guarded(unsafe { instance::<M>(c) }, |inst| inst.enter_event_mode())
 }
 
 /// # Safety
@@ -726,13 +880,11 @@ pub unsafe fn fmi2NewDiscreteStates<M: FmuModel>(
     c: fmi2Component,
     info: *mut fmi2EventInfo,
 ) -> fmi2Status {
-    guarded::<M>(c, |inst| {
-        let info = tri!(non_null(
-            inst,
-            Call::NewDiscreteStates,
-            info,
-            "fmi2EventInfo*"
-        ));
+    // SAFETY: FMI contract: `c` is NULL or came from fmi2Instantiate; one thread at a time.
+    guarded(unsafe { instance::<M>(c) }, |inst| {
+        // SAFETY: FMI contract: `info` points to the master's fmi2EventInfo (fields
+        // of integer and double type, valid for any bit pattern).
+        let info = tri!(unsafe { non_null(inst, Call::NewDiscreteStates, info, "fmi2EventInfo*") });
         inst.new_discrete_states(info)
     })
 }
@@ -740,7 +892,10 @@ pub unsafe fn fmi2NewDiscreteStates<M: FmuModel>(
 /// # Safety
 /// FMI 2.0 contract.
 pub unsafe fn fmi2EnterContinuousTimeMode<M: FmuModel>(c: fmi2Component) -> fmi2Status {
-    guarded::<M>(c, |inst| inst.enter_continuous_time_mode())
+    // SAFETY: FMI contract: `c` is NULL or came from fmi2Instantiate; one thread at a time.
+    guarded(unsafe { instance::<M>(c) }, |inst| {
+        inst.enter_continuous_time_mode()
+    })
 }
 
 /// # Safety
@@ -751,27 +906,30 @@ pub unsafe fn fmi2CompletedIntegratorStep<M: FmuModel>(
     enter_event_mode: *mut fmi2Boolean,
     terminate: *mut fmi2Boolean,
 ) -> fmi2Status {
-    guarded::<M>(c, |inst| {
-        let enter = tri!(non_null(
-            inst,
-            Call::CompletedIntegratorStep,
-            enter_event_mode,
-            "enterEventMode"
-        ));
-        let stop = tri!(non_null(
-            inst,
-            Call::CompletedIntegratorStep,
-            terminate,
-            "terminateSimulation"
-        ));
-        inst.completed_integrator_step(enter, stop)
+    // SAFETY: FMI contract: `c` is NULL or came from fmi2Instantiate; one thread at a time.
+    guarded(unsafe { instance::<M>(c) }, |inst| {
+        let call = Call::CompletedIntegratorStep;
+        let enter = tri!(checked_ptr(inst, call, enter_event_mode, "enterEventMode"));
+        let stop = tri!(checked_ptr(inst, call, terminate, "terminateSimulation"));
+        let (mut enter_now, mut stop_now) = (FMI2_FALSE, FMI2_FALSE);
+        let status = inst.completed_integrator_step(&mut enter_now, &mut stop_now);
+        // SAFETY: both non-null and aligned, and by the FMI contract the master's
+        // fmi2Boolean variables. Written through the raw pointers one after the other, not
+        // borrowed: a master may pass the same variable twice, and two `&mut` to it would
+        // alias.
+        unsafe {
+            enter.write(enter_now);
+            stop.write(stop_now);
+        }
+        status
     })
 }
 
 /// # Safety
 /// FMI 2.0 contract.
 pub unsafe fn fmi2SetTime<M: FmuModel>(c: fmi2Component, time: fmi2Real) -> fmi2Status {
-    guarded::<M>(c, |inst| inst.set_time(time))
+    // SAFETY: FMI contract: `c` is NULL or came from fmi2Instantiate; one thread at a time.
+    guarded(unsafe { instance::<M>(c) }, |inst| inst.set_time(time))
 }
 
 /// # Safety
@@ -781,7 +939,9 @@ pub unsafe fn fmi2SetContinuousStates<M: FmuModel>(
     x: *const fmi2Real,
     nx: usize,
 ) -> fmi2Status {
-    guarded::<M>(c, |inst| {
+    // SAFETY: FMI contract: `c` is NULL or came from fmi2Instantiate; one thread at a time.
+    guarded(unsafe { instance::<M>(c) }, |inst| {
+        // SAFETY: FMI contract: `x` holds `nx` values.
         let x = tri!(unsafe { slice_in(inst, Call::SetContinuousStates, x, nx, "x[]") });
         inst.set_continuous_states(x)
     })
@@ -794,7 +954,10 @@ pub unsafe fn fmi2GetEventIndicators<M: FmuModel>(
     _indicators: *mut fmi2Real,
     ni: usize,
 ) -> fmi2Status {
-    guarded::<M>(c, |inst| inst.get_event_indicators(ni))
+    // SAFETY: FMI contract: `c` is NULL or came from fmi2Instantiate; one thread at a time.
+    guarded(unsafe { instance::<M>(c) }, |inst| {
+        inst.get_event_indicators(ni)
+    })
 }
 
 /// # Safety
@@ -804,7 +967,9 @@ pub unsafe fn fmi2GetContinuousStates<M: FmuModel>(
     x: *mut fmi2Real,
     nx: usize,
 ) -> fmi2Status {
-    guarded::<M>(c, |inst| {
+    // SAFETY: FMI contract: `c` is NULL or came from fmi2Instantiate; one thread at a time.
+    guarded(unsafe { instance::<M>(c) }, |inst| {
+        // SAFETY: FMI contract: `x` holds `nx` values for the master to receive.
         let x = tri!(unsafe { slice_out(inst, Call::GetContinuousStates, x, nx, "x[]") });
         inst.get_continuous_states(x)
     })
@@ -817,7 +982,9 @@ pub unsafe fn fmi2GetDerivatives<M: FmuModel>(
     dx: *mut fmi2Real,
     nx: usize,
 ) -> fmi2Status {
-    guarded::<M>(c, |inst| {
+    // SAFETY: FMI contract: `c` is NULL or came from fmi2Instantiate; one thread at a time.
+    guarded(unsafe { instance::<M>(c) }, |inst| {
+        // SAFETY: FMI contract: `dx` holds `nx` values for the master to receive.
         let dx = tri!(unsafe { slice_out(inst, Call::GetDerivatives, dx, nx, "derivatives[]") });
         inst.get_derivatives(dx)
     })
@@ -830,7 +997,9 @@ pub unsafe fn fmi2GetNominalsOfContinuousStates<M: FmuModel>(
     x: *mut fmi2Real,
     nx: usize,
 ) -> fmi2Status {
-    guarded::<M>(c, |inst| {
+    // SAFETY: FMI contract: `c` is NULL or came from fmi2Instantiate; one thread at a time.
+    guarded(unsafe { instance::<M>(c) }, |inst| {
+        // SAFETY: FMI contract: `x` holds `nx` values for the master to receive.
         let x = tri!(unsafe {
             slice_out(
                 inst,

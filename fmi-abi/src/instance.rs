@@ -37,7 +37,9 @@ impl MasterLog {
         let Some(log) = self.callback else { return };
         let clean = |s: &str| CString::new(s.replace('\0', " ")).unwrap_or_default();
         let (category, msg) = (clean(category), clean(msg));
-        // SAFETY: guaranteed by `new`; all strings are NUL-terminated and outlive the call.
+        // SAFETY: `new`'s contract makes the callback callable with `env`; the three
+        // strings are NUL-terminated CStrings that outlive the call, and the format "%s"
+        // consumes exactly the one string argument passed.
         unsafe {
             log(
                 self.env,
@@ -84,7 +86,8 @@ impl<M: FmuModel> Drop for Instance<M> {
     /// FMI 2.0: fmi2FreeInstance frees everything the FMU allocated for the instance,
     /// the FMU states the master did not free among them.
     fn drop(&mut self) {
-        // SAFETY: only `Registry::adopt` of `Snapshot<M>` fills this registry.
+        // SAFETY: only `Registry::adopt` of a `Snapshot<M>` fills an `Instance<M>`'s
+        // registry (`store` in exports.rs), and a released state leaves it.
         unsafe { self.states.release_all::<M>() };
     }
 }
@@ -117,6 +120,16 @@ impl<M: FmuModel> Instance<M> {
             model: M::with_start_values(),
             states: Registry::default(),
         }
+    }
+
+    /// The C name of `call`, for log lines.
+    pub fn fname(&self, call: Call) -> &'static str {
+        call.name()
+    }
+
+    /// The functions that hand out FMU states, for log lines.
+    pub fn state_makers(&self) -> &'static str {
+        "fmi2GetFMUstate or fmi2DeSerializeFMUstate"
     }
 
     /// Logs `msg` under the category of `status`, if that category is enabled.

@@ -22,6 +22,9 @@
 //! ([`model_description::FmuModel::CONTINUOUS_STATES`] > 0); a model refuses parameter sets
 //! it has no Model Exchange form for at fmi2ExitInitializationMode with the reason.
 
+#![deny(unsafe_op_in_unsafe_fn)]
+#![warn(clippy::undocumented_unsafe_blocks)]
+
 mod export_macro;
 pub mod exports;
 pub mod ffi;

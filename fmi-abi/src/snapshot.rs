@@ -109,7 +109,8 @@ impl Registry {
     /// `p` came from [`Registry::adopt`] and has not been freed.
     pub unsafe fn release<M>(p: *mut Snapshot<M>) {
         live_states().remove(&(p as usize));
-        // SAFETY: guaranteed by the caller.
+        // SAFETY: the caller guarantees `p` came from `adopt` (a `Box::into_raw`) and is
+        // not freed; it has just left the live map, so it is freed once.
         let snap = unsafe { Box::from_raw(p) };
         if let Some(owner) = &snap.owner {
             owner.live().remove(&(p as usize));
@@ -310,13 +311,16 @@ mod tests {
         let theirs = other.adopt(snap());
         assert_eq!((mine.len(), other.len()), (2, 1));
         // Freed through whichever instance: it leaves its owner's list.
+        // SAFETY: adopted just above and not released yet.
         unsafe { Registry::release(freed) };
         assert_eq!(mine.len(), 1);
         assert!(Registry::is_live(kept));
         assert!(!Registry::is_live(freed));
+        // SAFETY: `mine` holds only the `Snapshot<Hpfc>` adopted above.
         unsafe { mine.release_all::<Hpfc>() };
         assert!(mine.is_empty());
         assert_eq!(other.len(), 1);
+        // SAFETY: adopted above; `release_all` of another registry did not free it.
         unsafe { Registry::release(theirs) };
         assert!(other.is_empty());
     }

@@ -312,6 +312,29 @@ pub fn bad_value_references_and_null_pointers_are_errors_naming_them(p: &Probe) 
     unsafe { (a.free_instance)(ptr::null_mut()) };
 }
 
+/// Misaligned array pointers are refused with a log line before they become slices (a
+/// misaligned slice is undefined behaviour even if never read), and the buffer is left as
+/// it was.
+pub fn misaligned_arrays_are_refused_without_being_touched(p: &Probe) {
+    let a = api();
+    // Room for two doubles; one byte in, a pointer no f64 may sit at.
+    let mut buffer = [0x5au8; 24];
+    let odd = unsafe { buffer.as_mut_ptr().add(1) };
+    let s = in_state(STEP_COMPLETE);
+    let status = unsafe { (a.get_real)(s.c, &vr(p.output), 1, odd as *mut f64) };
+    assert_eq!(status, ERROR);
+    assert!(s.last_message().contains("aligned"), "{}", s.last_message());
+    assert!(buffer.iter().all(|&b| b == 0x5a), "the buffer was written");
+
+    let s = in_state(STEP_COMPLETE);
+    let vrs = [vr(p.input), vr(p.input)];
+    let bytes = unsafe { (vrs.as_ptr() as *const u8).add(1) };
+    let value = [p.input_value];
+    let status = unsafe { (a.set_real)(s.c, bytes as *const Vr, 1, value.as_ptr()) };
+    assert_eq!(status, ERROR);
+    assert!(s.last_message().contains("vr[]"), "{}", s.last_message());
+}
+
 pub fn do_step_checks_its_time_arguments(_p: &Probe) {
     let s = in_state(STEP_COMPLETE);
     assert_eq!(s.step(0.0, 0.0), ERROR);

@@ -4,6 +4,10 @@
 //! `model_description::hpfc`). The FMI layer is re-exported under its usual module names
 //! for in-process callers (the fuzz targets).
 
+// The exported functions are the unsafe extern "C" functions of fmi_abi::export_fmi2!.
+#![deny(unsafe_op_in_unsafe_fn)]
+#![warn(clippy::undocumented_unsafe_blocks)]
+
 pub use fmi_abi::{ffi, instance, model_exchange, snapshot, state};
 
 /// The exported functions of this library.
