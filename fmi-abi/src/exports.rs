@@ -16,7 +16,7 @@ use crate::ffi::*;
 use crate::instance::{INSTANCE_TAG, Instance, MasterLog, StatusAnswer};
 use crate::model_exchange::fmi2EventInfo;
 use crate::snapshot::{Registry, Snapshot};
-use crate::state::Call;
+use crate::state::{Call, Standard};
 use model_description::FmuModel;
 use std::ffi::{CStr, CString};
 use std::panic::{AssertUnwindSafe, catch_unwind};
@@ -274,6 +274,100 @@ pub fn fmi2GetVersion() -> *const fmi2Char {
     c"2.0".as_ptr()
 }
 
+/// A C string argument as text; NULL is none.
+///
+/// # Safety
+/// `s` is NULL or a NUL-terminated string that lives through the call (FMI contract).
+pub(crate) unsafe fn text(s: *const std::ffi::c_char) -> Option<String> {
+    // SAFETY: non-null, and by the caller's contract NUL-terminated and live.
+    (!s.is_null()).then(|| unsafe { CStr::from_ptr(s) }.to_string_lossy().into_owned())
+}
+
+/// What an instantiation brings besides the logger, as checked text.
+pub(crate) struct Instantiation {
+    pub standard: Standard,
+    /// The instantiating function's C name, for log lines.
+    pub call: &'static str,
+    pub instance_name: Option<String>,
+    /// The GUID (FMI 2.0) or instantiation token (FMI 3.0) the master read from the XML.
+    pub token: Option<String>,
+    pub resource_location: Option<String>,
+    pub logging_on: bool,
+    pub model_exchange: bool,
+    /// A reason to refuse the instantiation that the caller found in its own arguments.
+    pub refused: Option<String>,
+}
+
+/// The checks both standards make before an instance exists (a name, the token of this
+/// build, Model Exchange only for a model with states), and the instance: a pointer to
+/// return to the master, or NULL after a log line saying why.
+pub(crate) fn instantiate<M: FmuModel>(
+    logger: MasterLog,
+    how: Instantiation,
+) -> *mut std::ffi::c_void {
+    let (token_name, ours) = match how.standard {
+        Standard::Fmi2 => ("GUID", model_description::guid::<M>()),
+        Standard::Fmi3 => (
+            "instantiationToken",
+            model_description::instantiation_token::<M>(),
+        ),
+    };
+    let fallback = CString::new(M::MODEL_IDENTIFIER).unwrap();
+    let error = |name: &CString, msg: &str| {
+        logger.emit(
+            name,
+            fmi2Status::fmi2Error,
+            "logStatusError",
+            &format!("{}: {msg}", how.call),
+        )
+    };
+    let Some(name) = how.instance_name else {
+        error(&fallback, "instanceName is NULL");
+        return ptr::null_mut();
+    };
+    let name = CString::new(name).unwrap_or(fallback);
+    if let Some(why) = how.refused {
+        error(&name, &why);
+        return ptr::null_mut();
+    }
+    if how.model_exchange && M::CONTINUOUS_STATES == 0 {
+        error(
+            &name,
+            &format!(
+                "{} has no Model Exchange interface (its modelDescription.xml declares Co-Simulation only)",
+                M::MODEL_IDENTIFIER
+            ),
+        );
+        return ptr::null_mut();
+    }
+    match how.token {
+        Some(g) if g == ours => {}
+        Some(other) => {
+            error(
+                &name,
+                &format!(
+                    "{token_name} {other} does not match this FMU's {ours}: the modelDescription.xml belongs to another build"
+                ),
+            );
+            return ptr::null_mut();
+        }
+        None => {
+            error(
+                &name,
+                &format!("{token_name} is NULL; this FMU's {token_name} is {ours}"),
+            );
+            return ptr::null_mut();
+        }
+    }
+    let mut inst = Inst::<M>::new(name, logger, how.logging_on, ours, how.model_exchange);
+    inst.standard = how.standard;
+    inst.trace(|| {
+        let at = how.resource_location.as_deref().unwrap_or("NULL");
+        format!("{}: resources at {at} (not needed by this model)", how.call)
+    });
+    Box::into_raw(Box::new(inst)) as *mut std::ffi::c_void
+}
+
 /// # Safety
 /// FMI 2.0 contract: strings NUL-terminated or NULL, `functions` valid or NULL.
 pub unsafe fn fmi2Instantiate<M: FmuModel>(
@@ -295,72 +389,24 @@ pub unsafe fn fmi2Instantiate<M: FmuModel>(
         // until fmi2FreeInstance (MasterLog::new's requirement).
         let logger =
             unsafe { MasterLog::new((*functions).logger, (*functions).component_environment) };
-        let text = |s: fmi2String| {
-            // SAFETY: non-null, and by the FMI contract a NUL-terminated string that lives
-            // through the call.
-            (!s.is_null()).then(|| unsafe { CStr::from_ptr(s) }.to_string_lossy().into_owned())
+        let refused =
+            (fmu_type != FMI2_CO_SIMULATION && fmu_type != FMI2_MODEL_EXCHANGE).then(|| {
+                format!("fmuType {fmu_type} is neither Model Exchange (0) nor Co-Simulation (1)")
+            });
+        let how = Instantiation {
+            standard: Standard::Fmi2,
+            call: "fmi2Instantiate",
+            // SAFETY: FMI contract: NULL or a NUL-terminated string.
+            instance_name: unsafe { text(instance_name) },
+            // SAFETY: as above.
+            token: unsafe { text(fmu_guid) },
+            // SAFETY: as above.
+            resource_location: unsafe { text(resource_location) },
+            logging_on: logging_on != FMI2_FALSE,
+            model_exchange: fmu_type == FMI2_MODEL_EXCHANGE,
+            refused,
         };
-        let fallback = CString::new(M::MODEL_IDENTIFIER).unwrap();
-        let error = |name: &CString, msg: &str| {
-            logger.emit(name, fmi2Status::fmi2Error, "logStatusError", msg)
-        };
-        let Some(name) = text(instance_name) else {
-            error(&fallback, "fmi2Instantiate: instanceName is NULL");
-            return ptr::null_mut();
-        };
-        let name = CString::new(name).unwrap_or(fallback);
-        if fmu_type != FMI2_CO_SIMULATION && fmu_type != FMI2_MODEL_EXCHANGE {
-            error(
-                &name,
-                &format!(
-                    "fmi2Instantiate: fmuType {fmu_type} is neither Model Exchange (0) nor Co-Simulation (1)"
-                ),
-            );
-            return ptr::null_mut();
-        }
-        if fmu_type == FMI2_MODEL_EXCHANGE && M::CONTINUOUS_STATES == 0 {
-            error(
-                &name,
-                &format!(
-                    "fmi2Instantiate: {} has no Model Exchange interface (its modelDescription.xml declares Co-Simulation only)",
-                    M::MODEL_IDENTIFIER
-                ),
-            );
-            return ptr::null_mut();
-        }
-        let guid = model_description::guid::<M>();
-        let guid = guid.as_str();
-        match text(fmu_guid) {
-            Some(g) if g == guid => {}
-            Some(other) => {
-                error(
-                    &name,
-                    &format!(
-                        "fmi2Instantiate: GUID {other} does not match this FMU's {guid}: the modelDescription.xml belongs to another build"
-                    ),
-                );
-                return ptr::null_mut();
-            }
-            None => {
-                error(
-                    &name,
-                    &format!("fmi2Instantiate: fmuGUID is NULL; this FMU's GUID is {guid}"),
-                );
-                return ptr::null_mut();
-            }
-        }
-        let inst = Inst::<M>::new(
-            name,
-            logger,
-            logging_on != FMI2_FALSE,
-            guid.to_string(),
-            fmu_type == FMI2_MODEL_EXCHANGE,
-        );
-        inst.trace(|| {
-            let at = text(resource_location).unwrap_or_else(|| "NULL".into());
-            format!("fmi2Instantiate: resources at {at} (not needed by this model)")
-        });
-        Box::into_raw(Box::new(inst)) as fmi2Component
+        instantiate::<M>(logger, how)
     });
     result.unwrap_or(ptr::null_mut())
 }

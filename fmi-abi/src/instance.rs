@@ -4,7 +4,7 @@
 
 use crate::ffi::*;
 use crate::snapshot::{self, Registry, Snapshot, interface_name};
-use crate::state::{Call, FmiState};
+use crate::state::{Call, FmiState, Standard};
 use model_description::xml::LOG_CATEGORIES;
 use model_description::{
     Access, BaseType, Causality, FmuModel, Known, Unknown, Variability, Variable,
@@ -17,11 +17,18 @@ pub const INSTANCE_TAG: u64 = 0x6870_6663_494e_5354;
 /// Index of "logCalls" in [`LOG_CATEGORIES`].
 const LOG_CALLS: usize = 4;
 
-/// The master's logger callback with its environment pointer.
+/// The master's logger callback with its environment pointer: FMI 2.0's (printf-like,
+/// with the instance name) or FMI 3.0's (status, category, message).
 #[derive(Clone, Copy)]
 pub struct MasterLog {
-    callback: fmi2CallbackLogger,
+    callback: Logger,
     env: fmi2ComponentEnvironment,
+}
+
+#[derive(Clone, Copy)]
+enum Logger {
+    Fmi2(fmi2CallbackLogger),
+    Fmi3(crate::fmi3::ffi::fmi3LogMessageCallback),
 }
 
 impl MasterLog {
@@ -29,27 +36,55 @@ impl MasterLog {
     /// `callback`, if any, must stay callable with `env` for the lifetime of the instance
     /// (the FMI contract for the callbacks passed to fmi2Instantiate).
     pub unsafe fn new(callback: fmi2CallbackLogger, env: fmi2ComponentEnvironment) -> Self {
-        MasterLog { callback, env }
+        MasterLog {
+            callback: Logger::Fmi2(callback),
+            env,
+        }
     }
 
-    /// Sends one message; it is passed through "%s", so it is never read as a format.
+    /// # Safety
+    /// As for [`MasterLog::new`], with the logMessage callback of an fmi3Instantiate*.
+    pub unsafe fn fmi3(
+        callback: crate::fmi3::ffi::fmi3LogMessageCallback,
+        env: fmi2ComponentEnvironment,
+    ) -> Self {
+        MasterLog {
+            callback: Logger::Fmi3(callback),
+            env,
+        }
+    }
+
+    /// Sends one message; through FMI 2.0 it is passed through "%s", so it is never read as
+    /// a format.
     pub fn emit(&self, name: &CString, status: fmi2Status, category: &str, msg: &str) {
-        let Some(log) = self.callback else { return };
         let clean = |s: &str| CString::new(s.replace('\0', " ")).unwrap_or_default();
         let (category, msg) = (clean(category), clean(msg));
-        // SAFETY: `new`'s contract makes the callback callable with `env`; the three
-        // strings are NUL-terminated CStrings that outlive the call, and the format "%s"
-        // consumes exactly the one string argument passed.
-        unsafe {
-            log(
-                self.env,
-                name.as_ptr(),
-                status,
-                category.as_ptr(),
-                c"%s".as_ptr(),
-                msg.as_ptr(),
-            )
-        };
+        match self.callback {
+            Logger::Fmi2(None) | Logger::Fmi3(None) => {}
+            // SAFETY: `new`'s contract makes the callback callable with `env`; the three
+            // strings are NUL-terminated CStrings that outlive the call, and the format
+            // "%s" consumes exactly the one string argument passed.
+            Logger::Fmi2(Some(log)) => unsafe {
+                log(
+                    self.env,
+                    name.as_ptr(),
+                    status,
+                    category.as_ptr(),
+                    c"%s".as_ptr(),
+                    msg.as_ptr(),
+                )
+            },
+            // SAFETY: `fmi3`'s contract makes the callback callable with `env`; both strings
+            // are NUL-terminated CStrings that outlive the call.
+            Logger::Fmi3(Some(log)) => unsafe {
+                log(
+                    self.env,
+                    crate::fmi3::ffi::status3(status),
+                    category.as_ptr(),
+                    msg.as_ptr(),
+                )
+            },
+        }
     }
 }
 
@@ -65,6 +100,8 @@ fn category_of(status: fmi2Status) -> usize {
 
 pub struct Instance<M: FmuModel> {
     pub tag: u64,
+    /// The standard the instance was made through: the C names in its log lines.
+    pub standard: Standard,
     name: CString,
     logger: MasterLog,
     /// fmi2 loggingOn: debug messages (logCalls) only go out while this is set.
@@ -108,6 +145,7 @@ impl<M: FmuModel> Instance<M> {
     ) -> Self {
         Instance {
             tag: INSTANCE_TAG,
+            standard: Standard::Fmi2,
             name,
             logger,
             debug,
@@ -124,12 +162,16 @@ impl<M: FmuModel> Instance<M> {
 
     /// The C name of `call`, for log lines.
     pub fn fname(&self, call: Call) -> &'static str {
-        call.name()
+        call.name_in(self.standard)
     }
 
     /// The functions that hand out FMU states, for log lines.
-    pub fn state_makers(&self) -> &'static str {
-        "fmi2GetFMUstate or fmi2DeSerializeFMUstate"
+    pub fn state_makers(&self) -> String {
+        format!(
+            "{} or {}",
+            self.fname(Call::GetFMUstate),
+            self.fname(Call::DeSerializeFMUstate)
+        )
     }
 
     /// Logs `msg` under the category of `status`, if that category is enabled.
@@ -167,8 +209,8 @@ impl<M: FmuModel> Instance<M> {
         } else {
             let msg = format!(
                 "illegal call sequence: {} in state {}",
-                call.name(),
-                self.state.name()
+                self.fname(call),
+                self.state.name_in(self.standard)
             );
             Err(self.fail(fmi2Status::fmi2Error, &msg))
         }
@@ -194,7 +236,8 @@ impl<M: FmuModel> Instance<M> {
             } else {
                 let known: Vec<_> = LOG_CATEGORIES.iter().map(|c| c.0).collect();
                 let msg = format!(
-                    "fmi2SetDebugLogging: unknown log categories {unknown:?} ignored; this FMU has {known:?}"
+                    "{}: unknown log categories {unknown:?} ignored; this FMU has {known:?}",
+                    self.fname(Call::SetDebugLogging)
                 );
                 Err(self.fail(fmi2Status::fmi2Warning, &msg))
             }
@@ -209,18 +252,27 @@ impl<M: FmuModel> Instance<M> {
     ) -> fmi2Status {
         status_of((|| {
             self.check(Call::SetupExperiment)?;
-            self.trace(|| format!("fmi2SetupExperiment(tolerance = {tolerance:?}, startTime = {start}, stopTime = {stop:?})"));
+            self.trace(|| {
+                format!(
+                    "{}(tolerance = {tolerance:?}, startTime = {start}, stopTime = {stop:?})",
+                    self.fname(Call::SetupExperiment)
+                )
+            });
             if !start.is_finite() {
                 return Err(self.fail(
                     fmi2Status::fmi2Error,
-                    &format!("fmi2SetupExperiment: startTime = {start} is not finite"),
+                    &format!(
+                        "{}: startTime = {start} is not finite",
+                        self.fname(Call::SetupExperiment)
+                    ),
                 ));
             }
             if let Some(stop) = stop
                 && (stop < start || stop.is_nan())
             {
                 let msg = format!(
-                    "fmi2SetupExperiment: stopTime = {stop} lies before startTime = {start}"
+                    "{}: stopTime = {stop} lies before startTime = {start}",
+                    self.fname(Call::SetupExperiment)
                 );
                 return Err(self.fail(fmi2Status::fmi2Error, &msg));
             }
@@ -251,7 +303,7 @@ impl<M: FmuModel> Instance<M> {
             if let Err(e) = result {
                 return Err(self.fail(
                     fmi2Status::fmi2Error,
-                    &format!("fmi2ExitInitializationMode: {e}"),
+                    &format!("{}: {e}", self.fname(Call::ExitInitializationMode)),
                 ));
             }
             self.state = if self.model_exchange {
@@ -273,7 +325,7 @@ impl<M: FmuModel> Instance<M> {
 
     /// Logs a model error under `call` and moves to the Error state.
     pub fn model_error(&mut self, call: Call, e: impl std::fmt::Display) -> fmi2Status {
-        self.fail(fmi2Status::fmi2Error, &format!("{}: {e}", call.name()))
+        self.fail(fmi2Status::fmi2Error, &format!("{}: {e}", self.fname(call)))
     }
 
     pub fn reset(&mut self) -> fmi2Status {
@@ -299,21 +351,56 @@ impl<M: FmuModel> Instance<M> {
             None => {
                 let msg = format!(
                     "{}: unknown value reference {vr} (this FMU has 0 to {})",
-                    call.name(),
+                    self.fname(call),
                     vars.len() - 1
                 );
                 Err(self.fail(fmi2Status::fmi2Error, &msg))
             }
-            Some(v) if v.base_type() != want => {
+            Some(v)
+                if v.base_type() != want
+                    || (want == BaseType::Integer
+                        && self.standard == Standard::Fmi3
+                        && is_enumeration(v)
+                            != matches!(call, Call::GetInt64 | Call::SetInt64)) =>
+            {
                 let msg = format!(
-                    "{}: value reference {vr} is {} '{}', not a {want:?} variable",
-                    call.name(),
-                    type_name(v.base_type()),
-                    v.name
+                    "{}: value reference {vr} is {} '{}', not {} variable",
+                    self.fname(call),
+                    self.type_name(v),
+                    v.name,
+                    self.wanted_type(call, want)
                 );
                 Err(self.fail(fmi2Status::fmi2Error, &msg))
             }
             Some(v) => Ok(v),
+        }
+    }
+
+    /// The type of `v` as the instance's standard names it.
+    fn type_name(&self, v: &Variable<M>) -> &'static str {
+        match (self.standard, v.base_type()) {
+            (Standard::Fmi2, t) => type_name(t),
+            (Standard::Fmi3, BaseType::Real) => "Float64",
+            (Standard::Fmi3, BaseType::Integer) if is_enumeration(v) => "Enumeration",
+            (Standard::Fmi3, BaseType::Integer) => "Int32",
+            (Standard::Fmi3, BaseType::Boolean) => "Boolean",
+        }
+    }
+
+    /// "a Real", "an Enumeration", ...: what `call` reads or writes.
+    fn wanted_type(&self, call: Call, want: BaseType) -> &'static str {
+        match (self.standard, want) {
+            (Standard::Fmi2, BaseType::Real) => "a Real",
+            (Standard::Fmi2, BaseType::Integer) => "an Integer",
+            (Standard::Fmi2, BaseType::Boolean) => "a Boolean",
+            (Standard::Fmi3, BaseType::Real) => "a Float64",
+            (Standard::Fmi3, BaseType::Integer)
+                if matches!(call, Call::GetInt64 | Call::SetInt64) =>
+            {
+                "an Enumeration (this FMU's only Int64-accessed type)"
+            }
+            (Standard::Fmi3, BaseType::Integer) => "an Int32",
+            (Standard::Fmi3, BaseType::Boolean) => "a Boolean",
         }
     }
 
@@ -334,7 +421,7 @@ impl<M: FmuModel> Instance<M> {
         result.map_err(|e| {
             self.fail(
                 fmi2Status::fmi2Error,
-                &format!("{}: outputs cannot be computed: {e}", call.name()),
+                &format!("{}: outputs cannot be computed: {e}", self.fname(call)),
             )
         })
     }
@@ -367,7 +454,8 @@ impl<M: FmuModel> Instance<M> {
             && let Some(k) = out.iter().position(|x| !x.is_finite())
         {
             let msg = format!(
-                "fmi2GetReal: {} is not finite",
+                "{}: {} is not finite",
+                self.fname(Call::GetReal),
                 M::variables()[vrs[k] as usize].name
             );
             return self.fail(fmi2Status::fmi2Error, &msg);
@@ -409,6 +497,34 @@ impl<M: FmuModel> Instance<M> {
         )
     }
 
+    /// fmi3GetInt64: the Enumeration variables (FMI 3.0 reads enumerations as Int64).
+    pub fn get_int64(&mut self, vrs: &[fmi2ValueReference], out: &mut [i64]) -> fmi2Status {
+        self.get(
+            Call::GetInt64,
+            BaseType::Integer,
+            vrs,
+            out,
+            |a, m| match a {
+                Access::Integer { get, .. } => get(m) as i64,
+                _ => unreachable!("type checked by lookup"),
+            },
+        )
+    }
+
+    /// fmi3GetBoolean: as [`Instance::get_boolean`], into C `bool`s.
+    pub fn get_boolean_byte(&mut self, vrs: &[fmi2ValueReference], out: &mut [u8]) -> fmi2Status {
+        self.get(
+            Call::GetBoolean,
+            BaseType::Boolean,
+            vrs,
+            out,
+            |a, m| match a {
+                Access::Boolean { get, .. } => get(m) as u8,
+                _ => unreachable!("type checked by lookup"),
+            },
+        )
+    }
+
     /// This model has no String variables: any reference is unknown.
     pub fn get_or_set_string(&mut self, call: Call, vrs: &[fmi2ValueReference]) -> fmi2Status {
         status_of((|| {
@@ -416,7 +532,7 @@ impl<M: FmuModel> Instance<M> {
             if let Some(&vr) = vrs.first() {
                 let msg = format!(
                     "{}: value reference {vr} is not a String variable (this FMU has none)",
-                    call.name()
+                    self.fname(call)
                 );
                 return Err(self.fail(fmi2Status::fmi2Error, &msg));
             }
@@ -439,7 +555,7 @@ impl<M: FmuModel> Instance<M> {
         if !v.is_settable() {
             let msg = format!(
                 "{}: '{}' is an output and cannot be set",
-                call.name(),
+                self.fname(call),
                 v.name
             );
             return Err(self.fail(fmi2Status::fmi2Error, &msg));
@@ -447,7 +563,7 @@ impl<M: FmuModel> Instance<M> {
         if v.variability == Variability::Tunable && self.state == FmiState::ContinuousTimeMode {
             let msg = format!(
                 "{}: tunable parameter '{}' may change in Event Mode only",
-                call.name(),
+                self.fname(call),
                 v.name
             );
             return Err(self.fail(fmi2Status::fmi2Error, &msg));
@@ -463,9 +579,9 @@ impl<M: FmuModel> Instance<M> {
         if x.is(held) {
             let msg = format!(
                 "{}: fixed parameter '{}' = {x:?} accepted in state {} because the value is unchanged",
-                call.name(),
+                self.fname(call),
                 v.name,
-                self.state.name()
+                self.state.name_in(self.standard)
             );
             // fmi2OK, and logged as fmi2OK (a debug line): the returned and the logged
             // status agree, and OMSimulator takes any other status of a set for an error
@@ -474,10 +590,12 @@ impl<M: FmuModel> Instance<M> {
             return Ok(false);
         }
         let msg = format!(
-            "{}: '{}' is a fixed parameter: {x:?} is not the value {held:?} it holds since initialisation; set it before fmi2ExitInitializationMode (or call fmi2Reset), not in state {}",
-            call.name(),
+            "{}: '{}' is a fixed parameter: {x:?} is not the value {held:?} it holds since initialisation; set it before {} (or call {}), not in state {}",
+            self.fname(call),
             v.name,
-            self.state.name()
+            self.fname(Call::ExitInitializationMode),
+            self.fname(Call::Reset),
+            self.state.name_in(self.standard)
         );
         Err(self.fail(fmi2Status::fmi2Error, &msg))
     }
@@ -498,14 +616,14 @@ impl<M: FmuModel> Instance<M> {
             for (&vr, x) in vrs.iter().zip(values) {
                 let v = self.lookup(call, vr, want)?;
                 let take = self.may_set(call, v, x, &read)?;
-                self.trace(|| format!("{}: {} = {x:?}", call.name(), v.name));
+                self.trace(|| format!("{}: {} = {x:?}", self.fname(call), v.name));
                 if !take {
                     continue;
                 }
                 if let Err(e) = write(&v.access, &mut self.model, x) {
                     let msg = format!(
                         "{}: {} = {x:?} rejected, keeping the previous value: {e}",
-                        call.name(),
+                        self.fname(call),
                         v.name
                     );
                     worst = worst.max(self.fail(fmi2Status::fmi2Discard, &msg));
@@ -575,22 +693,80 @@ impl<M: FmuModel> Instance<M> {
         )
     }
 
+    /// fmi3SetInt64: the Enumeration variables. A value beyond the Int32 range of the table
+    /// is no item of any enumeration: discarded with the others of the call kept.
+    pub fn set_int64(&mut self, vrs: &[fmi2ValueReference], values: &[i64]) -> fmi2Status {
+        if let Some((vr, x)) = vrs
+            .iter()
+            .zip(values)
+            .find(|(_, x)| i32::try_from(**x).is_err())
+        {
+            if let Err(status) = self.check(Call::SetInt64) {
+                return status;
+            }
+            let msg = format!(
+                "{}: {x} for value reference {vr} is no item of any enumeration of this FMU; nothing was set",
+                self.fname(Call::SetInt64)
+            );
+            return self.fail(fmi2Status::fmi2Discard, &msg);
+        }
+        self.set(
+            Call::SetInt64,
+            BaseType::Integer,
+            vrs,
+            values.iter().map(|&x| x as i32),
+            |a, m| match a {
+                Access::Integer { get, .. } => get(m),
+                _ => unreachable!("type checked by lookup"),
+            },
+            |a, m, x| match a {
+                Access::Integer { set: Some(set), .. } => set(m, x),
+                _ => unreachable!("settable integers have setters"),
+            },
+        )
+    }
+
+    /// fmi3SetBoolean: as [`Instance::set_boolean`], from C `bool`s (any non-zero byte is
+    /// true).
+    pub fn set_boolean_byte(&mut self, vrs: &[fmi2ValueReference], values: &[u8]) -> fmi2Status {
+        self.set(
+            Call::SetBoolean,
+            BaseType::Boolean,
+            vrs,
+            values.iter().map(|&x| x != 0),
+            |a, m| match a {
+                Access::Boolean { get, .. } => get(m),
+                _ => unreachable!("type checked by lookup"),
+            },
+            |a, m, x| match a {
+                Access::Boolean { set: Some(set), .. } => set(m, x),
+                _ => unreachable!("settable booleans have setters"),
+            },
+        )
+    }
+
     pub fn do_step(&mut self, t: f64, h: f64) -> fmi2Status {
         status_of((|| {
             self.check(Call::DoStep)?;
             self.trace(|| {
-                format!("fmi2DoStep(currentCommunicationPoint = {t}, communicationStepSize = {h})")
+                format!(
+                    "{}(currentCommunicationPoint = {t}, communicationStepSize = {h})",
+                    self.fname(Call::DoStep)
+                )
             });
             if !(h > 0.0 && h.is_finite()) {
-                let msg =
-                    format!("fmi2DoStep: communicationStepSize = {h} must be a finite number > 0");
+                let msg = format!(
+                    "{}: communicationStepSize = {h} must be a finite number > 0",
+                    self.fname(Call::DoStep)
+                );
                 return Err(self.fail(fmi2Status::fmi2Error, &msg));
             }
             let now = self.model.time();
             // Masters accumulate time in doubles; accept rounding, not a jump.
             if !t.is_finite() || (t - now).abs() > 1e-9 * t.abs().max(1.0) {
                 let msg = format!(
-                    "fmi2DoStep: currentCommunicationPoint = {t} s is not the FMU's time {now} s"
+                    "{}: currentCommunicationPoint = {t} s is not the FMU's time {now} s",
+                    self.fname(Call::DoStep)
                 );
                 return Err(self.fail(fmi2Status::fmi2Error, &msg));
             }
@@ -598,13 +774,15 @@ impl<M: FmuModel> Instance<M> {
             let horizon = self.model.time_horizon();
             if end.abs() > horizon {
                 let msg = format!(
-                    "fmi2DoStep: the step would end at t = {end:?} s, beyond {horizon:?} s, the largest time this model can step to"
+                    "{}: the step would end at t = {end:?} s, beyond {horizon:?} s, the largest time this model can step to",
+                    self.fname(Call::DoStep)
                 );
                 return Err(self.fail(fmi2Status::fmi2Error, &msg));
             }
             if end == t {
                 let msg = format!(
-                    "fmi2DoStep: communicationStepSize = {h} s is below the resolution of doubles at t = {t} s: the step would not move the time"
+                    "{}: communicationStepSize = {h} s is below the resolution of doubles at t = {t} s: the step would not move the time",
+                    self.fname(Call::DoStep)
                 );
                 return Err(self.fail(fmi2Status::fmi2Error, &msg));
             }
@@ -612,15 +790,17 @@ impl<M: FmuModel> Instance<M> {
                 && t + h > stop + 1e-9 * stop.abs().max(1.0)
             {
                 let msg = format!(
-                    "fmi2DoStep: the step to t = {} s goes past stopTime = {stop} s of fmi2SetupExperiment",
-                    t + h
+                    "{}: the step to t = {} s goes past stopTime = {stop} s of {}",
+                    self.fname(Call::DoStep),
+                    t + h,
+                    self.fname(Call::SetupExperiment)
                 );
                 return Err(self.fail(fmi2Status::fmi2Error, &msg));
             }
             if let Err(e) = self.model.advance_to(t + h) {
                 return Err(self.fail(
                     fmi2Status::fmi2Error,
-                    &format!("fmi2DoStep from t = {t} s: {e}"),
+                    &format!("{} from t = {t} s: {e}", self.fname(Call::DoStep)),
                 ));
             }
             Ok(())
@@ -645,7 +825,7 @@ impl<M: FmuModel> Instance<M> {
         }
         let msg = format!(
             "{}: the FMU state was taken from a {} instance; this instance is {} and keeps its own state",
-            call.name(),
+            self.fname(call),
             snap.interface(),
             interface_name(self.model_exchange)
         );
@@ -665,21 +845,24 @@ impl<M: FmuModel> Instance<M> {
 
     pub fn serialize(&mut self, call: Call, snap: &Snapshot<M>) -> Result<Vec<u8>, fmi2Status> {
         snapshot::to_bytes(snap, &self.guid)
-            .map_err(|e| self.fail(fmi2Status::fmi2Error, &format!("{}: {e}", call.name())))
+            .map_err(|e| self.fail(fmi2Status::fmi2Error, &format!("{}: {e}", self.fname(call))))
     }
 
     pub fn deserialize(&mut self, bytes: &[u8]) -> Result<Snapshot<M>, fmi2Status> {
         let snap = snapshot::from_bytes(bytes, &self.guid).map_err(|e| {
             self.fail(
                 fmi2Status::fmi2Error,
-                &format!("fmi2DeSerializeFMUstate: {e}"),
+                &format!("{}: {e}", self.fname(Call::DeSerializeFMUstate)),
             )
         })?;
         self.check_interface(Call::DeSerializeFMUstate, &snap)?;
         if let Err(e) = snap.model.check_restored() {
             return Err(self.fail(
                 fmi2Status::fmi2Error,
-                &format!("fmi2DeSerializeFMUstate: the state is not one this FMU makes: {e}"),
+                &format!(
+                    "{}: the state is not one this FMU makes: {e}",
+                    self.fname(Call::DeSerializeFMUstate)
+                ),
             ));
         }
         Ok(snap)
@@ -695,22 +878,51 @@ impl<M: FmuModel> Instance<M> {
         seed: &[f64],
         out: &mut [f64],
     ) -> fmi2Status {
-        let call = Call::GetDirectionalDerivative;
+        self.jacobian_product(Call::GetDirectionalDerivative, unknowns, knowns, seed, out)
+    }
+
+    /// fmi3GetAdjointDerivative (FMI 3.0 section 3.2.6): `out = J^T seed`, with `seed` one
+    /// value per unknown and `out` one per known, of the same exact Jacobian `J` as
+    /// [`Instance::directional_derivative`]'s, read one column (known) at a time.
+    pub fn adjoint_derivative(
+        &mut self,
+        unknowns: &[fmi2ValueReference],
+        knowns: &[fmi2ValueReference],
+        seed: &[f64],
+        out: &mut [f64],
+    ) -> fmi2Status {
+        self.jacobian_product(Call::GetAdjointDerivative, unknowns, knowns, seed, out)
+    }
+
+    /// `J seed` (fmi*GetDirectionalDerivative) or `J^T seed` (fmi3GetAdjointDerivative).
+    fn jacobian_product(
+        &mut self,
+        call: Call,
+        unknowns: &[fmi2ValueReference],
+        knowns: &[fmi2ValueReference],
+        seed: &[f64],
+        out: &mut [f64],
+    ) -> fmi2Status {
         if !M::PROVIDES_DIRECTIONAL_DERIVATIVE {
-            return self.unsupported(call, "providesDirectionalDerivative=\"false\"");
+            let flag = match call {
+                Call::GetAdjointDerivative => "providesAdjointDerivatives=\"false\"",
+                _ => "providesDirectionalDerivative=\"false\"",
+            };
+            return self.unsupported(call, flag);
         }
         status_of((|| {
             self.check(call)?;
             self.trace(|| {
                 format!(
                     "{}(unknowns {unknowns:?}, knowns {knowns:?}, seed {seed:?})",
-                    call.name()
+                    self.fname(call)
                 )
             });
             if self.state == FmiState::InitializationMode {
                 let msg = format!(
-                    "{}: the derivatives of the initial unknowns are not provided; call it after fmi2ExitInitializationMode",
-                    call.name()
+                    "{}: the derivatives of the initial unknowns are not provided; call it after {}",
+                    self.fname(call),
+                    self.fname(Call::ExitInitializationMode)
                 );
                 return Err(self.fail(fmi2Status::fmi2Error, &msg));
             }
@@ -739,7 +951,7 @@ impl<M: FmuModel> Instance<M> {
                     Err(why) => {
                         let msg = format!(
                             "{}: unknown '{}' (value reference {vr}) is {why} ({interface})",
-                            call.name(),
+                            self.fname(call),
                             v.name
                         );
                         return Err(self.fail(fmi2Status::fmi2Error, &msg));
@@ -764,19 +976,36 @@ impl<M: FmuModel> Instance<M> {
                     Err(why) => {
                         let msg = format!(
                             "{}: known '{}' (value reference {vr}) is {why} ({interface})",
-                            call.name(),
+                            self.fname(call),
                             v.name
                         );
                         return Err(self.fail(fmi2Status::fmi2Error, &msg));
                     }
                 }
             }
-            match self.model.directional_derivative(&u, &k, seed, out) {
+            let result = if call == Call::GetAdjointDerivative {
+                // Column j of J is J e_j; (J^T seed)_j = seed . J e_j.
+                let mut column = vec![0.0; u.len()];
+                let mut result = Some(Ok(()));
+                for (slot, &known) in out.iter_mut().zip(&k) {
+                    result = self
+                        .model
+                        .directional_derivative(&u, &[known], &[1.0], &mut column);
+                    if !matches!(result, Some(Ok(()))) {
+                        break;
+                    }
+                    *slot = column.iter().zip(seed).map(|(j, s)| j * s).sum();
+                }
+                result
+            } else {
+                self.model.directional_derivative(&u, &k, seed, out)
+            };
+            match result {
                 Some(Ok(())) => Ok(()),
                 Some(Err(e)) => Err(self.model_error(call, e)),
                 None => Err(self.fail(
                     fmi2Status::fmi2Error,
-                    &format!("{} is not supported by this model", call.name()),
+                    &format!("{} is not supported by this model", self.fname(call)),
                 )),
             }
         })())
@@ -788,7 +1017,7 @@ impl<M: FmuModel> Instance<M> {
             self.check(call)?;
             Err(self.fail(
                 fmi2Status::fmi2Error,
-                &format!("{} is not supported by this FMU ({why})", call.name()),
+                &format!("{} is not supported by this FMU ({why})", self.fname(call)),
             ))
         })())
     }
@@ -811,7 +1040,7 @@ impl<M: FmuModel> Instance<M> {
         if answer.is_none() {
             let msg = format!(
                 "{}: status kind {kind} has no value here (fmi2DoStep never returns fmi2Pending)",
-                call.name()
+                self.fname(call)
             );
             return Err(self.fail(fmi2Status::fmi2Discard, &msg));
         }
@@ -846,6 +1075,11 @@ impl SetValue for bool {
 pub enum StatusAnswer {
     Real(f64),
     Boolean(bool),
+}
+
+/// Whether `v` is an Integer with named items: an Enumeration in FMI 3.0.
+pub fn is_enumeration<M: FmuModel>(v: &Variable<M>) -> bool {
+    v.base_type() == BaseType::Integer && !M::items(v.name).is_empty()
 }
 
 fn type_name(t: BaseType) -> &'static str {

@@ -28,6 +28,7 @@
 mod export_macro;
 pub mod exports;
 pub mod ffi;
+pub mod fmi3;
 pub mod instance;
 pub mod model_exchange;
 pub mod snapshot;

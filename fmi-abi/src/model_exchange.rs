@@ -29,7 +29,7 @@ impl<M: FmuModel> Instance<M> {
         if n != M::CONTINUOUS_STATES {
             let msg = format!(
                 "{}: {what} = {n}, but this FMU has {} continuous states",
-                call.name(),
+                self.fname(call),
                 M::CONTINUOUS_STATES
             );
             return Err(self.fail(fmi2Status::fmi2Error, &msg));
@@ -89,7 +89,7 @@ impl<M: FmuModel> Instance<M> {
             if !t.is_finite() {
                 return Err(self.fail(
                     fmi2Status::fmi2Error,
-                    &format!("fmi2SetTime: time = {t} is not finite"),
+                    &format!("{}: time = {t} is not finite", self.fname(Call::SetTime)),
                 ));
             }
             let horizon = self.model.time_horizon();
@@ -97,7 +97,8 @@ impl<M: FmuModel> Instance<M> {
                 return Err(self.fail(
                     fmi2Status::fmi2Error,
                     &format!(
-                        "fmi2SetTime: time = {t:?} s is beyond {horizon:?} s, the largest time this model can reach"
+                        "{}: time = {t:?} s is beyond {horizon:?} s, the largest time this model can reach",
+                        self.fname(Call::SetTime)
                     ),
                 ));
             }
@@ -113,7 +114,10 @@ impl<M: FmuModel> Instance<M> {
             // A state the model cannot take (FMI 2.0: fmi2Discard asks an integrator for a
             // smaller step); the model keeps its states.
             if let Err(e) = self.model.set_continuous_states(x) {
-                let msg = format!("fmi2SetContinuousStates: {e}; the previous states are kept");
+                let msg = format!(
+                    "{}: {e}; the previous states are kept",
+                    self.fname(Call::SetContinuousStates)
+                );
                 return Err(self.fail(fmi2Status::fmi2Discard, &msg));
             }
             Ok(())
@@ -157,7 +161,8 @@ impl<M: FmuModel> Instance<M> {
             self.check(Call::GetEventIndicators)?;
             if n != 0 {
                 let msg = format!(
-                    "fmi2GetEventIndicators: ni = {n}, but this FMU has no event indicators"
+                    "{}: ni = {n}, but this FMU has no event indicators",
+                    self.fname(Call::GetEventIndicators)
                 );
                 return Err(self.fail(fmi2Status::fmi2Error, &msg));
             }

@@ -1,5 +1,9 @@
-//! The FMI 2.0 co-simulation call-sequence rules (FMI 2.0.x section 4.2.4) as data: one
-//! bit mask of allowed states per function, checked in one place.
+//! The call-sequence rules as data: one bit mask of allowed states per function, checked
+//! in one place. The masks are FMI 2.0's (section 4.2.4 for Co-Simulation, 3.2.3 for Model
+//! Exchange); FMI 3.0's state machines have the same states for what this FMU does (no
+//! Configuration Mode, no event mode in Co-Simulation, no clocks), and its functions map
+//! onto the same rows, so one table serves both standards. [`Standard`] names the states
+//! and functions as each standard does, for log lines.
 
 use serde::{Deserialize, Serialize};
 
@@ -22,7 +26,22 @@ pub enum FmiState {
     Fatal = 1 << 9,
 }
 
+/// Which standard an instance was made through: it decides the C names in log lines.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Standard {
+    Fmi2,
+    Fmi3,
+}
+
 impl FmiState {
+    /// The state's name in `standard`: FMI 3.0 calls Co-Simulation's StepComplete Step Mode.
+    pub fn name_in(self, standard: Standard) -> &'static str {
+        match (standard, self) {
+            (Standard::Fmi3, FmiState::StepComplete) => "StepMode",
+            _ => self.name(),
+        }
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             FmiState::Instantiated => "Instantiated",
@@ -84,6 +103,24 @@ pub enum Call {
     GetContinuousStates,
     GetDerivatives,
     GetNominalsOfContinuousStates,
+    // FMI 3.0 only.
+    /// fmi3GetInt64: this FMU's Enumeration variables.
+    GetInt64,
+    /// fmi3SetInt64: this FMU's Enumeration variables.
+    SetInt64,
+    /// The getters of the types this FMU has no variable of (Float32, Int8, ... Binary).
+    GetOtherType(&'static str),
+    /// The setters of the types this FMU has no variable of.
+    SetOtherType(&'static str),
+    GetAdjointDerivative,
+    EnterStepMode,
+    GetNumberOfContinuousStates,
+    GetNumberOfEventIndicators,
+    GetNumberOfVariableDependencies,
+    GetVariableDependencies,
+    /// Functions of what this FMU does not declare (clocks, Configuration Mode, Scheduled
+    /// Execution): refused in every state with a log line saying so.
+    NotDeclared(&'static str),
 }
 
 use FmiState::*;
@@ -120,6 +157,70 @@ const READABLE: u32 = mask(&[
 const SETTABLE: u32 = mask(&[Instantiated, InitializationMode, StepComplete]);
 
 impl Call {
+    /// The function's C name in `standard`, for log lines.
+    pub fn name_in(self, standard: Standard) -> &'static str {
+        match standard {
+            Standard::Fmi2 => self.name(),
+            Standard::Fmi3 => self.fmi3_name(),
+        }
+    }
+
+    /// The fmi3 function that does what this row does.
+    fn fmi3_name(self) -> &'static str {
+        match self {
+            Call::SetDebugLogging => "fmi3SetDebugLogging",
+            Call::FreeInstance => "fmi3FreeInstance",
+            // FMI 3.0 gives the experiment to fmi3EnterInitializationMode.
+            Call::SetupExperiment | Call::EnterInitializationMode => "fmi3EnterInitializationMode",
+            Call::ExitInitializationMode => "fmi3ExitInitializationMode",
+            Call::Terminate => "fmi3Terminate",
+            Call::Reset => "fmi3Reset",
+            Call::GetReal => "fmi3GetFloat64",
+            Call::GetInteger => "fmi3GetInt32",
+            Call::GetBoolean => "fmi3GetBoolean",
+            Call::GetString => "fmi3GetString",
+            Call::SetReal => "fmi3SetFloat64",
+            Call::SetInteger => "fmi3SetInt32",
+            Call::SetBoolean => "fmi3SetBoolean",
+            Call::SetString => "fmi3SetString",
+            Call::GetFMUstate => "fmi3GetFMUState",
+            Call::SetFMUstate => "fmi3SetFMUState",
+            Call::FreeFMUstate => "fmi3FreeFMUState",
+            Call::SerializedFMUstateSize => "fmi3SerializedFMUStateSize",
+            Call::SerializeFMUstate => "fmi3SerializeFMUState",
+            Call::DeSerializeFMUstate => "fmi3DeserializeFMUState",
+            Call::GetDirectionalDerivative => "fmi3GetDirectionalDerivative",
+            Call::SetRealInputDerivatives => "fmi3SetRealInputDerivatives (no FMI 3.0 function)",
+            Call::GetRealOutputDerivatives => "fmi3GetOutputDerivatives",
+            Call::DoStep => "fmi3DoStep",
+            Call::CancelStep => "fmi3CancelStep (no FMI 3.0 function)",
+            Call::GetStatus
+            | Call::GetRealStatus
+            | Call::GetIntegerStatus
+            | Call::GetBooleanStatus
+            | Call::GetStringStatus => "fmi3Get*Status (no FMI 3.0 function)",
+            Call::EnterEventMode => "fmi3EnterEventMode",
+            Call::NewDiscreteStates => "fmi3UpdateDiscreteStates",
+            Call::EnterContinuousTimeMode => "fmi3EnterContinuousTimeMode",
+            Call::CompletedIntegratorStep => "fmi3CompletedIntegratorStep",
+            Call::SetTime => "fmi3SetTime",
+            Call::SetContinuousStates => "fmi3SetContinuousStates",
+            Call::GetEventIndicators => "fmi3GetEventIndicators",
+            Call::GetContinuousStates => "fmi3GetContinuousStates",
+            Call::GetDerivatives => "fmi3GetContinuousStateDerivatives",
+            Call::GetNominalsOfContinuousStates => "fmi3GetNominalsOfContinuousStates",
+            Call::GetInt64 => "fmi3GetInt64",
+            Call::SetInt64 => "fmi3SetInt64",
+            Call::GetOtherType(name) | Call::SetOtherType(name) | Call::NotDeclared(name) => name,
+            Call::GetAdjointDerivative => "fmi3GetAdjointDerivative",
+            Call::EnterStepMode => "fmi3EnterStepMode",
+            Call::GetNumberOfContinuousStates => "fmi3GetNumberOfContinuousStates",
+            Call::GetNumberOfEventIndicators => "fmi3GetNumberOfEventIndicators",
+            Call::GetNumberOfVariableDependencies => "fmi3GetNumberOfVariableDependencies",
+            Call::GetVariableDependencies => "fmi3GetVariableDependencies",
+        }
+    }
+
     /// fmi2 function name, for log lines.
     pub fn name(self) -> &'static str {
         match self {
@@ -164,6 +265,8 @@ impl Call {
             Call::GetContinuousStates => "fmi2GetContinuousStates",
             Call::GetDerivatives => "fmi2GetDerivatives",
             Call::GetNominalsOfContinuousStates => "fmi2GetNominalsOfContinuousStates",
+            // Never called through FMI 2.0.
+            _ => self.fmi3_name(),
         }
     }
 
@@ -219,6 +322,18 @@ impl Call {
                 Terminated,
                 Error,
             ]),
+            // FMI 3.0: an Enumeration is set where an Int32 is.
+            Call::GetInt64 | Call::GetOtherType(_) => Call::GetInteger.allowed(),
+            Call::SetInt64 | Call::SetOtherType(_) => Call::SetInteger.allowed(),
+            Call::GetAdjointDerivative => Call::GetDirectionalDerivative.allowed(),
+            // Co-Simulation with event mode only, which this FMU does not declare: its CS
+            // instances never reach Event Mode, and the layer refuses it for ME instances.
+            Call::EnterStepMode => EventMode as u32,
+            Call::GetNumberOfContinuousStates
+            | Call::GetNumberOfEventIndicators
+            | Call::GetNumberOfVariableDependencies
+            | Call::GetVariableDependencies => LIVE,
+            Call::NotDeclared(_) => 0,
         }
     }
 

@@ -2,11 +2,64 @@
 //! FMI name (MODEL.md section 9), unit, description and accessor.
 
 use crate::table::{
-    Access, Causality, Feedthrough, FmuModel, Known, ModelDocs, Unknown, Variability, Variable,
+    Access, Causality, Feedthrough, FmuModel, Item, Known, ModelDocs, Unknown, Variability,
+    Variable,
 };
 use fmu_core::model::jacobian;
 use fmu_core::model::{INPUT_NAMES, N_CONTINUOUS};
 use fmu_core::{ControllerKind, ConverterModel, CoreError, Hpfc, Outputs, SolverKind};
+
+/// The controller parameter's items (FMI 3.0 Enumeration ControllerKind).
+const CONTROLLER_ITEMS: &[Item] = &[
+    Item {
+        value: ControllerKind::FiniteTime as i32,
+        name: "FT-C",
+        description: "finite-time controller with the tanh switching term",
+    },
+    Item {
+        value: ControllerKind::ExponentialConvergent as i32,
+        name: "ECN-C",
+        description: "exponentially convergent nonlinear controller with tanh",
+    },
+    Item {
+        value: ControllerKind::DiscontinuousFiniteTime as i32,
+        name: "DFT-C",
+        description: "finite-time controller with the plain sign",
+    },
+    Item {
+        value: ControllerKind::ProportionalIntegral as i32,
+        name: "PI-C",
+        description: "decoupled PI current controller",
+    },
+];
+
+/// The converter_model parameter's items.
+const CONVERTER_MODEL_ITEMS: &[Item] = &[
+    Item {
+        value: ConverterModel::Average as i32,
+        name: "average",
+        description: "average dq model, continuous control",
+    },
+    Item {
+        value: ConverterModel::ThreeLevel as i32,
+        name: "three-level",
+        description: "three-level NPC converters with carrier PWM and a sampled controller (Co-Simulation only)",
+    },
+];
+
+/// The solver parameter's items.
+const SOLVER_ITEMS: &[Item] = &[
+    Item {
+        value: SolverKind::DormandPrince as i32,
+        name: "Dormand-Prince",
+        description: "explicit Dormand-Prince 5(4)",
+    },
+    Item {
+        value: SolverKind::Rosenbrock as i32,
+        name: "ROS34PW2",
+        description: "linearly implicit Rosenbrock-W method ROS34PW2 (default)",
+    },
+];
 
 impl FmuModel for Hpfc {
     type Error = CoreError;
@@ -36,6 +89,15 @@ impl FmuModel for Hpfc {
 
     fn domain(name: &str) -> Option<(f64, f64)> {
         fmu_core::params::domain_of(name).map(|r| (r.min, r.max))
+    }
+
+    fn items(name: &str) -> &'static [Item] {
+        match name {
+            "controller" => CONTROLLER_ITEMS,
+            "converter_model" => CONVERTER_MODEL_ITEMS,
+            "solver" => SOLVER_ITEMS,
+            _ => &[],
+        }
     }
 
     fn initialize(&mut self, t_start: f64) -> Result<(), CoreError> {

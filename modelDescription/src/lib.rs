@@ -18,16 +18,27 @@ pub mod table;
 pub mod xml;
 
 pub use table::{
-    Access, BaseType, Causality, Feedthrough, FmuModel, Known, ModelDocs, Unknown, Variability,
-    Variable,
+    Access, BaseType, Causality, Feedthrough, FmuModel, Item, Known, ModelDocs, Unknown,
+    Variability, Variable,
 };
 
 /// A GUID derived from everything the table declares and the model version: it changes
 /// when a variable, its reference, type, causality, variability, unit or start value
 /// changes, and is stable otherwise.
 pub fn guid<M: FmuModel>() -> String {
+    token::<M>("fmi2")
+}
+
+/// FMI 3.0's instantiationToken: made as the GUID is, for the FMI 3.0 description, so that
+/// neither standard's XML instantiates the other's binary interface, and a serialised FMU
+/// state of one is refused by the other.
+pub fn instantiation_token<M: FmuModel>() -> String {
+    token::<M>("fmi3")
+}
+
+fn token<M: FmuModel>(standard: &str) -> String {
     let start = M::with_start_values();
-    let mut canon = format!("{}|{}|{}\n", M::MODEL_IDENTIFIER, M::VERSION, "fmi2");
+    let mut canon = format!("{}|{}|{standard}\n", M::MODEL_IDENTIFIER, M::VERSION);
     for (vr, v) in M::variables().iter().enumerate() {
         let (ty, unit) = (v.type_name(), v.unit());
         let value = v.start_text(&start).unwrap_or_default();
@@ -281,6 +292,44 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// The enumerations' items are the values their setters take, min to max, no others,
+    /// with unique names.
+    #[test]
+    fn items_are_the_values_the_setters_take() {
+        let mut enumerations = 0;
+        for v in Hpfc::variables() {
+            let items = Hpfc::items(v.name);
+            let Access::Integer {
+                set: Some(set),
+                min,
+                max,
+                ..
+            } = &v.access
+            else {
+                assert!(items.is_empty(), "{}", v.name);
+                continue;
+            };
+            assert!(!items.is_empty(), "{} has no items", v.name);
+            enumerations += 1;
+            let values: Vec<i32> = items.iter().map(|i| i.value).collect();
+            assert_eq!(values, (*min..=*max).collect::<Vec<_>>(), "{}", v.name);
+            for k in min - 2..=max + 2 {
+                let mut m = Hpfc::default();
+                assert_eq!(
+                    set(&mut m, k).is_ok(),
+                    values.contains(&k),
+                    "{} = {k}",
+                    v.name
+                );
+            }
+            let mut names: Vec<_> = items.iter().map(|i| i.name).collect();
+            names.sort();
+            names.dedup();
+            assert_eq!(names.len(), items.len(), "{}", v.name);
+        }
+        assert_eq!(enumerations, 3);
     }
 
     #[test]

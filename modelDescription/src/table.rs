@@ -191,6 +191,15 @@ pub struct ModelDocs {
     pub capability_notes: &'static str,
 }
 
+/// One item of an enumeration ([`FmuModel::items`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Item {
+    pub value: i32,
+    /// The item's name in the XML (FMI 3.0 EnumerationType/Item name).
+    pub name: &'static str,
+    pub description: &'static str,
+}
+
 /// [`FmuModel::time_horizon`]'s default: 2^52 us, where the spacing of doubles reaches 1 us.
 pub const DEFAULT_TIME_HORIZON: f64 = 4_503_599_627.370_496;
 
@@ -220,6 +229,13 @@ pub trait FmuModel: Clone + Send + Serialize + DeserializeOwned + Sized + 'stati
     /// The domain `[min, max]` a settable Real variable is checked against on set, declared
     /// as its min and max in the XML; `None` if it has none.
     fn domain(name: &str) -> Option<(f64, f64)>;
+    /// The named items of an Integer variable that is a choice among options, one per value
+    /// from its min to its max; empty for a plain integer. FMI 3.0 declares such a variable
+    /// as an Enumeration of these items (read and written with fmi3GetInt64/SetInt64);
+    /// FMI 2.0 as the Integer it is.
+    fn items(_name: &str) -> &'static [Item] {
+        &[]
+    }
     /// Computes the initial state at `t_start` from parameters and inputs.
     fn initialize(&mut self, t_start: f64) -> Result<(), Self::Error>;
     /// Integrates to `t_end` with the inputs held.

@@ -2,7 +2,7 @@
 
 use crate::{Error, TwoBus, out_of_range};
 use model_description::{
-    Access, Causality, Feedthrough, FmuModel, ModelDocs, Variability, Variable,
+    Access, Causality, Feedthrough, FmuModel, Item, ModelDocs, Variability, Variable,
 };
 use std::f64::consts::PI;
 
@@ -392,6 +392,25 @@ static VARIABLES: &[Variable<TwoBus>] = &[
     },
 ];
 
+/// The injection parameter's items (an FMI 3.0 Enumeration; input_lag stays an Int32).
+const INJECTION_ITEMS: &[Item] = &[
+    Item {
+        value: 1,
+        name: "currents",
+        description: "the currents conj(S / V) of the powers at the voltages they were produced at",
+    },
+    Item {
+        value: 2,
+        name: "powers",
+        description: "constant powers (Newton)",
+    },
+    Item {
+        value: 3,
+        name: "branch-currents",
+        description: "the HPFC's branch currents",
+    },
+];
+
 const DOCS: ModelDocs = ModelDocs {
     title: "the two-bus test network of scenario 2",
     body: r#"<h2>The network</h2>
@@ -452,6 +471,13 @@ impl FmuModel for TwoBus {
 
     fn domain(name: &str) -> Option<(f64, f64)> {
         domain(name)
+    }
+
+    fn items(name: &str) -> &'static [Item] {
+        match name {
+            "injection" => INJECTION_ITEMS,
+            _ => &[],
+        }
     }
 
     fn initialize(&mut self, t_start: f64) -> Result<(), Error> {

@@ -15,4 +15,5 @@ pub mod exports {
     /// The model this library exports: the only line that names it.
     pub type Model = fmu_core::Hpfc;
     fmi_abi::export_fmi2!(Model);
+    fmi_abi::export_fmi3!(Model);
 }

@@ -11,4 +11,5 @@ pub mod exports {
     /// The model this library exports: the only line that names it.
     pub type Model = twobus::TwoBus;
     fmi_abi::export_fmi2!(Model);
+    fmi_abi::export_fmi3!(Model);
 }
