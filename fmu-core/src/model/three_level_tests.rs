@@ -1,9 +1,12 @@
-//! Tests of the three-level switching model (MODEL.md 10.5) against the average model and
-//! against the circuit's own invariants.
+//! Tests of the three-level switching model (docs/model.md section 2.2) against the average
+//! model and against the circuit's own invariants.
 
 use super::three_level::probe;
 use super::*;
-use crate::npc;
+use crate::circuit::npc;
+use crate::params::ControllerKind;
+#[allow(unused_imports)]
+use nalgebra::{SVector, Vector2};
 
 fn three_level(kind: ControllerKind, observer: bool) -> Hpfc {
     Hpfc::new(Parameters {
@@ -133,15 +136,16 @@ fn the_neutral_point_stays_balanced_with_the_balancing_term_and_drifts_without()
     );
 }
 
-/// The stored DC energy changes by exactly the integral of the legs' power (MODEL.md
-/// 10.2), here through a step of the power reference, relative to the energy VSC2 passed.
+/// The stored DC energy changes by exactly the integral of the legs' power
+/// (docs/model.md section 2.2), here through a step of the power reference, relative to the
+/// energy VSC2 passed.
 #[test]
 fn dc_energy_changes_by_the_integral_of_the_leg_powers() {
     let mut m = three_level(ControllerKind::FiniteTime, true);
     m.initialize(0.0).unwrap();
     let energy = |m: &Hpfc| {
         let y = probe::circuit(m);
-        npc::dc_energy(&m.plant_c, y[npc::nx::C1], y[npc::nx::C2])
+        npc::dc_energy(&m.core.plant_c, y[npc::nx::C1], y[npc::nx::C2])
     };
     let (w0, legs0) = (energy(&m), probe::circuit(&m)[npc::nx::LEGS]);
     let mut passed = 0.0;
