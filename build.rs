@@ -52,6 +52,8 @@ fn main() {
         ("HPFC_FMU_PATH", "hpfc.fmu"),
         ("TWOBUS_FMU_PATH", "twobus.fmu"),
         ("SCENARIO2_SSP_PATH", "scenario2.ssp"),
+        ("HPFC_FMI3_FMU_PATH", "hpfc-fmi3.fmu"),
+        ("TWOBUS_FMI3_FMU_PATH", "twobus-fmi3.fmu"),
     ] {
         println!("cargo:rustc-env={var}={}", out.join(file).display());
     }

@@ -348,6 +348,15 @@ impl<M: FmuModel> Instance<M> {
     ) -> Result<&'static Variable<M>, fmi2Status> {
         let vars = M::variables();
         match vars.get(vr as usize) {
+            None if self.standard == Standard::Fmi3
+                && vr == model_description::xml3::time_value_reference::<M>() =>
+            {
+                let msg = format!(
+                    "{}: value reference {vr} is the independent variable time: it is read with fmi3GetFloat64 and moved by fmi3SetTime and fmi3DoStep",
+                    self.fname(call)
+                );
+                Err(self.fail(fmi2Status::fmi2Error, &msg))
+            }
             None => {
                 let msg = format!(
                     "{}: unknown value reference {vr} (this FMU has 0 to {})",
@@ -495,6 +504,36 @@ impl<M: FmuModel> Instance<M> {
                 _ => unreachable!("type checked by lookup"),
             },
         )
+    }
+
+    /// fmi3GetFloat64: the table's Reals as [`Instance::get_real`] reads them, and the
+    /// independent variable `time` of the FMI 3.0 description.
+    pub fn get_float64(&mut self, vrs: &[fmi2ValueReference], out: &mut [f64]) -> fmi2Status {
+        let time = model_description::xml3::time_value_reference::<M>();
+        if !vrs.contains(&time) {
+            return self.get_real(vrs, out);
+        }
+        let (table, slots): (Vec<_>, Vec<_>) = vrs
+            .iter()
+            .enumerate()
+            .filter(|(_, vr)| **vr != time)
+            .map(|(k, &vr)| (vr, k))
+            .unzip();
+        let mut values = vec![0.0; table.len()];
+        let status = self.get_real(&table, &mut values);
+        if status != fmi2Status::fmi2OK {
+            return status;
+        }
+        let now = self.model.time();
+        for (k, &vr) in vrs.iter().enumerate() {
+            if vr == time {
+                out[k] = now;
+            }
+        }
+        for (k, x) in slots.into_iter().zip(values) {
+            out[k] = x;
+        }
+        status
     }
 
     /// fmi3GetInt64: the Enumeration variables (FMI 3.0 reads enumerations as Int64).

@@ -16,6 +16,7 @@ pub mod hpfc;
 pub mod structure;
 pub mod table;
 pub mod xml;
+pub mod xml3;
 
 pub use table::{
     Access, BaseType, Causality, Feedthrough, FmuModel, Item, Known, ModelDocs, Unknown,

@@ -278,6 +278,30 @@ fn unit_catalogue() -> Vec<Unit> {
     ]
 }
 
+/// A unit of the catalogue as facts, for the FMI 3.0 description ([`crate::xml3`]).
+pub struct UnitFacts {
+    pub name: &'static str,
+    pub s: Option<i32>,
+    pub rad: Option<i32>,
+    /// (display unit, factor as the XML writes it).
+    pub display: Vec<(&'static str, String)>,
+}
+
+/// The units of the catalogue that `M`'s table uses, in the catalogue's order.
+pub fn units_of<M: FmuModel>() -> Vec<UnitFacts> {
+    let vars = M::variables();
+    unit_catalogue()
+        .into_iter()
+        .filter(|u| vars.iter().any(|v| v.unit() == u.name))
+        .map(|u| UnitFacts {
+            name: u.name,
+            s: u.base.as_ref().and_then(|b| b.s),
+            rad: u.base.as_ref().and_then(|b| b.rad),
+            display: u.display.into_iter().map(|d| (d.name, d.factor)).collect(),
+        })
+        .collect()
+}
+
 /// Log categories the FMU declares and honours in fmi2SetDebugLogging.
 pub const LOG_CATEGORIES: [(&str, &str); 5] = [
     (

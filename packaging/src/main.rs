@@ -4,7 +4,9 @@
 //! FMUs' shared libraries: modelDescription.xml and the documentation generated from each
 //! model's variable table, the model's resources, the library as
 //! `binaries/linux64/<modelIdentifier>.so`; then scenario 2's SystemStructure.ssd with both
-//! FMUs. The root package's build script builds it together with the libraries (one
+//! FMUs. The same libraries export FMI 3.0 too: `hpfc-fmi3.fmu` and `twobus-fmi3.fmu` carry
+//! the FMI 3.0 modelDescription.xml of the same tables and the library under FMI 3.0's
+//! platform tuples (`binaries/x86_64-linux/`, and `x86_64-windows/` for a `--win64` one). The root package's build script builds it together with the libraries (one
 //! compilation of the physics serves both) and runs it:
 //!
 //!     fmu-packager <directory of libhpfc.so and libtwobus_fmu.so> <output directory> \
@@ -88,6 +90,26 @@ fn run(libraries: &Path, out: &Path, win64: &[PathBuf]) -> Result<(), String> {
         &twobus,
     )
     .map_err(|e| format!("packaging {} failed: {e}", twobus.display()))?;
+    for (fmu, result) in [
+        (
+            "hpfc-fmi3.fmu",
+            package3::<fmu_core::Hpfc>(
+                &libraries.join(HPFC_LIBRARY),
+                win64_of::<fmu_core::Hpfc>(win64),
+                &out.join("hpfc-fmi3.fmu"),
+            ),
+        ),
+        (
+            "twobus-fmi3.fmu",
+            package3::<twobus::TwoBus>(
+                &libraries.join(TWOBUS_LIBRARY),
+                win64_of::<twobus::TwoBus>(win64),
+                &out.join("twobus-fmi3.fmu"),
+            ),
+        ),
+    ] {
+        result.map_err(|e| format!("packaging {} failed: {e}", out.join(fmu).display()))?;
+    }
     let ssp = out.join("scenario2.ssp");
     scenario2_ssp(&hpfc, &twobus, &ssp)
         .map_err(|e| format!("packaging {} failed: {e}", ssp.display()))?;
@@ -149,6 +171,38 @@ fn package<M: FmuModel>(
                 &format!("binaries/win64/{}.dll", M::MODEL_IDENTIFIER),
                 dll,
             )?;
+        }
+        add(
+            zip,
+            "documentation/index.html",
+            model_description::docs::documentation_html::<M>().as_bytes(),
+        )?;
+        for (name, bytes) in M::resources() {
+            add(zip, &format!("resources/{name}"), &bytes)?;
+        }
+        Ok(())
+    })
+}
+
+/// One FMI 3.0 FMU: its modelDescription.xml, the same library as the FMI 2.0 FMU's under
+/// `binaries/x86_64-linux/` (and `x86_64-windows/`), the documentation and the resources.
+fn package3<M: FmuModel>(
+    library: &Path,
+    win64: Option<PathBuf>,
+    fmu: &Path,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let binary = fs::read(library)?;
+    let win64 = win64.map(fs::read).transpose()?;
+    write_zip(fmu, |zip| {
+        add(
+            zip,
+            "modelDescription.xml",
+            model_description::xml3::model_description_xml::<M>().as_bytes(),
+        )?;
+        let id = M::MODEL_IDENTIFIER;
+        add(zip, &format!("binaries/x86_64-linux/{id}.so"), &binary)?;
+        if let Some(dll) = &win64 {
+            add(zip, &format!("binaries/x86_64-windows/{id}.dll"), dll)?;
         }
         add(
             zip,

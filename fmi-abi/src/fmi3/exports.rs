@@ -342,7 +342,7 @@ macro_rules! setter {
     };
 }
 
-getter!(fmi3GetFloat64, fmi3Float64, Call::GetReal, get_real);
+getter!(fmi3GetFloat64, fmi3Float64, Call::GetReal, get_float64);
 getter!(fmi3GetInt32, fmi3Int32, Call::GetInteger, get_integer);
 getter!(fmi3GetInt64, fmi3Int64, Call::GetInt64, get_int64);
 getter!(

@@ -1,0 +1,407 @@
+//! The FMI 3.0 modelDescription.xml, generated from the same variable table as the FMI 2.0
+//! one ([`crate::xml`]): the same variables with the same value references, units, display
+//! units, domains, start values and probed ModelStructure, written in FMI 3.0's terms:
+//! Float64, Int32, Boolean and Enumeration elements (an Integer with items,
+//! [`FmuModel::items`], is an Enumeration of an EnumerationType), the independent variable
+//! `time` FMI 3.0 requires (value reference [`time_value_reference`], after the table's),
+//! ModelStructure entries by value reference, and the capability flags of what the FMI 3.0
+//! layer (fmi-abi's `fmi3`) does: no event mode, clocks, intermediate updates or Scheduled
+//! Execution; directional and adjoint derivatives as the model provides them.
+
+use crate::table::{Access, Causality, Feedthrough, FmuModel, Variable, real_text};
+use crate::xml::LOG_CATEGORIES;
+
+/// The value reference of the independent variable `time`: the first after the table's.
+pub fn time_value_reference<M: FmuModel>() -> u32 {
+    M::variables().len() as u32
+}
+
+/// One XML element with its attributes in order and its children.
+struct Element {
+    name: &'static str,
+    attributes: Vec<(&'static str, String)>,
+    children: Vec<Element>,
+}
+
+impl Element {
+    fn new(name: &'static str) -> Element {
+        Element {
+            name,
+            attributes: Vec::new(),
+            children: Vec::new(),
+        }
+    }
+
+    fn attr(mut self, name: &'static str, value: impl ToString) -> Element {
+        self.attributes.push((name, value.to_string()));
+        self
+    }
+
+    fn attr_opt(self, name: &'static str, value: Option<impl ToString>) -> Element {
+        match value {
+            Some(v) => self.attr(name, v),
+            None => self,
+        }
+    }
+
+    fn child(mut self, child: Element) -> Element {
+        self.children.push(child);
+        self
+    }
+
+    fn write(&self, depth: usize, out: &mut String) {
+        let indent = "  ".repeat(depth);
+        out.push_str(&format!("{indent}<{}", self.name));
+        for (name, value) in &self.attributes {
+            out.push_str(&format!(" {name}=\"{}\"", escape(value)));
+        }
+        if self.children.is_empty() {
+            out.push_str("/>\n");
+            return;
+        }
+        out.push_str(">\n");
+        for c in &self.children {
+            c.write(depth + 1, out);
+        }
+        out.push_str(&format!("{indent}</{}>\n", self.name));
+    }
+}
+
+/// An attribute value with the five characters XML reserves escaped.
+fn escape(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&apos;"),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+/// The EnumerationType a variable with items is declared with.
+fn enumeration_type(name: &str) -> String {
+    format!("{name}Type")
+}
+
+/// The attributes both interface elements carry.
+fn common_interface<M: FmuModel>(e: Element) -> Element {
+    e.attr("modelIdentifier", M::MODEL_IDENTIFIER)
+        .attr("needsExecutionTool", false)
+        .attr("canBeInstantiatedOnlyOncePerProcess", false)
+        .attr("canGetAndSetFMUState", true)
+        .attr("canSerializeFMUState", true)
+        .attr(
+            "providesDirectionalDerivatives",
+            M::PROVIDES_DIRECTIONAL_DERIVATIVE,
+        )
+        .attr(
+            "providesAdjointDerivatives",
+            M::PROVIDES_DIRECTIONAL_DERIVATIVE,
+        )
+        .attr("providesPerElementDependencies", false)
+        .attr("providesEvaluateDiscreteStates", false)
+}
+
+fn variable_element<M: FmuModel>(
+    vr: usize,
+    v: &Variable<M>,
+    start: &M,
+    index_of: &impl Fn(&str) -> usize,
+) -> Element {
+    let items = M::items(v.name);
+    let element = match (&v.access, items.is_empty()) {
+        (Access::Real { .. }, _) => "Float64",
+        (Access::Integer { .. }, true) => "Int32",
+        (Access::Integer { .. }, false) => "Enumeration",
+        (Access::Boolean { .. }, _) => "Boolean",
+    };
+    let mut e = Element::new(element)
+        .attr("name", v.name)
+        .attr("valueReference", vr)
+        .attr("description", v.description)
+        .attr("causality", v.causality.as_str())
+        .attr("variability", v.variability.as_str());
+    match &v.access {
+        Access::Real {
+            unit, display_unit, ..
+        } => {
+            let domain = v.domain();
+            e = e
+                .attr("unit", unit)
+                .attr_opt("displayUnit", *display_unit)
+                .attr_opt("min", domain.map(|d| real_text(d.0)))
+                .attr_opt("max", domain.map(|d| real_text(d.1)))
+                .attr_opt("start", v.start_text(start))
+                .attr_opt("derivative", v.derivative_of.map(index_of));
+        }
+        Access::Integer { get, min, max, .. } => {
+            if !items.is_empty() {
+                e = e.attr("declaredType", enumeration_type(v.name));
+            }
+            e = e
+                .attr("min", min)
+                .attr("max", max)
+                .attr_opt("start", (!v.is_computed()).then(|| get(start)));
+        }
+        Access::Boolean { get, .. } => {
+            e = e.attr_opt("start", (!v.is_computed()).then(|| get(start)));
+        }
+    }
+    e
+}
+
+/// The complete FMI 3.0 modelDescription.xml of model `M`.
+pub fn model_description_xml<M: FmuModel>() -> String {
+    let start = M::with_start_values();
+    let vars = M::variables();
+    // Value references are table positions, as in FMI 2.0.
+    let index_of = |name: &str| {
+        vars.iter()
+            .position(|v| v.name == name)
+            .unwrap_or_else(|| panic!("unknown variable {name}"))
+    };
+
+    let mut root = Element::new("fmiModelDescription")
+        .attr("fmiVersion", "3.0")
+        .attr("modelName", M::MODEL_NAME)
+        .attr("instantiationToken", crate::instantiation_token::<M>())
+        .attr("description", M::DESCRIPTION)
+        .attr("version", M::VERSION)
+        .attr("generationTool", "hpfc-fmu modelDescription crate")
+        .attr("variableNamingConvention", "structured");
+    if M::CONTINUOUS_STATES > 0 {
+        root = root.child(
+            common_interface::<M>(Element::new("ModelExchange"))
+                .attr("needsCompletedIntegratorStep", false),
+        );
+    }
+    root = root.child(
+        common_interface::<M>(Element::new("CoSimulation"))
+            .attr("canHandleVariableCommunicationStepSize", true)
+            .attr("maxOutputDerivativeOrder", 0)
+            .attr("hasEventMode", false)
+            .attr("providesIntermediateUpdate", false)
+            .attr("canReturnEarlyAfterIntermediateUpdate", false),
+    );
+
+    let mut units = Element::new("UnitDefinitions");
+    let table_units = crate::xml::units_of::<M>();
+    let seconds = table_units.iter().any(|u| u.name == "s");
+    for u in table_units {
+        let mut unit = Element::new("Unit").attr("name", u.name);
+        if u.s.is_some() || u.rad.is_some() {
+            unit = unit.child(
+                Element::new("BaseUnit")
+                    .attr_opt("s", u.s)
+                    .attr_opt("rad", u.rad),
+            );
+        }
+        for (name, factor) in u.display {
+            unit = unit.child(
+                Element::new("DisplayUnit")
+                    .attr("name", name)
+                    .attr("factor", factor),
+            );
+        }
+        units = units.child(unit);
+    }
+    root = root.child(units);
+
+    let mut types = Element::new("TypeDefinitions");
+    for v in vars {
+        let items = M::items(v.name);
+        if items.is_empty() {
+            continue;
+        }
+        let mut t = Element::new("EnumerationType").attr("name", enumeration_type(v.name));
+        for item in items {
+            t = t.child(
+                Element::new("Item")
+                    .attr("name", item.name)
+                    .attr("value", item.value)
+                    .attr("description", item.description),
+            );
+        }
+        types = types.child(t);
+    }
+    if !types.children.is_empty() {
+        root = root.child(types);
+    }
+
+    let mut categories = Element::new("LogCategories");
+    for (name, description) in LOG_CATEGORIES {
+        // The categories' texts name FMI 2.0's statuses; FMI 3.0's have the same names
+        // after the prefix.
+        categories = categories.child(
+            Element::new("Category")
+                .attr("name", name)
+                .attr("description", description.replace("fmi2", "fmi3")),
+        );
+    }
+    root = root.child(categories);
+    let (t0, t1, h) = M::DEFAULT_EXPERIMENT;
+    root = root.child(
+        Element::new("DefaultExperiment")
+            .attr("startTime", real_text(t0))
+            .attr("stopTime", real_text(t1))
+            .attr("stepSize", real_text(h)),
+    );
+
+    let mut variables = Element::new("ModelVariables").child(
+        Element::new("Float64")
+            .attr("name", "time")
+            .attr("valueReference", time_value_reference::<M>())
+            .attr("description", "simulation time")
+            .attr("causality", "independent")
+            .attr("variability", "continuous")
+            .attr_opt("unit", seconds.then_some("s")),
+    );
+    for (vr, v) in vars.iter().enumerate() {
+        variables = variables.child(variable_element(vr, v, &start, &index_of));
+    }
+    root = root.child(variables);
+
+    // The ModelStructure of the FMI 2.0 description, by value reference: outputs with the
+    // states they were probed to depend on and their declared feedthrough, derivatives
+    // with their probed states and inputs, and every computed variable as an initial
+    // unknown (outputs, states and derivatives: all initial="calculated").
+    let deps = crate::structure::dependencies::<M>();
+    let list = |mut ks: Vec<usize>| {
+        ks.sort_unstable();
+        ks.iter()
+            .map(|k| k.to_string())
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    let mut structure = Element::new("ModelStructure");
+    for ((vr, v), probed) in vars
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| v.causality == Causality::Output)
+        .zip(&deps.outputs)
+    {
+        let mut all: Vec<usize> = probed
+            .iter()
+            .copied()
+            .filter(|&j| vars[j].causality == Causality::Local)
+            .collect();
+        if let Feedthrough::Inputs(names) = v.feedthrough {
+            all.extend(names.iter().map(|n| index_of(n)));
+        }
+        structure = structure.child(
+            Element::new("Output")
+                .attr("valueReference", vr)
+                .attr("dependencies", list(all)),
+        );
+    }
+    for ((vr, _), probed) in vars
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| v.derivative_of.is_some())
+        .zip(&deps.derivatives)
+    {
+        structure = structure.child(
+            Element::new("ContinuousStateDerivative")
+                .attr("valueReference", vr)
+                .attr("dependencies", list(probed.clone())),
+        );
+    }
+    for (vr, _) in vars.iter().enumerate().filter(|(_, v)| v.is_computed()) {
+        structure = structure.child(Element::new("InitialUnknown").attr("valueReference", vr));
+    }
+    root = root.child(structure);
+
+    let mut out = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+    root.write(0, &mut out);
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fmu_core::Hpfc;
+
+    /// Every variable of the table is declared once, by its table position, with the type
+    /// element FMI 3.0 gives it; `time` is the one independent variable.
+    #[test]
+    fn every_variable_once_with_its_fmi3_type() {
+        let xml = model_description_xml::<Hpfc>();
+        assert!(xml.contains(r#"fmiVersion="3.0""#));
+        assert!(xml.contains(&crate::instantiation_token::<Hpfc>()));
+        assert_ne!(crate::instantiation_token::<Hpfc>(), crate::guid::<Hpfc>());
+        for (vr, v) in Hpfc::variables().iter().enumerate() {
+            let key = format!(r#"name="{}" valueReference="{vr}""#, v.name);
+            assert_eq!(xml.matches(&key).count(), 1, "{}", v.name);
+        }
+        assert_eq!(xml.matches(r#"causality="independent""#).count(), 1);
+        let element = |name: &str| {
+            let at = xml.find(&format!(r#"name="{name}" "#)).unwrap();
+            let open = xml[..at].rfind('<').unwrap();
+            xml[open + 1..at].trim().to_string()
+        };
+        assert_eq!(element("P_r"), "Float64");
+        assert_eq!(element("controller"), "Enumeration");
+        assert_eq!(element("solver"), "Enumeration");
+        assert_eq!(element("observer"), "Boolean");
+        assert!(xml.contains(r#"<Item name="PI-C" value="4""#));
+        assert!(xml.contains(r#"<DisplayUnit name="deg""#));
+    }
+
+    /// The FMI 3.0 ModelStructure is the FMI 2.0 one with value references for indices.
+    #[test]
+    fn the_model_structure_is_fmi2_s_by_value_reference() {
+        let two = crate::xml::model_description_xml::<Hpfc>();
+        let three = model_description_xml::<Hpfc>();
+        let fmi2 = |list: &str| -> Vec<(usize, String)> {
+            let s = &two[two.find(&format!("<{list}>")).unwrap()..];
+            let s = &s[..s.find(&format!("</{list}>")).unwrap()];
+            s.split("<Unknown ")
+                .skip(1)
+                .map(|u| {
+                    let attr = |n: &str| {
+                        let at = u.find(&format!("{n}=\"")).map(|a| a + n.len() + 2);
+                        at.map(|a| u[a..a + u[a..].find('"').unwrap()].to_string())
+                    };
+                    let index: usize = attr("index").unwrap().parse().unwrap();
+                    let deps = attr("dependencies")
+                        .unwrap_or_default()
+                        .split_whitespace()
+                        .map(|k| (k.parse::<usize>().unwrap() - 1).to_string())
+                        .collect::<Vec<_>>()
+                        .join(" ");
+                    (index - 1, deps)
+                })
+                .collect()
+        };
+        let fmi3 = |element: &str| -> Vec<(usize, String)> {
+            three
+                .split(&format!("<{element} "))
+                .skip(1)
+                .map(|u| {
+                    let attr = |n: &str| {
+                        let at = u.find(&format!("{n}=\"")).map(|a| a + n.len() + 2);
+                        at.map(|a| u[a..a + u[a..].find('"').unwrap()].to_string())
+                    };
+                    (
+                        attr("valueReference").unwrap().parse().unwrap(),
+                        attr("dependencies").unwrap_or_default(),
+                    )
+                })
+                .collect()
+        };
+        assert_eq!(fmi3("Output"), fmi2("Outputs"));
+        assert_eq!(fmi3("ContinuousStateDerivative"), fmi2("Derivatives"));
+        assert_eq!(
+            fmi3("InitialUnknown"),
+            fmi2("InitialUnknowns")
+                .into_iter()
+                .map(|(k, _)| (k, String::new()))
+                .collect::<Vec<_>>()
+        );
+    }
+}
