@@ -223,3 +223,29 @@ def test_what_the_fmu_does_not_declare_is_an_error_saying_so(fmi3_path, tmp_path
                                 modelIdentifier=md.coSimulation.modelIdentifier, instanceName="se")
     with pytest.raises(Exception):
         se.instantiate()
+
+
+CACHE = __import__("pathlib").Path.home() / ".cache" / "hpfc-fmu"
+IMPORTERS = {
+    "fmusim": CACHE / "fmusim" / "build" / "fmusim",
+    "fmi-sim": CACHE / "fmi-sim" / "bin" / "fmi-sim",
+}
+
+
+@pytest.mark.parametrize("importer", sorted(IMPORTERS))
+def test_importers_we_did_not_write_agree_with_fmpy(fmi3_path, importer):
+    """scripts/fmi3-check's comparison, when it has built the importer (outside the
+    repository, so CI has none): each run within its bound (check_fmi3_masters.py)."""
+    import sys
+
+    binary = IMPORTERS[importer]
+    if not binary.is_file():
+        pytest.skip(f"{binary} not built: scripts/fmi3-check {importer} builds it")
+    sys.path.insert(0, str(lib.REPO / "tests" / "python" / "masters"))
+    import check_fmi3_masters as check
+
+    run = check.check_fmusim if importer == "fmusim" else check.check_fmi_sim
+    results = run(str(binary), str(fmi3_path))
+    for what, diff, bound in results:
+        print(f"{what}: {diff:.3g} (bound {bound:g})")
+        assert diff <= bound, what
