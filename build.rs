@@ -7,7 +7,9 @@
 //! The win64 libraries are not built here (they need a cross toolchain): `scripts/build-win64`
 //! leaves them in `target/win64/<MODEL_IDENTIFIER>.dll`, and each one that is newer than the
 //! sources it is built from goes to the packager as `binaries/win64/`; without them the FMUs
-//! are linux64 only, and one cargo warning says how to add win64.
+//! are linux64 only, and one cargo warning says how to add win64. The same libraries
+//! serve the FMI 3.0 FMUs (`binaries/x86_64-windows/`), and `scripts/build-aarch64`'s
+//! `target/aarch64/<MODEL_IDENTIFIER>.so` go into those as `binaries/aarch64-linux/`.
 
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -32,6 +34,10 @@ const LIBRARY_SOURCES: [&str; 7] = [
 /// (the packager refuses a name that is no model's identifier).
 const WIN64_LIBRARIES: [&str; 2] = ["hpfc.dll", "twobus.dll"];
 
+/// The aarch64-linux libraries `scripts/build-aarch64` leaves, `<MODEL_IDENTIFIER>.so`:
+/// packaged into the FMI 3.0 FMUs only (FMI 2.0 has no platform name for them).
+const AARCH64_LIBRARIES: [&str; 2] = ["hpfc.so", "twobus.so"];
+
 fn main() {
     let root = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").unwrap());
     for watched in LIBRARY_SOURCES.iter().chain(&["packaging", "build.rs"]) {
@@ -39,12 +45,28 @@ fn main() {
     }
     let target = root.join("target");
     let release = build(&root, &target.join("fmu-build"));
-    let win64 = fresh_win64_libraries(&root, &target.join("win64"));
+    let win64 = fresh_libraries(
+        &root,
+        &target.join("win64"),
+        &WIN64_LIBRARIES,
+        "binaries/win64 left out of the FMUs",
+        "scripts/build-win64 adds them",
+    );
+    let aarch64 = fresh_libraries(
+        &root,
+        &target.join("aarch64"),
+        &AARCH64_LIBRARIES,
+        "binaries/aarch64-linux left out of the FMI 3.0 FMUs",
+        "scripts/build-aarch64 adds them",
+    );
     let out = target.join("fmu");
     let mut packager = Command::new(release.join("fmu-packager"));
     packager.arg(&release).arg(&out);
     for dll in &win64 {
         packager.arg("--win64").arg(dll);
+    }
+    for so in &aarch64 {
+        packager.arg("--aarch64").arg(so);
     }
     let status = packager.status().expect("cannot run fmu-packager");
     assert!(status.success(), "packaging the FMUs failed");
@@ -80,9 +102,15 @@ fn build(root: &Path, target_dir: &Path) -> PathBuf {
     target_dir.join("release")
 }
 
-/// The win64 libraries in `dir` that are newer than every file they are built from; one
-/// cargo warning names those left out, and why.
-fn fresh_win64_libraries(root: &Path, dir: &Path) -> Vec<PathBuf> {
+/// The cross-built libraries `names` in `dir` that are newer than every file they are
+/// built from; one cargo warning names those left out, and why.
+fn fresh_libraries(
+    root: &Path,
+    dir: &Path,
+    names: &[&str],
+    left_out: &str,
+    remedy: &str,
+) -> Vec<PathBuf> {
     // Watched as a directory (cargo scans it), so it must exist: a missing path would rerun
     // this script on every build.
     fs::create_dir_all(dir).unwrap_or_else(|e| panic!("cannot create {}: {e}", dir.display()));
@@ -93,7 +121,7 @@ fn fresh_win64_libraries(root: &Path, dir: &Path) -> Vec<PathBuf> {
         .max()
         .unwrap_or(SystemTime::UNIX_EPOCH);
     let (mut fresh, mut missing, mut stale) = (Vec::new(), Vec::new(), Vec::new());
-    for name in WIN64_LIBRARIES {
+    for &name in names {
         let path = dir.join(name);
         match fs::metadata(&path).and_then(|m| m.modified()) {
             Ok(t) if t > sources => fresh.push(path),
@@ -110,7 +138,7 @@ fn fresh_win64_libraries(root: &Path, dir: &Path) -> Vec<PathBuf> {
     }
     if !why.is_empty() {
         println!(
-            "cargo:warning=binaries/win64 left out of the FMUs ({} in {}): scripts/build-win64 adds them",
+            "cargo:warning={left_out} ({} in {}): {remedy}",
             why.join("; "),
             dir.display()
         );

@@ -6,7 +6,8 @@
 //! `binaries/linux64/<modelIdentifier>.so`; then scenario 2's SystemStructure.ssd with both
 //! FMUs. The same libraries export FMI 3.0 too: `hpfc-fmi3.fmu` and `twobus-fmi3.fmu` carry
 //! the FMI 3.0 modelDescription.xml of the same tables and the library under FMI 3.0's
-//! platform tuples (`binaries/x86_64-linux/`, and `x86_64-windows/` for a `--win64` one). The root package's build script builds it together with the libraries (one
+//! platform tuples (`binaries/x86_64-linux/`, and `x86_64-windows/` for a `--win64` one,
+//! `aarch64-linux/` for an `--aarch64` one). The root package's build script builds it together with the libraries (one
 //! compilation of the physics serves both) and runs it:
 //!
 //!     fmu-packager <directory of libhpfc.so and libtwobus_fmu.so> <output directory> \
@@ -26,23 +27,25 @@ const TWOBUS_LIBRARY: &str = "libtwobus_fmu.so";
 
 fn main() -> ExitCode {
     let args: Vec<PathBuf> = std::env::args_os().skip(1).map(PathBuf::from).collect();
-    let usage = "usage: fmu-packager <directory of the FMU libraries> <output directory> [--win64 <MODEL_IDENTIFIER>.dll]...";
+    let usage = "usage: fmu-packager <directory of the FMU libraries> <output directory> [--win64 <MODEL_IDENTIFIER>.dll]... [--aarch64 <MODEL_IDENTIFIER>.so]...";
     let (Some(libraries), Some(out)) = (args.first(), args.get(1)) else {
         eprintln!("{usage}");
         return ExitCode::from(2);
     };
     let mut win64 = Vec::new();
+    let mut aarch64 = Vec::new();
     let mut rest = args[2..].iter();
     while let Some(flag) = rest.next() {
         match (flag.to_str(), rest.next()) {
             (Some("--win64"), Some(dll)) => win64.push(dll.clone()),
+            (Some("--aarch64"), Some(so)) => aarch64.push(so.clone()),
             _ => {
                 eprintln!("{usage}");
                 return ExitCode::from(2);
             }
         }
     }
-    match run(libraries, out, &win64) {
+    match run(libraries, out, &win64, &aarch64) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("fmu-packager: {e}");
@@ -53,29 +56,41 @@ fn main() -> ExitCode {
 
 /// The `--win64` library of model `M`, if one was given.
 fn win64_of<M: FmuModel>(win64: &[PathBuf]) -> Option<PathBuf> {
-    let name = format!("{}.dll", M::MODEL_IDENTIFIER);
-    win64
+    library_of::<M>(win64, "dll")
+}
+
+/// The library `<MODEL_IDENTIFIER>.<suffix>` of model `M` among `given`, if there.
+fn library_of<M: FmuModel>(given: &[PathBuf], suffix: &str) -> Option<PathBuf> {
+    let name = format!("{}.{suffix}", M::MODEL_IDENTIFIER);
+    given
         .iter()
         .find(|p| p.file_name().is_some_and(|f| f == name.as_str()))
         .cloned()
 }
 
-fn run(libraries: &Path, out: &Path, win64: &[PathBuf]) -> Result<(), String> {
+/// Refuses a cross-built library whose name is no model's identifier.
+fn check_names(given: &[PathBuf], suffix: &str, what: &str) -> Result<(), String> {
     let known = [
-        format!("{}.dll", fmu_core::Hpfc::MODEL_IDENTIFIER),
-        format!("{}.dll", twobus::TwoBus::MODEL_IDENTIFIER),
+        format!("{}.{suffix}", fmu_core::Hpfc::MODEL_IDENTIFIER),
+        format!("{}.{suffix}", twobus::TwoBus::MODEL_IDENTIFIER),
     ];
-    if let Some(other) = win64.iter().find(|p| {
+    if let Some(other) = given.iter().find(|p| {
         !known
             .iter()
             .any(|k| p.file_name().is_some_and(|f| f == k.as_str()))
     }) {
         return Err(format!(
-            "{} is no FMU's library: the win64 libraries are {}",
+            "{} is no FMU's library: the {what} libraries are {}",
             other.display(),
             known.join(", ")
         ));
     }
+    Ok(())
+}
+
+fn run(libraries: &Path, out: &Path, win64: &[PathBuf], aarch64: &[PathBuf]) -> Result<(), String> {
+    check_names(win64, "dll", "win64")?;
+    check_names(aarch64, "so", "aarch64")?;
     let hpfc = out.join("hpfc.fmu");
     package::<fmu_core::Hpfc>(
         &libraries.join(HPFC_LIBRARY),
@@ -96,6 +111,7 @@ fn run(libraries: &Path, out: &Path, win64: &[PathBuf]) -> Result<(), String> {
             package3::<fmu_core::Hpfc>(
                 &libraries.join(HPFC_LIBRARY),
                 win64_of::<fmu_core::Hpfc>(win64),
+                library_of::<fmu_core::Hpfc>(aarch64, "so"),
                 &out.join("hpfc-fmi3.fmu"),
             ),
         ),
@@ -104,6 +120,7 @@ fn run(libraries: &Path, out: &Path, win64: &[PathBuf]) -> Result<(), String> {
             package3::<twobus::TwoBus>(
                 &libraries.join(TWOBUS_LIBRARY),
                 win64_of::<twobus::TwoBus>(win64),
+                library_of::<twobus::TwoBus>(aarch64, "so"),
                 &out.join("twobus-fmi3.fmu"),
             ),
         ),
@@ -185,14 +202,17 @@ fn package<M: FmuModel>(
 }
 
 /// One FMI 3.0 FMU: its modelDescription.xml, the same library as the FMI 2.0 FMU's under
-/// `binaries/x86_64-linux/` (and `x86_64-windows/`), the documentation and the resources.
+/// `binaries/x86_64-linux/` (and `x86_64-windows/`, `aarch64-linux/` for the cross-built
+/// ones given), the documentation and the resources.
 fn package3<M: FmuModel>(
     library: &Path,
     win64: Option<PathBuf>,
+    aarch64: Option<PathBuf>,
     fmu: &Path,
 ) -> Result<(), Box<dyn std::error::Error>> {
     let binary = fs::read(library)?;
     let win64 = win64.map(fs::read).transpose()?;
+    let aarch64 = aarch64.map(fs::read).transpose()?;
     write_zip(fmu, |zip| {
         add(
             zip,
@@ -203,6 +223,9 @@ fn package3<M: FmuModel>(
         add(zip, &format!("binaries/x86_64-linux/{id}.so"), &binary)?;
         if let Some(dll) = &win64 {
             add(zip, &format!("binaries/x86_64-windows/{id}.dll"), dll)?;
+        }
+        if let Some(so) = &aarch64 {
+            add(zip, &format!("binaries/aarch64-linux/{id}.so"), so)?;
         }
         add(
             zip,

@@ -1023,7 +1023,13 @@ pub unsafe fn fmi3DoStep<M: FmuModel>(
             "lastSuccessfulTime"
         ));
         let status = inst.do_step(t, h);
-        let reached = inst.model.time();
+        // A whole step ends at t + h, as the master computes it; the model's own clock may
+        // differ from that sum by rounding (it counts its grid). A failed step ends where
+        // the model stopped.
+        let reached = match status {
+            fmi2Status::fmi2OK | fmi2Status::fmi2Warning => t + h,
+            _ => inst.model.time(),
+        };
         // SAFETY: each checked non-null and aligned above, the master's variables by the
         // FMI contract; written one after the other, never borrowed.
         unsafe {
