@@ -58,4 +58,15 @@ impl Callbacks {
             env,
         }
     }
+
+    /// The logger these callbacks carry (the FMI 3.0 test harness hands each logMessage on
+    /// to it).
+    pub fn logger(&self) -> Option<VariadicLogger> {
+        self.logger
+    }
+
+    /// The environment the logger is called with.
+    pub fn env(&self) -> *mut c_void {
+        self.env
+    }
 }

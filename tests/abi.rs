@@ -3,32 +3,11 @@
 
 mod common;
 
-use common::generic::{self, Probe, STEP_COMPLETE, in_state};
+use common::generic::{self, STEP_COMPLETE, in_state};
+use common::probes::HPFC;
 use common::*;
 use std::ffi::{CStr, c_void};
 use std::ptr;
-
-/// hpfc.fmu's variables for the generic tests of the FMI layer.
-const HPFC: Probe = Probe {
-    output: "P_r",
-    input: "P_ref",
-    input_value: 0.8,
-    integer: "controller",
-    integer_bad: 7,
-    boolean: "observer",
-    fixed: "plant.R_line",
-    fixed_value: 0.06,
-    fixed_integer: ("controller", 2),
-    fixed_boolean: Some("observer"),
-    drive: |s, from, to, h| {
-        run_scenario1(s, from, to, h)
-            .into_iter()
-            .map(|(t, p, q)| vec![t, p, q])
-            .collect()
-    },
-    span: (0.0, 0.35, 0.7),
-    summary: "MISE_P",
-};
 
 #[test]
 fn every_illegal_call_sequence_is_refused_with_a_log_line() {
@@ -164,16 +143,7 @@ fn reset_returns_to_start_values() {
 
 #[test]
 fn sixty_four_instances_in_parallel_threads_agree_with_one() {
-    let run = || {
-        let s = Slave::new();
-        s.initialize();
-        run_scenario1(&s, 0.0, 0.12, 1e-4)
-    };
-    let reference = run();
-    let handles: Vec<_> = (0..64).map(|_| std::thread::spawn(run)).collect();
-    for h in handles {
-        assert_eq!(h.join().unwrap(), reference);
-    }
+    generic::instances_in_parallel_threads_agree_with_one(&HPFC, 64);
 }
 
 /// A state belongs to the instance that made it and is freed with it, unless the master

@@ -3,7 +3,9 @@
 //! checks, debug logging, saved states (continuation, serialisation, corruption) and their
 //! ownership. Each takes a [`Probe`]: which of the FMU's variables play which role, and how
 //! to drive it over time. `tests/abi.rs` runs them on hpfc.fmu, `tests/abi_twobus.rs` on
-//! twobus.fmu.
+//! twobus.fmu, `tests/abi_fmi3.rs` and `tests/abi_twobus_fmi3.rs` the same on their FMI 3.0
+//! FMUs through the FMI 3.0 library ([`super::fmi3`] maps each call; [`Api::names`] and
+//! [`Api::state_name`] the names in the log lines, [`Api::has`] the functions FMI 3.0 has).
 
 use super::*;
 use std::ffi::{c_char, c_int, c_void};
@@ -228,9 +230,14 @@ pub const INSTANCE_FUNCTIONS: [&str; 30] = [
 
 pub fn every_illegal_call_sequence_is_refused_with_a_log_line(p: &Probe) {
     let (keeper, saved) = foreign_state();
+    let a = api();
+    let functions: Vec<&str> = INSTANCE_FUNCTIONS
+        .into_iter()
+        .filter(|f| a.has(f))
+        .collect();
     let mut checked = 0;
     for state in STATES {
-        for f in INSTANCE_FUNCTIONS {
+        for &f in &functions {
             let s = in_state(state);
             let before = s.messages().len();
             let status = call(p, f, &s, saved);
@@ -240,16 +247,26 @@ pub fn every_illegal_call_sequence_is_refused_with_a_log_line(p: &Probe) {
                 assert!(!illegal, "{f} in {state} is legal but was refused: {new:?}");
             } else {
                 assert_eq!(status, ERROR, "{f} in {state} must be refused");
-                let want = format!("illegal call sequence: {f} in state {state}");
+                let want: Vec<String> = a
+                    .names(f)
+                    .iter()
+                    .map(|n| {
+                        format!(
+                            "illegal call sequence: {n} in state {}",
+                            a.state_name(state)
+                        )
+                    })
+                    .collect();
                 assert!(
-                    new.iter().any(|m| m.0 == ERROR && m.2 == want),
-                    "{f} in {state}: expected log '{want}', got {new:?}"
+                    new.iter().any(|m| m.0 == ERROR && want.contains(&m.2)),
+                    "{f} in {state}: expected log {want:?}, got {new:?}"
                 );
             }
             checked += 1;
         }
     }
-    assert_eq!(checked, 150);
+    // FMI 2.0: 30 functions in 5 states; FMI 3.0: the 22 that it has.
+    assert_eq!(checked, if a.standard == 2 { 150 } else { 110 });
     let mut saved = saved;
     assert_eq!(unsafe { (api().free_fmu_state)(keeper.c, &mut saved) }, OK);
 }
@@ -257,10 +274,11 @@ pub fn every_illegal_call_sequence_is_refused_with_a_log_line(p: &Probe) {
 pub fn an_error_leaves_only_reading_reset_and_free(p: &Probe) {
     let s = in_state(ERROR_STATE);
     assert_eq!(s.step(0.0, 1e-4), ERROR);
-    assert!(
-        s.last_message()
-            .contains("illegal call sequence: fmi2DoStep in state Error")
+    let want = format!(
+        "illegal call sequence: {} in state Error",
+        api().name("fmi2DoStep")
     );
+    assert!(s.last_message().contains(&want), "{}", s.last_message());
     assert!(s.real(p.output).is_finite());
     assert_eq!(unsafe { (api().reset)(s.c) }, OK);
     s.initialize();
@@ -279,10 +297,15 @@ pub fn bad_value_references_and_null_pointers_are_errors_naming_them(p: &Probe) 
         unsafe { (a.get_real)(s.c, &vr(p.integer), 1, &mut x) },
         ERROR
     );
+    // The variable's type as the standard calls it: an FMI 2.0 Integer is an FMI 3.0
+    // Int32 or, with items, an Enumeration.
+    let msg = s.last_message();
     assert!(
-        s.last_message().contains(p.integer) && s.last_message().contains("Integer"),
-        "{}",
-        s.last_message()
+        msg.contains(p.integer)
+            && ["Integer", "Int32", "Enumeration"]
+                .iter()
+                .any(|t| msg.contains(t)),
+        "{msg}"
     );
 
     let s = in_state(STEP_COMPLETE);
@@ -332,7 +355,8 @@ pub fn misaligned_arrays_are_refused_without_being_touched(p: &Probe) {
     let value = [p.input_value];
     let status = unsafe { (a.set_real)(s.c, bytes as *const Vr, 1, value.as_ptr()) };
     assert_eq!(status, ERROR);
-    assert!(s.last_message().contains("vr[]"), "{}", s.last_message());
+    let msg = s.last_message();
+    assert!(msg.contains("aligned") && msg.contains("[]"), "{msg}");
 }
 
 pub fn do_step_checks_its_time_arguments(_p: &Probe) {
@@ -407,7 +431,7 @@ pub fn state_pointers_never_issued_or_freed_are_refused_without_being_read(_p: &
         refused(
             &s,
             unsafe { (a.set_fmu_state)(s.c, p) },
-            "fmi2SetFMUstate",
+            &a.name("fmi2SetFMUstate"),
             p,
         );
         let s = in_state(STEP_COMPLETE);
@@ -415,7 +439,7 @@ pub fn state_pointers_never_issued_or_freed_are_refused_without_being_read(_p: &
         refused(
             &s,
             unsafe { (a.free_fmu_state)(s.c, &mut slot) },
-            "fmi2FreeFMUstate",
+            &a.name("fmi2FreeFMUstate"),
             p,
         );
         assert_eq!(slot, p, "a refused free leaves the slot alone");
@@ -424,23 +448,23 @@ pub fn state_pointers_never_issued_or_freed_are_refused_without_being_read(_p: &
         refused(
             &s,
             unsafe { (a.get_fmu_state)(s.c, &mut slot) },
-            "fmi2GetFMUstate",
+            &a.name("fmi2GetFMUstate"),
             p,
         );
         let s = in_state(STEP_COMPLETE);
         let mut size = 0usize;
         let status = unsafe { (a.serialized_fmu_state_size)(s.c, p, &mut size) };
-        refused(&s, status, "fmi2SerializedFMUstateSize", p);
+        refused(&s, status, &a.name("fmi2SerializedFMUstateSize"), p);
         let s = in_state(STEP_COMPLETE);
         let mut buf = [0u8; 64];
         let status = unsafe { (a.serialize_fmu_state)(s.c, p, buf.as_mut_ptr().cast(), buf.len()) };
-        refused(&s, status, "fmi2SerializeFMUstate", p);
+        refused(&s, status, &a.name("fmi2SerializeFMUstate"), p);
         let s = in_state(STEP_COMPLETE);
         let mut slot = p;
         let blob = serialize_fresh();
         let status =
             unsafe { (a.deserialize_fmu_state)(s.c, blob.as_ptr().cast(), blob.len(), &mut slot) };
-        refused(&s, status, "fmi2DeSerializeFMUstate", p);
+        refused(&s, status, &a.name("fmi2DeSerializeFMUstate"), p);
     }
 }
 
@@ -457,10 +481,19 @@ pub fn a_mismatching_guid_or_an_unknown_fmu_type_is_refused_at_instantiation(_p:
     let (c, log, _cb) = Slave::instantiate_with("{00000000-0000-0000-0000-000000000000}", 1, false);
     assert!(c.is_null());
     let msgs = log.lock().unwrap().clone();
+    let token = if api().standard == 2 {
+        "GUID"
+    } else {
+        "instantiationToken"
+    };
     assert!(
-        msgs.iter().any(|m| m.0 == ERROR && m.2.contains("GUID")),
+        msgs.iter().any(|m| m.0 == ERROR && m.2.contains(token)),
         "{msgs:?}"
     );
+    // FMI 3.0 has an instantiation function per interface type: no type to get wrong.
+    if api().standard == 3 {
+        return;
+    }
 
     let (c, log, _cb) = Slave::instantiate_with(&api().guid, 5, false);
     assert!(c.is_null());
@@ -490,7 +523,7 @@ pub fn debug_logging_follows_set_debug_logging(_p: &Probe) {
     assert!(
         s.messages()
             .iter()
-            .any(|m| m.1 == "logCalls" && m.2.contains("fmi2DoStep")),
+            .any(|m| m.1 == "logCalls" && m.2.contains(&a.name("fmi2DoStep"))),
         "{:?}",
         s.messages()
     );
@@ -557,7 +590,9 @@ pub fn saved_states_continue_bit_identically_here_and_in_another_instance(p: &Pr
         );
         assert!(out.is_null());
         assert!(
-            victim.last_message().contains("fmi2DeSerializeFMUstate"),
+            victim
+                .last_message()
+                .contains(&a.name("fmi2DeSerializeFMUstate")),
             "{}",
             victim.last_message()
         );
@@ -626,6 +661,21 @@ pub fn non_finite_and_out_of_range_values_are_discarded_and_kept_out(p: &Probe) 
     let s = Slave::new();
     assert_eq!(s.set_integer(p.integer, p.integer_bad), DISCARD);
     assert!(s.last_message().contains(p.integer));
+}
+
+/// `n` instances stepped in parallel threads give the outputs of one stepped alone: no
+/// state is shared between instances.
+pub fn instances_in_parallel_threads_agree_with_one(p: &'static Probe, n: usize) {
+    let run = move || {
+        let s = Slave::new();
+        s.initialize();
+        (p.drive)(&s, 0.0, 0.012, 1e-4)
+    };
+    let reference = run();
+    let handles: Vec<_> = (0..n).map(|_| std::thread::spawn(run)).collect();
+    for h in handles {
+        assert_eq!(h.join().unwrap(), reference);
+    }
 }
 
 /// fmi2Reset brings back the start values.
@@ -810,4 +860,72 @@ pub fn fixed_parameters_set_again_after_initialisation_are_accepted_unchanged(p:
         "{}",
         s.last_message()
     );
+}
+
+/// Every generic test as a `#[test]` of the invoking binary, on the Probe that `$setup`
+/// returns (after selecting the binary's FMU). The FMI 3.0 binaries are this macro.
+#[macro_export]
+macro_rules! generic_tests {
+    ($setup:expr) => {
+        #[test]
+        fn every_illegal_call_sequence_is_refused_with_a_log_line() {
+            generic::every_illegal_call_sequence_is_refused_with_a_log_line($setup);
+        }
+        #[test]
+        fn an_error_leaves_only_reading_reset_and_free() {
+            generic::an_error_leaves_only_reading_reset_and_free($setup);
+        }
+        #[test]
+        fn bad_value_references_and_null_pointers_are_errors_naming_them() {
+            generic::bad_value_references_and_null_pointers_are_errors_naming_them($setup);
+        }
+        #[test]
+        fn misaligned_arrays_are_refused_without_being_touched() {
+            generic::misaligned_arrays_are_refused_without_being_touched($setup);
+        }
+        #[test]
+        fn do_step_checks_its_time_arguments() {
+            generic::do_step_checks_its_time_arguments($setup);
+        }
+        #[test]
+        fn steps_beyond_the_time_horizon_are_refused() {
+            generic::steps_beyond_the_time_horizon_are_refused($setup);
+        }
+        #[test]
+        fn state_pointers_never_issued_or_freed_are_refused_without_being_read() {
+            generic::state_pointers_never_issued_or_freed_are_refused_without_being_read($setup);
+        }
+        #[test]
+        fn a_mismatching_token_is_refused_at_instantiation() {
+            generic::a_mismatching_guid_or_an_unknown_fmu_type_is_refused_at_instantiation($setup);
+        }
+        #[test]
+        fn debug_logging_follows_set_debug_logging() {
+            generic::debug_logging_follows_set_debug_logging($setup);
+        }
+        #[test]
+        fn saved_states_continue_bit_identically_here_and_in_another_instance() {
+            generic::saved_states_continue_bit_identically_here_and_in_another_instance($setup);
+        }
+        #[test]
+        fn states_are_freed_once_with_their_instance_or_before_through_any() {
+            generic::states_are_freed_once_with_their_instance_or_before_through_any($setup);
+        }
+        #[test]
+        fn non_finite_and_out_of_range_values_are_discarded_and_kept_out() {
+            generic::non_finite_and_out_of_range_values_are_discarded_and_kept_out($setup);
+        }
+        #[test]
+        fn reset_returns_to_start_values() {
+            generic::reset_returns_to_start_values($setup);
+        }
+        #[test]
+        fn fixed_parameters_set_again_after_initialisation_are_accepted_unchanged() {
+            generic::fixed_parameters_set_again_after_initialisation_are_accepted_unchanged($setup);
+        }
+        #[test]
+        fn sixteen_instances_in_parallel_threads_agree_with_one() {
+            generic::instances_in_parallel_threads_agree_with_one($setup, 16);
+        }
+    };
 }

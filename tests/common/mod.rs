@@ -11,7 +11,9 @@ use std::ffi::{CStr, CString, c_char, c_int, c_void};
 use std::io::Read;
 use std::sync::{Mutex, OnceLock};
 
+pub mod fmi3;
 pub mod generic;
+pub mod probes;
 
 // Each test binary uses its own part of these.
 #[allow(unused_imports)]
@@ -45,11 +47,14 @@ unsafe extern "C" fn record(
 macro_rules! api {
     ($($field:ident : $name:literal => $ty:ty,)*) => {
         pub struct Api {
-            _lib: Library,
+            _lib: Option<Library>,
             $(pub $field: $ty,)*
+            /// The GUID (FMI 2.0) or instantiation token (FMI 3.0).
             pub guid: String,
             pub vrs: HashMap<String, Vr>,
             pub xml: String,
+            /// 2 or 3: the standard of the FMU's modelDescription.xml.
+            pub standard: u8,
         }
 
         impl Api {
@@ -58,7 +63,21 @@ macro_rules! api {
                 $(let $field: $ty = *unsafe { lib.get::<$ty>($name) }.unwrap_or_else(|e| panic!("{}: {e}", stringify!($field)));)*
                 let guid = attr(&xml, "guid").expect("guid in modelDescription.xml");
                 let vrs = value_references(&xml);
-                Api { _lib: lib, $($field,)* guid, vrs, xml }
+                Api { _lib: Some(lib), $($field,)* guid, vrs, xml, standard: 2 }
+            }
+
+            /// An FMI 3.0 library under the same fields ([`fmi3`]'s shims).
+            fn load_fmi3(so: &std::path::Path, xml: String) -> Api {
+                let vrs = value_references(&xml);
+                let enumerations = xml
+                    .split("<Enumeration ")
+                    .skip(1)
+                    .map(|e| attr(&format!(" {e}"), "valueReference").unwrap().parse().unwrap())
+                    .collect();
+                fmi3::load(so, enumerations, vrs["time"]);
+                $(let $field: $ty = fmi3::$field;)*
+                let guid = attr(&xml, "instantiationToken").expect("instantiationToken in modelDescription.xml");
+                Api { _lib: None, $($field,)* guid, vrs, xml, standard: 3 }
             }
         }
     };
@@ -129,9 +148,33 @@ fn attr(xml: &str, name: &str) -> Option<String> {
     Some(xml[start..start + xml[start..].find('"')?].to_string())
 }
 
+/// The element names of FMI 3.0's variables of this workspace's FMUs.
+const FMI3_VARIABLES: [&str; 4] = ["<Float64 ", "<Int32 ", "<Enumeration ", "<Boolean "];
+
+/// The variable elements of modelDescription.xml: FMI 2.0's ScalarVariables or FMI 3.0's
+/// typed elements, each as the text after its element name.
+fn variable_elements(xml: &str) -> Vec<&str> {
+    if !xml.contains("fmiVersion=\"3.0\"") {
+        return xml.split("<ScalarVariable ").skip(1).collect();
+    }
+    let vars = &xml[xml.find("<ModelVariables>").unwrap()..xml.find("</ModelVariables>").unwrap()];
+    let mut out: Vec<&str> = Vec::new();
+    let mut at = 0;
+    while let Some((k, tag)) = FMI3_VARIABLES
+        .iter()
+        .filter_map(|t| vars[at..].find(t).map(|k| (k, t)))
+        .min()
+    {
+        let start = at + k + tag.len();
+        out.push(&vars[start..]);
+        at = start;
+    }
+    out
+}
+
 fn value_references(xml: &str) -> HashMap<String, Vr> {
-    xml.split("<ScalarVariable ")
-        .skip(1)
+    variable_elements(xml)
+        .into_iter()
         .map(|sv| {
             (
                 attr(&format!(" {sv}"), "name").unwrap(),
@@ -172,13 +215,92 @@ pub fn api() -> &'static Api {
         };
         let xml = String::from_utf8(read("modelDescription.xml")).unwrap();
         let id = attr(&xml, "modelIdentifier").expect("modelIdentifier in modelDescription.xml");
-        let so = read(&format!("binaries/linux64/{id}.so"));
-        let dir = std::env::temp_dir().join(format!("{id}-abi-test-{}", std::process::id()));
+        let fmi3 = xml.contains("fmiVersion=\"3.0\"");
+        let platform = if fmi3 { "x86_64-linux" } else { "linux64" };
+        let so = read(&format!("binaries/{platform}/{id}.so"));
+        let dir =
+            std::env::temp_dir().join(format!("{id}-abi-test-{platform}-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join(format!("{id}.so"));
         std::fs::write(&path, so).unwrap();
-        Api::load(&path, xml)
+        if fmi3 {
+            Api::load_fmi3(&path, xml)
+        } else {
+            Api::load(&path, xml)
+        }
     })
+}
+
+impl Api {
+    /// The C names under which the FMU reports the FMI 2.0 function `f` (fmi2X) in log
+    /// lines: `f` itself through FMI 2.0; through FMI 3.0 the function that does what it
+    /// does (the standard's renamings; an Integer is an Int32 or, with items, an
+    /// Enumeration's Int64).
+    pub fn names(&self, f: &str) -> Vec<String> {
+        if self.standard == 2 {
+            return vec![f.to_string()];
+        }
+        let base = f.strip_prefix("fmi2").expect("an fmi2 function name");
+        let renamed: &[&str] = match base {
+            "GetReal" => &["GetFloat64"],
+            "SetReal" => &["SetFloat64"],
+            "GetInteger" => &["GetInt32", "GetInt64"],
+            "SetInteger" => &["SetInt32", "SetInt64"],
+            "SetupExperiment" => &["EnterInitializationMode"],
+            "GetFMUstate" => &["GetFMUState"],
+            "SetFMUstate" => &["SetFMUState"],
+            "FreeFMUstate" => &["FreeFMUState"],
+            "SerializedFMUstateSize" => &["SerializedFMUStateSize"],
+            "SerializeFMUstate" => &["SerializeFMUState"],
+            "DeSerializeFMUstate" => &["DeserializeFMUState"],
+            "GetRealOutputDerivatives" => &["GetOutputDerivatives"],
+            "NewDiscreteStates" => &["UpdateDiscreteStates"],
+            "GetDerivatives" => &["GetContinuousStateDerivatives"],
+            _ => &[],
+        };
+        if renamed.is_empty() {
+            vec![format!("fmi3{base}")]
+        } else {
+            renamed.iter().map(|r| format!("fmi3{r}")).collect()
+        }
+    }
+
+    /// The one name of `f` where the standard has one ([`Api::names`]).
+    pub fn name(&self, f: &str) -> String {
+        let names = self.names(f);
+        assert_eq!(names.len(), 1, "{f} has the names {names:?}");
+        names.into_iter().next().unwrap()
+    }
+
+    /// Whether the FMU's standard has a function that does what FMI 2.0's `f` does with
+    /// the same call-sequence rules (fmi2SetupExperiment, fmi2CancelStep, the status
+    /// functions and fmi2SetRealInputDerivatives have none in FMI 3.0).
+    pub fn has(&self, f: &str) -> bool {
+        self.standard == 2
+            || !matches!(
+                f,
+                "fmi2SetupExperiment"
+                    | "fmi2SetRealInputDerivatives"
+                    | "fmi2CancelStep"
+                    | "fmi2GetStatus"
+                    | "fmi2GetRealStatus"
+                    | "fmi2GetIntegerStatus"
+                    | "fmi2GetBooleanStatus"
+                    | "fmi2GetStringStatus"
+            )
+    }
+
+    /// A state's name in log lines: FMI 3.0 calls Co-Simulation's StepComplete Step Mode.
+    pub fn state_name(&self, state: &str) -> &'static str {
+        match (self.standard, state) {
+            (3, "StepComplete") => "StepMode",
+            (_, s) => generic::STATES
+                .into_iter()
+                .chain(["EventMode", "ContinuousTimeMode"])
+                .find(|&k| k == s)
+                .unwrap_or_else(|| panic!("unknown state {s}")),
+        }
+    }
 }
 
 pub fn vr(name: &str) -> Vr {
@@ -188,18 +310,20 @@ pub fn vr(name: &str) -> Vr {
         .unwrap_or_else(|| panic!("no variable {name}"))
 }
 
-/// The `<ScalarVariable>` element of variable `name` in modelDescription.xml.
+/// The element of variable `name` in modelDescription.xml (FMI 2.0's `<ScalarVariable>`
+/// with its type element, FMI 3.0's typed element).
 fn scalar_variable(name: &str) -> String {
     let key = format!("name=\"{name}\"");
-    let sv = api()
-        .xml
-        .split("<ScalarVariable ")
+    let sv = variable_elements(&api().xml)
+        .into_iter()
         .find(|sv| sv.starts_with(&key))
         .unwrap_or_else(|| panic!("no variable {name}"));
-    format!(
-        " {}",
-        &sv[..sv.find("</ScalarVariable>").unwrap_or(sv.len())]
-    )
+    // FMI 2.0's element ends with its closing tag, FMI 3.0's at its first '>'.
+    let end = sv
+        .find("</ScalarVariable>")
+        .or_else(|| sv.find('>'))
+        .unwrap_or(sv.len());
+    format!(" {}", &sv[..end])
 }
 
 /// The start value modelDescription.xml declares for variable `name`, as written there.
