@@ -5,7 +5,7 @@ binaries/win64/<id>.dll, and compiled with gcc against binaries/linux64/<id>.so.
 Scenario 1 from the FMU's own input table (FT-C centralised and decentralised, the
 three-level model for 0.1 s) gives P_r, Q_r, v_dc within 1e-9 on both platforms; an FMU state
 serialised on either platform restores on the other; the DLLs export the 44 fmi2 functions
-and nothing else and import only DLLs that Windows ships (README.md, "Windows").
+and the 75 fmi3 ones (the same library serves hpfc-fmi3.fmu) and nothing else and import only DLLs that Windows ships (README.md, "Windows").
 
 Needs `wine`, `x86_64-w64-mingw32-gcc` and FMUs that carry win64 (scripts/build-win64);
 without them the tests are skipped with the reason, unless HPFC_REQUIRE_WIN64=1
@@ -307,12 +307,45 @@ def imports(text):
     return {m.lower() for m in re.findall(r"^\s*DLL Name: (\S+)", text, re.M)}
 
 
+# The functions FMI 3.0 defines (the standard's fmi3Functions.h): the library serves the
+# FMI 3.0 FMU (hpfc-fmi3.fmu, binaries/x86_64-windows) as well.
+FMI3_FUNCTIONS = {
+    "fmi3GetVersion", "fmi3SetDebugLogging", "fmi3InstantiateModelExchange",
+    "fmi3InstantiateCoSimulation", "fmi3InstantiateScheduledExecution", "fmi3FreeInstance",
+    "fmi3EnterInitializationMode", "fmi3ExitInitializationMode", "fmi3EnterEventMode",
+    "fmi3Terminate", "fmi3Reset",
+    *(f"fmi3{io}{t}" for io in ("Get", "Set") for t in (
+        "Float32", "Float64", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64",
+        "UInt64", "Boolean", "String", "Binary", "Clock")),
+    "fmi3GetNumberOfVariableDependencies", "fmi3GetVariableDependencies",
+    "fmi3GetFMUState", "fmi3SetFMUState", "fmi3FreeFMUState", "fmi3SerializedFMUStateSize",
+    "fmi3SerializeFMUState", "fmi3DeserializeFMUState",
+    "fmi3GetDirectionalDerivative", "fmi3GetAdjointDerivative",
+    "fmi3EnterConfigurationMode", "fmi3ExitConfigurationMode",
+    "fmi3GetIntervalDecimal", "fmi3GetIntervalFraction", "fmi3GetShiftDecimal",
+    "fmi3GetShiftFraction", "fmi3SetIntervalDecimal", "fmi3SetIntervalFraction",
+    "fmi3SetShiftDecimal", "fmi3SetShiftFraction", "fmi3EvaluateDiscreteStates",
+    "fmi3UpdateDiscreteStates",
+    "fmi3EnterContinuousTimeMode", "fmi3CompletedIntegratorStep", "fmi3SetTime",
+    "fmi3SetContinuousStates", "fmi3GetContinuousStateDerivatives", "fmi3GetEventIndicators",
+    "fmi3GetContinuousStates", "fmi3GetNominalsOfContinuousStates",
+    "fmi3GetNumberOfEventIndicators", "fmi3GetNumberOfContinuousStates",
+    "fmi3EnterStepMode", "fmi3GetOutputDerivatives", "fmi3DoStep",
+    "fmi3ActivateModelPartition",
+}
+
+
+def test_the_fmi3_list_has_the_standards_75_functions():
+    assert len(FMI3_FUNCTIONS) == 75
+
+
 @pytest.mark.parametrize("ident", ["hpfc", "twobus"])
-def test_dll_exports_exactly_the_fmi2_functions(ident, unzipped):
+def test_dll_exports_exactly_the_fmi2_and_fmi3_functions(ident, unzipped):
     names = exports(objdump(unzipped[ident] / "binaries" / "win64" / f"{ident}.dll"))
     assert len(names) == len(set(names))
-    assert set(names) == FMI2_FUNCTIONS, (
-        f"missing {sorted(FMI2_FUNCTIONS - set(names))}, extra {sorted(set(names) - FMI2_FUNCTIONS)}")
+    want = FMI2_FUNCTIONS | FMI3_FUNCTIONS
+    assert set(names) == want, (
+        f"missing {sorted(want - set(names))}, extra {sorted(set(names) - want)}")
 
 
 @pytest.mark.parametrize("ident", ["hpfc", "twobus"])
