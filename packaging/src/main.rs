@@ -230,13 +230,22 @@ fn package3<M: FmuModel>(
         add(
             zip,
             "documentation/index.html",
-            model_description::docs::documentation_html::<M>().as_bytes(),
+            documentation3::<M>().as_bytes(),
         )?;
         for (name, bytes) in M::resources() {
             add(zip, &format!("resources/{name}"), &bytes)?;
         }
         Ok(())
     })
+}
+
+/// The FMI 2.0 FMU's documentation page - the variables are the same - with a first
+/// paragraph that says which parts describe the FMI 2.0 interface.
+fn documentation3<M: FmuModel>() -> String {
+    let page = model_description::docs::documentation_html::<M>();
+    let note = "<body>\n<p id=\"fmi3\"><strong>This FMU is the FMI 3.0 version of the model.</strong> Its variables, units, domains and start values are those listed here (in FMI 3.0 types: Real is Float64, an Integer with named values an Enumeration read and written as Int64, the others Int32; the independent variable time is added). The capability table and the function names below are those of the FMI 2.0 FMU; this FMU's capabilities are the attributes of the CoSimulation and ModelExchange elements of its modelDescription.xml.</p>";
+    assert!(page.contains("<body>"), "the documentation page has a body");
+    page.replacen("<body>", note, 1)
 }
 
 /// A parameter value of the SSD: (name, SSV type element, value text).

@@ -249,3 +249,11 @@ def test_importers_we_did_not_write_agree_with_fmpy(fmi3_path, importer):
     for what, diff, bound in results:
         print(f"{what}: {diff:.3g} (bound {bound:g})")
         assert diff <= bound, what
+
+
+def test_the_documentation_page_says_it_describes_the_fmi2_interface(fmi3_path):
+    import zipfile
+
+    page = zipfile.ZipFile(fmi3_path).read("documentation/index.html").decode()
+    first = page[page.index("<body>"):][:800]
+    assert "FMI 3.0 version" in first and "FMI 2.0 FMU" in first, first
