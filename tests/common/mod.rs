@@ -13,6 +13,7 @@ use std::sync::{Mutex, OnceLock};
 
 pub mod fmi3;
 pub mod generic;
+pub mod me;
 pub mod probes;
 
 // Each test binary uses its own part of these.
@@ -153,7 +154,7 @@ const FMI3_VARIABLES: [&str; 4] = ["<Float64 ", "<Int32 ", "<Enumeration ", "<Bo
 
 /// The variable elements of modelDescription.xml: FMI 2.0's ScalarVariables or FMI 3.0's
 /// typed elements, each as the text after its element name.
-fn variable_elements(xml: &str) -> Vec<&str> {
+pub fn variable_elements(xml: &str) -> Vec<&str> {
     if !xml.contains("fmiVersion=\"3.0\"") {
         return xml.split("<ScalarVariable ").skip(1).collect();
     }

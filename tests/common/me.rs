@@ -1,0 +1,585 @@
+//! The Model Exchange tests of the C ABI (`me_tests!`): the ME state table, the
+//! continuous-state interface, and an ME integration that follows co-simulation.
+//! `tests/abi_me.rs` runs them on hpfc.fmu through FMI 2.0, `tests/abi_me_fmi3.rs` on
+//! hpfc-fmi3.fmu through FMI 3.0 (the harness maps the calls, [`super::fmi3`]).
+
+/// The Model Exchange tests as `#[test]`s of the invoking binary, each first evaluating
+/// `$select` (which selects the binary's FMU).
+#[macro_export]
+macro_rules! me_tests {
+    ($select:expr) => {
+        const INSTANTIATED: &str = "Instantiated";
+        const INIT: &str = "InitializationMode";
+        const EVENT: &str = "EventMode";
+        const CONTINUOUS: &str = "ContinuousTimeMode";
+        const TERMINATED: &str = "Terminated";
+        const ERROR_STATE: &str = "Error";
+        const STATES: [&str; 6] = [
+            INSTANTIATED,
+            INIT,
+            EVENT,
+            CONTINUOUS,
+            TERMINATED,
+            ERROR_STATE,
+        ];
+
+        fn n_states() -> usize {
+            api().xml.matches(" derivative=\"").count()
+        }
+
+        /// Index of a continuous state: the k-th derivative in the XML is that of state k.
+        fn state_index(name: &str) -> usize {
+            // One variable's own text: FMI 2.0's ScalarVariable to its closing tag, FMI 3.0's
+            // element to its '>'.
+            let own = |sv: &'static str| {
+                let end = sv
+                    .find("</ScalarVariable>")
+                    .filter(|_| api().standard == 2)
+                    .or_else(|| sv.find('>'))
+                    .unwrap_or(sv.len());
+                &sv[..end]
+            };
+            variable_elements(&api().xml)
+                .into_iter()
+                .map(own)
+                .filter(|sv| sv.contains(" derivative=\""))
+                .position(|sv| sv.starts_with(&format!("name=\"der({name})\"")))
+                .unwrap_or_else(|| panic!("no state {name}"))
+        }
+
+        fn in_state(state: &str) -> Slave {
+            let a = api();
+            let s = Slave::of_type(0);
+            let go = |f: unsafe extern "C" fn(Comp) -> Status| {
+                assert_eq!(unsafe { f(s.c) }, OK, "{}", s.last_message())
+            };
+            if state == INSTANTIATED {
+                return s;
+            }
+            assert_eq!(s.setup(0.0), OK);
+            go(a.enter_initialization_mode);
+            match state {
+                INIT => {}
+                EVENT => go(a.exit_initialization_mode),
+                CONTINUOUS => {
+                    go(a.exit_initialization_mode);
+                    go(a.enter_continuous_time_mode);
+                }
+                TERMINATED => {
+                    go(a.exit_initialization_mode);
+                    go(a.terminate);
+                }
+                ERROR_STATE => {
+                    go(a.exit_initialization_mode);
+                    assert_eq!(unsafe { (a.set_time)(s.c, f64::NAN) }, ERROR);
+                }
+                _ => unreachable!(),
+            }
+            s
+        }
+
+        /// `s` in Continuous-Time Mode, integrated by one explicit Euler step of `h`.
+        fn one_euler_step(s: &Slave, h: f64) {
+            let a = api();
+            let n = n_states();
+            let (mut x, mut dx) = (vec![0.0; n], vec![0.0; n]);
+            unsafe {
+                assert_eq!((a.get_continuous_states)(s.c, x.as_mut_ptr(), n), OK);
+                assert_eq!((a.get_derivatives)(s.c, dx.as_mut_ptr(), n), OK);
+                for (x, dx) in x.iter_mut().zip(&dx) {
+                    *x += h * dx;
+                }
+                assert_eq!((a.set_time)(s.c, h), OK);
+                assert_eq!((a.set_continuous_states)(s.c, x.as_ptr(), n), OK);
+                let (mut enter, mut terminate) = (0, 0);
+                let status = (a.completed_integrator_step)(s.c, 1, &mut enter, &mut terminate);
+                assert_eq!(status, OK, "{}", s.last_message());
+            }
+        }
+
+        /// fmi2CompletedIntegratorStep with the same variable for enterEventMode and
+        /// terminateSimulation: answered (both false), not two aliasing writes through references.
+        #[test]
+        fn completed_integrator_step_takes_one_variable_for_both_answers() {
+            $select;
+            let a = api();
+            let s = in_state(CONTINUOUS);
+            let mut both = 7;
+            let status = unsafe { (a.completed_integrator_step)(s.c, 1, &mut both, &mut both) };
+            assert_eq!(status, OK, "{}", s.last_message());
+            assert_eq!(both, 0);
+        }
+
+        /// OpenModelica's Model Exchange import writes the fixed parameters again after
+        /// fmi2ExitInitializationMode (its issue 12893): the value they hold is accepted in Event
+        /// Mode and, for Reals (the only type the standard lets a master set there), in
+        /// Continuous-Time Mode, before and after integrating; any other value is fmi2Error.
+        #[test]
+        fn fixed_parameters_set_again_in_event_and_continuous_time_mode_are_accepted_unchanged() {
+            $select;
+            use common::generic::{
+                FixedParameters, fixed_parameters_take_only_the_value_they_hold,
+            };
+            let every_type = FixedParameters {
+                reals: &[("plant.R_line", 0.06), ("tau_f", 2e-3)],
+                integers: &[("controller", 2)],
+                booleans: &["observer"],
+            };
+            let reals = FixedParameters {
+                integers: &[],
+                booleans: &[],
+                ..every_type
+            };
+            fixed_parameters_take_only_the_value_they_hold(&|| in_state(EVENT), &every_type);
+            fixed_parameters_take_only_the_value_they_hold(&|| in_state(CONTINUOUS), &reals);
+            let integrated = || {
+                let s = in_state(CONTINUOUS);
+                one_euler_step(&s, 1e-6);
+                s
+            };
+            fixed_parameters_take_only_the_value_they_hold(&integrated, &reals);
+            let event_after_integration = || {
+                let s = integrated();
+                assert_eq!(unsafe { (api().enter_event_mode)(s.c) }, OK);
+                s
+            };
+            fixed_parameters_take_only_the_value_they_hold(&event_after_integration, &every_type);
+        }
+
+        /// FMI 2.0.x Model Exchange state table (section 3.2.3), written out from the standard.
+        fn standard_allows(f: &str) -> &'static [&'static str] {
+            const ALL: &[&str] = &STATES;
+            const READ: &[&str] = &[INIT, EVENT, CONTINUOUS, TERMINATED, ERROR_STATE];
+            match f {
+                "fmi2SetDebugLogging" | "fmi2Reset" | "fmi2GetFMUstate" | "fmi2FreeFMUstate" => ALL,
+                "fmi2SetupExperiment" | "fmi2EnterInitializationMode" => &[INSTANTIATED],
+                "fmi2ExitInitializationMode" => &[INIT],
+                "fmi2Terminate" | "fmi2EnterEventMode" | "fmi2SetTime" => &[EVENT, CONTINUOUS],
+                "fmi2GetReal"
+                | "fmi2GetBoolean"
+                | "fmi2GetEventIndicators"
+                | "fmi2GetContinuousStates" => READ,
+                "fmi2SetReal" => &[INSTANTIATED, INIT, EVENT, CONTINUOUS],
+                "fmi2SetInteger" => &[INSTANTIATED, INIT, EVENT],
+                "fmi2NewDiscreteStates" | "fmi2EnterContinuousTimeMode" => &[EVENT],
+                "fmi2CompletedIntegratorStep" | "fmi2SetContinuousStates" => &[CONTINUOUS],
+                "fmi2GetDerivatives" => &[EVENT, CONTINUOUS, TERMINATED, ERROR_STATE],
+                "fmi2GetNominalsOfContinuousStates" => {
+                    &[INSTANTIATED, EVENT, CONTINUOUS, TERMINATED, ERROR_STATE]
+                }
+                "fmi2DoStep" => &[],
+                _ => panic!("unknown function {f}"),
+            }
+        }
+
+        fn call(f: &str, s: &Slave) -> Status {
+            let a = api();
+            let c = s.c;
+            let n = n_states();
+            let mut x = vec![0.0; n];
+            let mut b: c_int = 0;
+            let mut b2: c_int = 0;
+            let mut info = EventInfo::default();
+            unsafe {
+                match f {
+                    "fmi2SetDebugLogging" => (a.set_debug_logging)(c, 0, 0, ptr::null()),
+                    "fmi2Reset" => (a.reset)(c),
+                    "fmi2GetFMUstate" => {
+                        let mut st: *mut c_void = ptr::null_mut();
+                        let r = (a.get_fmu_state)(c, &mut st);
+                        if !st.is_null() {
+                            (a.free_fmu_state)(c, &mut st);
+                        }
+                        r
+                    }
+                    "fmi2FreeFMUstate" => {
+                        let mut st: *mut c_void = ptr::null_mut();
+                        (a.free_fmu_state)(c, &mut st)
+                    }
+                    "fmi2SetupExperiment" => (a.setup_experiment)(c, 0, 0.0, 0.0, 0, 0.0),
+                    "fmi2EnterInitializationMode" => (a.enter_initialization_mode)(c),
+                    "fmi2ExitInitializationMode" => (a.exit_initialization_mode)(c),
+                    "fmi2Terminate" => (a.terminate)(c),
+                    "fmi2EnterEventMode" => (a.enter_event_mode)(c),
+                    "fmi2SetTime" => (a.set_time)(c, 0.0),
+                    "fmi2GetReal" => (a.get_real)(c, &vr("P_r"), 1, x.as_mut_ptr()),
+                    "fmi2GetBoolean" => (a.get_boolean)(c, &vr("observer"), 1, &mut b),
+                    "fmi2GetEventIndicators" => (a.get_event_indicators)(c, ptr::null_mut(), 0),
+                    "fmi2GetContinuousStates" => (a.get_continuous_states)(c, x.as_mut_ptr(), n),
+                    "fmi2SetReal" => (a.set_real)(c, &vr("P_ref"), 1, &0.8),
+                    "fmi2SetInteger" => (a.set_integer)(c, ptr::null(), 0, ptr::null()),
+                    "fmi2NewDiscreteStates" => (a.new_discrete_states)(c, &mut info),
+                    "fmi2EnterContinuousTimeMode" => (a.enter_continuous_time_mode)(c),
+                    "fmi2CompletedIntegratorStep" => {
+                        (a.completed_integrator_step)(c, 1, &mut b, &mut b2)
+                    }
+                    "fmi2SetContinuousStates" => {
+                        // States of another instance, so that no other call touches this one.
+                        let donor = in_state(EVENT);
+                        let mut x0 = vec![0.0; n];
+                        assert_eq!((a.get_continuous_states)(donor.c, x0.as_mut_ptr(), n), OK);
+                        (a.set_continuous_states)(c, x0.as_ptr(), n)
+                    }
+                    "fmi2GetDerivatives" => (a.get_derivatives)(c, x.as_mut_ptr(), n),
+                    "fmi2GetNominalsOfContinuousStates" => (a.get_nominals)(c, x.as_mut_ptr(), n),
+                    "fmi2DoStep" => (a.do_step)(c, 0.0, 1e-4, 1),
+                    _ => panic!("unknown function {f}"),
+                }
+            }
+        }
+
+        const FUNCTIONS: [&str; 24] = [
+            "fmi2SetDebugLogging",
+            "fmi2Reset",
+            "fmi2GetFMUstate",
+            "fmi2FreeFMUstate",
+            "fmi2SetupExperiment",
+            "fmi2EnterInitializationMode",
+            "fmi2ExitInitializationMode",
+            "fmi2Terminate",
+            "fmi2EnterEventMode",
+            "fmi2SetTime",
+            "fmi2GetReal",
+            "fmi2GetBoolean",
+            "fmi2GetEventIndicators",
+            "fmi2GetContinuousStates",
+            "fmi2SetReal",
+            "fmi2SetInteger",
+            "fmi2NewDiscreteStates",
+            "fmi2EnterContinuousTimeMode",
+            "fmi2CompletedIntegratorStep",
+            "fmi2SetContinuousStates",
+            "fmi2GetDerivatives",
+            "fmi2GetNominalsOfContinuousStates",
+            "fmi2DoStep",
+            "fmi2Terminate",
+        ];
+
+        #[test]
+        fn model_exchange_call_sequences_follow_the_standard() {
+            $select;
+            let a = api();
+            for state in STATES {
+                for f in FUNCTIONS.into_iter().filter(|f| a.has(f)) {
+                    let s = in_state(state);
+                    let before = s.messages().len();
+                    let status = call(f, &s);
+                    let new: Vec<_> = s.messages()[before..].to_vec();
+                    let illegal = new.iter().any(|m| m.2.contains("illegal call sequence"));
+                    if standard_allows(f).contains(&state) {
+                        assert!(!illegal, "{f} in {state} is legal but was refused: {new:?}");
+                        assert!(
+                            status <= DISCARD,
+                            "{f} in {state}: status {status}, {new:?}"
+                        );
+                    } else {
+                        let want: Vec<String> = a
+                            .names(f)
+                            .iter()
+                            .map(|n| {
+                                format!(
+                                    "illegal call sequence: {n} in state {}",
+                                    a.state_name(state)
+                                )
+                            })
+                            .collect();
+                        assert_eq!(status, ERROR, "{f} in {state} must be refused");
+                        assert!(
+                            new.iter().any(|m| want.contains(&m.2)),
+                            "{f} in {state}: {new:?}"
+                        );
+                    }
+                }
+            }
+        }
+
+        #[test]
+        fn continuous_state_interface_checks_its_arguments() {
+            $select;
+            let a = api();
+            let n = n_states();
+            assert_eq!(n, 42);
+            let s = in_state(CONTINUOUS);
+            let mut x = vec![0.0; n];
+            assert_eq!(
+                unsafe { (a.get_continuous_states)(s.c, x.as_mut_ptr(), n - 1) },
+                ERROR
+            );
+            assert!(s.last_message().contains("42"), "{}", s.last_message());
+
+            let s = in_state(CONTINUOUS);
+            assert_eq!(
+                unsafe { (a.get_continuous_states)(s.c, x.as_mut_ptr(), n) },
+                OK
+            );
+            let mut bad = x.clone();
+            bad[3] = f64::NAN;
+            assert_eq!(
+                unsafe { (a.set_continuous_states)(s.c, bad.as_ptr(), n) },
+                DISCARD
+            );
+            assert!(s.last_message().contains("i_sh1q"), "{}", s.last_message());
+
+            let s = in_state(CONTINUOUS);
+            let mut nominal = vec![0.0; n];
+            assert_eq!(
+                unsafe { (a.get_nominals)(s.c, nominal.as_mut_ptr(), n) },
+                OK
+            );
+            assert!(nominal.iter().all(|v| *v > 0.0));
+            assert!(nominal.contains(&1e-10), "S_theta's nominal");
+
+            let s = in_state(EVENT);
+            let mut info = EventInfo::default();
+            assert_eq!(unsafe { (a.new_discrete_states)(s.c, &mut info) }, OK);
+            assert_eq!(info.next_event_time_defined, 1);
+            assert_eq!(
+                info.next_event_time, 0.3,
+                "the metric window opens at 0.3 s"
+            );
+        }
+
+        #[test]
+        fn dft_c_and_the_communication_delay_are_refused_in_model_exchange() {
+            $select;
+            let a = api();
+            let s = Slave::of_type(0);
+            assert_eq!(s.set_integer("controller", 3), OK);
+            assert_eq!(s.setup(0.0), OK);
+            assert_eq!(s.enter(), OK);
+            assert_eq!(unsafe { (a.exit_initialization_mode)(s.c) }, ERROR);
+            assert!(s.last_message().contains("DFT-C"), "{}", s.last_message());
+
+            let s = Slave::of_type(0);
+            assert_eq!(s.set_boolean("observer", false), OK);
+            assert_eq!(s.set_reals(&[("comm_delay", 0.01)]), OK);
+            assert_eq!(s.setup(0.0), OK);
+            assert_eq!(s.enter(), OK);
+            assert_eq!(unsafe { (a.exit_initialization_mode)(s.c) }, ERROR);
+            assert!(
+                s.last_message().contains("comm_delay"),
+                "{}",
+                s.last_message()
+            );
+        }
+
+        /// A minimal ME master (fixed-step RK4 over fmi2GetDerivatives) follows the co-simulation
+        /// result over the first 10 ms after a set-point step.
+        #[test]
+        fn an_rk4_master_over_the_me_interface_follows_co_simulation() {
+            $select;
+            let a = api();
+            let n = n_states();
+            let me = in_state(EVENT);
+            assert_eq!(unsafe { (a.enter_continuous_time_mode)(me.c) }, OK);
+            assert_eq!(me.set_reals(&[("P_ref", 1.2), ("Q_ref", -0.8)]), OK);
+            let cs = Slave::new();
+            cs.initialize();
+            assert_eq!(cs.set_reals(&[("P_ref", 1.2), ("Q_ref", -0.8)]), OK);
+            assert_eq!(cs.step(0.0, 0.01), OK);
+
+            let mut x = vec![0.0; n];
+            assert_eq!(
+                unsafe { (a.get_continuous_states)(me.c, x.as_mut_ptr(), n) },
+                OK
+            );
+            rk4_through_model_exchange(me.c, &mut x, 0.0, 2e-7, 50_000);
+            unsafe {
+                assert_eq!((a.set_time)(me.c, 0.01), OK);
+                assert_eq!((a.set_continuous_states)(me.c, x.as_ptr(), n), OK);
+            }
+            let (p_me, q_me) = (me.real("P_r"), me.real("Q_r"));
+            let (p_cs, q_cs) = (cs.real("P_r"), cs.real("Q_r"));
+            assert!(
+                (p_me - p_cs).abs() < 1e-4 && (q_me - q_cs).abs() < 1e-4,
+                "ME {p_me} {q_me} vs CS {p_cs} {q_cs}"
+            );
+        }
+
+        /// The observer matrices S_x and S_theta are inverted in the derivatives; a singular one
+        /// (here S_x = 0, as an integrator's bad trial state could hold) must not pass as fmi2OK
+        /// with NaN derivatives: it is refused like a NaN state, and nothing changes.
+        #[test]
+        fn a_singular_observer_matrix_is_refused_not_turned_into_nan_derivatives() {
+            $select;
+            let a = api();
+            let n = n_states();
+            let s = in_state(CONTINUOUS);
+            let mut x = vec![0.0; n];
+            assert_eq!(
+                unsafe { (a.get_continuous_states)(s.c, x.as_mut_ptr(), n) },
+                OK
+            );
+            let at = ["state.S_x11", "state.S_x21", "state.S_x12", "state.S_x22"].map(state_index);
+            let mut bad = x.clone();
+            for &k in &at {
+                bad[k] = 0.0;
+            }
+            assert_eq!(
+                unsafe { (a.set_continuous_states)(s.c, bad.as_ptr(), n) },
+                DISCARD,
+                "{}",
+                s.last_message()
+            );
+            assert!(s.last_message().contains("S_x"), "{}", s.last_message());
+            // Nothing changed: the states and their derivatives are those before the call.
+            let mut now = vec![0.0; n];
+            assert_eq!(
+                unsafe { (a.get_continuous_states)(s.c, now.as_mut_ptr(), n) },
+                OK
+            );
+            assert_eq!(now, x);
+            let mut d = vec![f64::NAN; n];
+            assert_eq!(
+                unsafe { (a.get_derivatives)(s.c, d.as_mut_ptr(), n) },
+                OK,
+                "{}",
+                s.last_message()
+            );
+            assert!(d.iter().all(|v| v.is_finite()), "{d:?}");
+            // The same for S_theta, and for a NaN: fmi2Discard, the instance still usable.
+            let mut bad = x.clone();
+            bad[state_index("state.S_th11")] = 0.0;
+            bad[state_index("state.S_th22")] = 0.0;
+            assert_eq!(
+                unsafe { (a.set_continuous_states)(s.c, bad.as_ptr(), n) },
+                DISCARD
+            );
+            assert!(s.last_message().contains("S_th"), "{}", s.last_message());
+            assert_eq!(unsafe { (a.get_derivatives)(s.c, d.as_mut_ptr(), n) }, OK);
+            assert!(d.iter().all(|v| v.is_finite()), "{d:?}");
+        }
+
+        fn state_of(s: &Slave) -> *mut c_void {
+            let mut st: *mut c_void = ptr::null_mut();
+            assert_eq!(unsafe { (api().get_fmu_state)(s.c, &mut st) }, OK);
+            st
+        }
+
+        /// A Co-Simulation instance in StepComplete and a Model Exchange one in Event Mode.
+        fn one_of_each() -> (Slave, Slave) {
+            let cs = Slave::new();
+            cs.initialize();
+            assert_eq!(cs.step(0.0, 1e-3), OK);
+            (cs, in_state(EVENT))
+        }
+
+        /// Restoring a state of the other interface type is refused, directly and through its
+        /// serialised form, and leaves the instance as it was: same FMI state, same values.
+        #[test]
+        fn a_state_restores_only_into_an_instance_of_its_interface_type() {
+            $select;
+            let a = api();
+            let (cs, me) = one_of_each();
+            let (cs_state, me_state) = (state_of(&cs), state_of(&me));
+            let (cs_blob, me_blob) = (
+                serialize(&cs, cs_state).expect("CS state serialises"),
+                serialize(&me, me_state).expect("ME state serialises"),
+            );
+            let p_me = me.real("P_r");
+
+            // CS state into the ME instance.
+            assert_eq!(unsafe { (a.set_fmu_state)(me.c, cs_state) }, ERROR);
+            assert!(
+                me.last_message().contains("Co-Simulation"),
+                "{}",
+                me.last_message()
+            );
+            let (status, out) = deserialize(&me, &cs_blob);
+            assert_eq!(status, ERROR, "{}", me.last_message());
+            assert!(out.is_null());
+            // Still in Event Mode with its own values: an ME call works, a CS call does not.
+            assert_eq!(me.real("P_r"), p_me);
+            assert_eq!(unsafe { (a.enter_continuous_time_mode)(me.c) }, OK);
+            assert_eq!(unsafe { (a.set_time)(me.c, 1e-6) }, OK);
+
+            // ME state into the CS instance.
+            let now = cs.real("P_r");
+            assert_eq!(unsafe { (a.set_fmu_state)(cs.c, me_state) }, ERROR);
+            assert!(
+                cs.last_message().contains("Model Exchange"),
+                "{}",
+                cs.last_message()
+            );
+            let (status, out) = deserialize(&cs, &me_blob);
+            assert_eq!(status, ERROR, "{}", cs.last_message());
+            assert!(out.is_null());
+            assert_eq!(cs.real("P_r"), now);
+            assert_eq!(
+                unsafe { (a.set_time)(cs.c, 0.5) },
+                ERROR,
+                "fmi2SetTime is ME only"
+            );
+            assert_eq!(
+                cs.step(1e-3, 1e-3),
+                ERROR,
+                "the refused fmi2SetTime left Error"
+            );
+
+            // Each type still restores its own.
+            let other_me = in_state(EVENT);
+            let (status, st) = deserialize(&other_me, &me_blob);
+            assert_eq!(status, OK, "{}", other_me.last_message());
+            assert_eq!(unsafe { (a.set_fmu_state)(other_me.c, st) }, OK);
+            assert_eq!(unsafe { (a.set_fmu_state)(cs.c, cs_state) }, OK);
+            assert_eq!(cs.step(1e-3, 1e-3), OK, "{}", cs.last_message());
+        }
+
+        /// Finite but absurd states: a plant state beyond the divergence guard, or an observer
+        /// state whose derivatives overflow. fmi2GetDerivatives and fmi2GetReal of a der()
+        /// variable both refuse with fmi2Error naming the variable, never fmi2OK with an infinity.
+        #[test]
+        fn absurd_states_are_an_error_naming_the_variable_not_an_infinity() {
+            $select;
+            let a = api();
+            let n = n_states();
+            // Lambda^T Lambda in der(S_theta) overflows for Lambda = 1e300.
+            let cases = [
+                ("state.i_sh1d", "i_sh1d"),
+                ("state.Lambda11", "der(S_th11)"),
+            ];
+            for (state, named) in cases {
+                for via_get_real in [false, true] {
+                    let s = in_state(CONTINUOUS);
+                    let mut x = vec![0.0; n];
+                    assert_eq!(
+                        unsafe { (a.get_continuous_states)(s.c, x.as_mut_ptr(), n) },
+                        OK
+                    );
+                    x[state_index(state)] = 1e300;
+                    assert_eq!(unsafe { (a.set_continuous_states)(s.c, x.as_ptr(), n) }, OK);
+                    let mut d = vec![0.0; n];
+                    let status = if via_get_real {
+                        let r = vr(&format!("der({state})"));
+                        unsafe { (a.get_real)(s.c, &r, 1, d.as_mut_ptr()) }
+                    } else {
+                        unsafe { (a.get_derivatives)(s.c, d.as_mut_ptr(), n) }
+                    };
+                    assert_eq!(status, ERROR, "{state}: {}", s.last_message());
+                    assert!(
+                        s.last_message().contains(named),
+                        "{state}: {}",
+                        s.last_message()
+                    );
+                }
+            }
+        }
+
+        #[test]
+        fn the_three_level_model_is_refused_in_model_exchange() {
+            $select;
+            let a = api();
+            let s = Slave::of_type(0);
+            assert_eq!(s.set_integer("converter_model", 2), OK);
+            assert_eq!(s.setup(0.0), OK);
+            assert_eq!(unsafe { (a.enter_initialization_mode)(s.c) }, OK);
+            assert_eq!(unsafe { (a.exit_initialization_mode)(s.c) }, ERROR);
+            assert!(
+                s.last_message().contains("converter_model = 2")
+                    && s.last_message().contains("Co-Simulation"),
+                "{}",
+                s.last_message()
+            );
+        }
+    };
+}
