@@ -7,4 +7,4 @@ use common::*;
 use std::ffi::{c_int, c_void};
 use std::ptr;
 
-me_tests!(());
+me_tests!(select_fmu(hpfc_fmu::FMU_PATH));
