@@ -1,4 +1,12 @@
-//! # fmi-abi: the FMI 2.0 C ABI of the FMUs of this workspace
+//! # fmi-abi: the FMI 2.0 and FMI 3.0 C ABIs of the FMUs of this workspace
+//!
+//! One core - [`instance`] (an instance on safe Rust types: lookups, domains, the
+//! fixed-parameter rule, the time checks), [`state`] (the call-sequence table),
+//! [`snapshot`] (FMU states) and the pointer checks of [`exports`] - under two C surfaces:
+//! FMI 2.0's below and FMI 3.0's in [`fmi3`] ([`export_fmi3!`]). A library may export both;
+//! an instance answers in the names of the standard it was made through. Why one crate
+//! rather than a sibling `fmi3-abi`: the core's types would otherwise have to be public
+//! API across crates, and each check would be reachable from two places.
 //!
 //! The 34 fmi2* functions of co-simulation and the 10 that Model Exchange adds
 //! ([`model_exchange`]), as generic functions over [`model_description::FmuModel`]
