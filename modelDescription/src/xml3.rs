@@ -88,6 +88,16 @@ fn enumeration_type(name: &str) -> String {
     format!("{name}Type")
 }
 
+/// The Float64Type a Real of `unit` (shown in `display`) is declared with. Units go on
+/// declared types, as the Reference-FMUs write them, rather than on each variable: both are
+/// FMI 3.0, and fmi-sim 0.7.0 reads only the first (its schema has no unit on a Float64).
+fn float_type(unit: &str, display: Option<&str>) -> String {
+    match display {
+        None => unit.to_string(),
+        Some(d) => format!("{unit} in {d}"),
+    }
+}
+
 /// The attributes both interface elements carry.
 fn common_interface<M: FmuModel>(e: Element) -> Element {
     e.attr("modelIdentifier", M::MODEL_IDENTIFIER)
@@ -132,8 +142,7 @@ fn variable_element<M: FmuModel>(
         } => {
             let domain = v.domain();
             e = e
-                .attr("unit", unit)
-                .attr_opt("displayUnit", *display_unit)
+                .attr("declaredType", float_type(unit, *display_unit))
                 .attr_opt("min", domain.map(|d| real_text(d.0)))
                 .attr_opt("max", domain.map(|d| real_text(d.1)))
                 .attr_opt("start", v.start_text(start))
@@ -213,6 +222,31 @@ pub fn model_description_xml<M: FmuModel>() -> String {
     root = root.child(units);
 
     let mut types = Element::new("TypeDefinitions");
+    let mut float_types: Vec<(&str, Option<&str>)> = vars
+        .iter()
+        .filter_map(|v| match &v.access {
+            Access::Real {
+                unit, display_unit, ..
+            } => Some((*unit, *display_unit)),
+            _ => None,
+        })
+        .collect();
+    if seconds {
+        float_types.push(("s", None));
+    }
+    let mut seen = Vec::new();
+    for (unit, display) in float_types {
+        if seen.contains(&(unit, display)) {
+            continue;
+        }
+        seen.push((unit, display));
+        types = types.child(
+            Element::new("Float64Type")
+                .attr("name", float_type(unit, display))
+                .attr("unit", unit)
+                .attr_opt("displayUnit", display),
+        );
+    }
     for v in vars {
         let items = M::items(v.name);
         if items.is_empty() {
@@ -259,7 +293,7 @@ pub fn model_description_xml<M: FmuModel>() -> String {
             .attr("description", "simulation time")
             .attr("causality", "independent")
             .attr("variability", "continuous")
-            .attr_opt("unit", seconds.then_some("s")),
+            .attr_opt("declaredType", seconds.then(|| float_type("s", None))),
     );
     for (vr, v) in vars.iter().enumerate() {
         variables = variables.child(variable_element(vr, v, &start, &index_of));
@@ -350,6 +384,11 @@ mod tests {
         assert_eq!(element("observer"), "Boolean");
         assert!(xml.contains(r#"<Item name="PI-C" value="4""#));
         assert!(xml.contains(r#"<DisplayUnit name="deg""#));
+        // Units through declared types, one per unit and display unit.
+        assert!(xml.contains(r#"<Float64Type name="rad in deg" unit="rad" displayUnit="deg"/>"#));
+        let p_r = &xml[xml.find(r#"name="P_r""#).unwrap()..];
+        assert!(p_r[..p_r.find('>').unwrap()].contains(r#"declaredType="pu""#));
+        assert!(!xml.contains(" unit=\"pu\" min"), "no unit on a variable");
     }
 
     /// The FMI 3.0 ModelStructure is the FMI 2.0 one with value references for indices.

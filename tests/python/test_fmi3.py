@@ -54,7 +54,10 @@ def test_the_fmi3_description_has_the_fmi2_variables_types_and_units(fmu_path, f
         else:
             assert w.type == fmi3_type[v.type], v.name
         if v.type == "Real":
-            assert (w.unit, w.displayUnit, w.min, w.max) == (v.unit, v.displayUnit, v.min, v.max), v.name
+            # FMI 3.0: the unit and display unit on the variable's declared Float64Type.
+            unit = w.unit or w.declaredType.unit
+            display = w.displayUnit or w.declaredType.displayUnit
+            assert (unit, display, w.min, w.max) == (v.unit, v.displayUnit, v.min, v.max), v.name
     names = {i.name for i in by_name["controller"].declaredType.items}
     assert names == set(lib.CONTROLLERS)
     units = {u.name: u for u in three.unitDefinitions}

@@ -108,7 +108,8 @@ def fmi_sim_run(fmi_sim, fmu, table_path, interface, directory, stop, step):
     out = Path(directory) / f"fmi_sim_{interface}.csv"
     sub = {"cs": "co-simulation", "me": "model-exchange"}[interface]
     cmd = [fmi_sim, "--model", str(fmu), "-i", str(table_path), "-o", str(out), sub,
-           "--init-values", "observer=false", "-f", str(stop), "--output-interval", str(step)]
+           "--init-values", "observer=false", "-f", str(stop), "--step", str(step),
+           "--output-interval", str(step)]
     run = subprocess.run(cmd, capture_output=True, text=True, timeout=1200)
     if run.returncode != 0:
         raise RuntimeError(f"fmi-sim {sub} failed ({run.returncode}): {run.stderr[-2000:]}")
