@@ -17,7 +17,7 @@ use crate::instance::{INSTANCE_TAG, Instance, MasterLog, StatusAnswer};
 use crate::model_exchange::fmi2EventInfo;
 use crate::snapshot::{Registry, Snapshot};
 use crate::state::{Call, Standard};
-use model_description::FmuModel;
+use fmi_model::FmuModel;
 use std::ffi::{CStr, CString};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::ptr;
@@ -306,11 +306,8 @@ pub(crate) fn instantiate<M: FmuModel>(
     how: Instantiation,
 ) -> *mut std::ffi::c_void {
     let (token_name, ours) = match how.standard {
-        Standard::Fmi2 => ("GUID", model_description::guid::<M>()),
-        Standard::Fmi3 => (
-            "instantiationToken",
-            model_description::instantiation_token::<M>(),
-        ),
+        Standard::Fmi2 => ("GUID", fmi_model::guid::<M>()),
+        Standard::Fmi3 => ("instantiationToken", fmi_model::instantiation_token::<M>()),
     };
     let fallback = CString::new(M::MODEL_IDENTIFIER).unwrap();
     let error = |name: &CString, msg: &str| {

@@ -5,10 +5,8 @@
 use crate::ffi::*;
 use crate::snapshot::{self, Registry, Snapshot, interface_name};
 use crate::state::{Call, FmiState, Standard};
-use model_description::xml::LOG_CATEGORIES;
-use model_description::{
-    Access, BaseType, Causality, FmuModel, Known, Unknown, Variability, Variable,
-};
+use fmi_model::xml::LOG_CATEGORIES;
+use fmi_model::{Access, BaseType, Causality, FmuModel, Known, Unknown, Variability, Variable};
 use std::ffi::CString;
 
 /// Marks a live [`Instance`] so that a foreign or freed pointer is likely to be caught.
@@ -349,7 +347,7 @@ impl<M: FmuModel> Instance<M> {
         let vars = M::variables();
         match vars.get(vr as usize) {
             None if self.standard == Standard::Fmi3
-                && vr == model_description::xml3::time_value_reference::<M>() =>
+                && vr == fmi_model::xml3::time_value_reference::<M>() =>
             {
                 let msg = format!(
                     "{}: value reference {vr} is the independent variable time: it is read with fmi3GetFloat64 and moved by fmi3SetTime and fmi3DoStep",
@@ -509,7 +507,7 @@ impl<M: FmuModel> Instance<M> {
     /// fmi3GetFloat64: the table's Reals as [`Instance::get_real`] reads them, and the
     /// independent variable `time` of the FMI 3.0 description.
     pub fn get_float64(&mut self, vrs: &[fmi2ValueReference], out: &mut [f64]) -> fmi2Status {
-        let time = model_description::xml3::time_value_reference::<M>();
+        let time = fmi_model::xml3::time_value_reference::<M>();
         if !vrs.contains(&time) {
             return self.get_real(vrs, out);
         }

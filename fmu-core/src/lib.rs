@@ -8,7 +8,8 @@
 //! the decentralised mode ([`observer`]), the communication delay of the centralised mode
 //! ([`delay`]), the solvers ([`solver`]), and the performance measures of the paper's
 //! Eq. 32, all stepped by [`Hpfc`] ([`model`]). Each state's facts are written once
-//! ([`facts`]). Pure Rust on nalgebra; this crate knows nothing of FMI (that is `fmi-abi`).
+//! ([`facts`]). Pure Rust on nalgebra, no FFI: [`fmi`] is its variable table behind the
+//! `fmi-model` trait, and `fmi-abi` makes the C ABI of it.
 //!
 //! ## Solver
 //!
@@ -54,6 +55,7 @@ pub mod dq;
 pub mod dual;
 pub mod error;
 pub mod facts;
+pub mod fmi;
 pub mod model;
 pub mod observer;
 pub mod params;

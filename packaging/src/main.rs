@@ -15,7 +15,7 @@
 //!
 //! Each `--win64` library goes into the FMU of that identifier as `binaries/win64/`.
 
-use model_description::FmuModel;
+use fmi_model::FmuModel;
 use std::fs;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -175,7 +175,7 @@ fn package<M: FmuModel>(
         add(
             zip,
             "modelDescription.xml",
-            model_description::xml::model_description_xml::<M>().as_bytes(),
+            fmi_model::xml::model_description_xml::<M>().as_bytes(),
         )?;
         add(
             zip,
@@ -192,7 +192,7 @@ fn package<M: FmuModel>(
         add(
             zip,
             "documentation/index.html",
-            model_description::docs::documentation_html::<M>().as_bytes(),
+            fmi_model::docs::documentation_html::<M>().as_bytes(),
         )?;
         for (name, bytes) in M::resources() {
             add(zip, &format!("resources/{name}"), &bytes)?;
@@ -217,7 +217,7 @@ fn package3<M: FmuModel>(
         add(
             zip,
             "modelDescription.xml",
-            model_description::xml3::model_description_xml::<M>().as_bytes(),
+            fmi_model::xml3::model_description_xml::<M>().as_bytes(),
         )?;
         let id = M::MODEL_IDENTIFIER;
         add(zip, &format!("binaries/x86_64-linux/{id}.so"), &binary)?;
@@ -242,7 +242,7 @@ fn package3<M: FmuModel>(
 /// The FMI 2.0 FMU's documentation page - the variables are the same - with a first
 /// paragraph that says which parts describe the FMI 2.0 interface.
 fn documentation3<M: FmuModel>() -> String {
-    let page = model_description::docs::documentation_html::<M>();
+    let page = fmi_model::docs::documentation_html::<M>();
     let note = "<body>\n<p id=\"fmi3\"><strong>This FMU is the FMI 3.0 version of the model.</strong> Its variables, units, domains and start values are those listed here (in FMI 3.0 types: Real is Float64, an Integer with named values an Enumeration read and written as Int64, the others Int32; the independent variable time is added). The capability table and the function names below are those of the FMI 2.0 FMU; this FMU's capabilities are the attributes of the CoSimulation and ModelExchange elements of its modelDescription.xml.</p>";
     assert!(page.contains("<body>"), "the documentation page has a body");
     page.replacen("<body>", note, 1)

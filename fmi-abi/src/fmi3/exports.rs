@@ -17,7 +17,7 @@ use crate::ffi::{FMI2_FALSE, fmi2Status};
 use crate::instance::{Instance, MasterLog};
 use crate::model_exchange::fmi2EventInfo;
 use crate::state::{Call, Standard};
-use model_description::FmuModel;
+use fmi_model::FmuModel;
 use std::ffi::c_char;
 use std::panic::catch_unwind;
 use std::ptr;

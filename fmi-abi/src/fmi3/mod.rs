@@ -1,6 +1,6 @@
 //! # The FMI 3.0 surface of the layer
 //!
-//! FMI 3.0 Co-Simulation and Model Exchange for any [`model_description::FmuModel`], on the
+//! FMI 3.0 Co-Simulation and Model Exchange for any [`fmi_model::FmuModel`], on the
 //! same core as FMI 2.0: the same [`crate::instance::Instance`] (variable lookups, the
 //! domains a set is checked against, the fixed-parameter rule, the time checks of a step),
 //! the same call-sequence table ([`crate::state`], whose rows FMI 3.0's functions map onto),

@@ -9,78 +9,11 @@
 //! Execution; directional and adjoint derivatives as the model provides them.
 
 use crate::table::{Access, Causality, Feedthrough, FmuModel, Variable, real_text};
-use crate::xml::LOG_CATEGORIES;
+use crate::xml::{Element, LOG_CATEGORIES, unit_element};
 
 /// The value reference of the independent variable `time`: the first after the table's.
 pub fn time_value_reference<M: FmuModel>() -> u32 {
     M::variables().len() as u32
-}
-
-/// One XML element with its attributes in order and its children.
-struct Element {
-    name: &'static str,
-    attributes: Vec<(&'static str, String)>,
-    children: Vec<Element>,
-}
-
-impl Element {
-    fn new(name: &'static str) -> Element {
-        Element {
-            name,
-            attributes: Vec::new(),
-            children: Vec::new(),
-        }
-    }
-
-    fn attr(mut self, name: &'static str, value: impl ToString) -> Element {
-        self.attributes.push((name, value.to_string()));
-        self
-    }
-
-    fn attr_opt(self, name: &'static str, value: Option<impl ToString>) -> Element {
-        match value {
-            Some(v) => self.attr(name, v),
-            None => self,
-        }
-    }
-
-    fn child(mut self, child: Element) -> Element {
-        self.children.push(child);
-        self
-    }
-
-    fn write(&self, depth: usize, out: &mut String) {
-        let indent = "  ".repeat(depth);
-        out.push_str(&format!("{indent}<{}", self.name));
-        for (name, value) in &self.attributes {
-            out.push_str(&format!(" {name}=\"{}\"", escape(value)));
-        }
-        if self.children.is_empty() {
-            out.push_str("/>\n");
-            return;
-        }
-        out.push_str(">\n");
-        for c in &self.children {
-            c.write(depth + 1, out);
-        }
-        out.push_str(&format!("{indent}</{}>\n", self.name));
-    }
-}
-
-/// An attribute value with the five characters XML reserves escaped.
-fn escape(s: &str) -> String {
-    let mut out = String::with_capacity(s.len());
-    for c in s.chars() {
-        match c {
-            '&' => out.push_str("&amp;"),
-            '<' => out.push_str("&lt;"),
-            '>' => out.push_str("&gt;"),
-            '"' => out.push_str("&quot;"),
-            '\'' => out.push_str("&apos;"),
-            c => out.push(c),
-        }
-    }
-    out
 }
 
 /// The EnumerationType a variable with items is declared with.
@@ -181,7 +114,7 @@ pub fn model_description_xml<M: FmuModel>() -> String {
         .attr("instantiationToken", crate::instantiation_token::<M>())
         .attr("description", M::DESCRIPTION)
         .attr("version", M::VERSION)
-        .attr("generationTool", "hpfc-fmu modelDescription crate")
+        .attr("generationTool", M::GENERATION_TOOL)
         .attr("variableNamingConvention", "structured");
     if M::CONTINUOUS_STATES > 0 {
         root = root.child(
@@ -198,27 +131,13 @@ pub fn model_description_xml<M: FmuModel>() -> String {
             .attr("canReturnEarlyAfterIntermediateUpdate", false),
     );
 
-    let mut units = Element::new("UnitDefinitions");
-    let table_units = crate::xml::units_of::<M>();
+    // The model's units that the table uses, in its catalogue's order, as in FMI 2.0.
+    let table_units: Vec<_> = M::UNITS
+        .iter()
+        .filter(|u| vars.iter().any(|v| v.unit() == u.name))
+        .collect();
     let seconds = table_units.iter().any(|u| u.name == "s");
-    for u in table_units {
-        let mut unit = Element::new("Unit").attr("name", u.name);
-        if u.s.is_some() || u.rad.is_some() {
-            unit = unit.child(
-                Element::new("BaseUnit")
-                    .attr_opt("s", u.s)
-                    .attr_opt("rad", u.rad),
-            );
-        }
-        for (name, factor) in u.display {
-            unit = unit.child(
-                Element::new("DisplayUnit")
-                    .attr("name", name)
-                    .attr("factor", factor),
-            );
-        }
-        units = units.child(unit);
-    }
+    let units = Element::new("UnitDefinitions").children(table_units.into_iter().map(unit_element));
     root = root.child(units);
 
     let mut types = Element::new("TypeDefinitions");
@@ -263,9 +182,7 @@ pub fn model_description_xml<M: FmuModel>() -> String {
         }
         types = types.child(t);
     }
-    if !types.children.is_empty() {
-        root = root.child(types);
-    }
+    root = root.child(types);
 
     let mut categories = Element::new("LogCategories");
     for (name, description) in LOG_CATEGORIES {
@@ -351,96 +268,7 @@ pub fn model_description_xml<M: FmuModel>() -> String {
     root = root.child(structure);
 
     let mut out = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
-    root.write(0, &mut out);
+    root.write(&mut out, 0);
+    out.push('\n');
     out
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use fmu_core::Hpfc;
-
-    /// Every variable of the table is declared once, by its table position, with the type
-    /// element FMI 3.0 gives it; `time` is the one independent variable.
-    #[test]
-    fn every_variable_once_with_its_fmi3_type() {
-        let xml = model_description_xml::<Hpfc>();
-        assert!(xml.contains(r#"fmiVersion="3.0""#));
-        assert!(xml.contains(&crate::instantiation_token::<Hpfc>()));
-        assert_ne!(crate::instantiation_token::<Hpfc>(), crate::guid::<Hpfc>());
-        for (vr, v) in Hpfc::variables().iter().enumerate() {
-            let key = format!(r#"name="{}" valueReference="{vr}""#, v.name);
-            assert_eq!(xml.matches(&key).count(), 1, "{}", v.name);
-        }
-        assert_eq!(xml.matches(r#"causality="independent""#).count(), 1);
-        let element = |name: &str| {
-            let at = xml.find(&format!(r#"name="{name}" "#)).unwrap();
-            let open = xml[..at].rfind('<').unwrap();
-            xml[open + 1..at].trim().to_string()
-        };
-        assert_eq!(element("P_r"), "Float64");
-        assert_eq!(element("controller"), "Enumeration");
-        assert_eq!(element("solver"), "Enumeration");
-        assert_eq!(element("observer"), "Boolean");
-        assert!(xml.contains(r#"<Item name="PI-C" value="4""#));
-        assert!(xml.contains(r#"<DisplayUnit name="deg""#));
-        // Units through declared types, one per unit and display unit.
-        assert!(xml.contains(r#"<Float64Type name="rad in deg" unit="rad" displayUnit="deg"/>"#));
-        let p_r = &xml[xml.find(r#"name="P_r""#).unwrap()..];
-        assert!(p_r[..p_r.find('>').unwrap()].contains(r#"declaredType="pu""#));
-        assert!(!xml.contains(" unit=\"pu\" min"), "no unit on a variable");
-    }
-
-    /// The FMI 3.0 ModelStructure is the FMI 2.0 one with value references for indices.
-    #[test]
-    fn the_model_structure_is_fmi2_s_by_value_reference() {
-        let two = crate::xml::model_description_xml::<Hpfc>();
-        let three = model_description_xml::<Hpfc>();
-        let fmi2 = |list: &str| -> Vec<(usize, String)> {
-            let s = &two[two.find(&format!("<{list}>")).unwrap()..];
-            let s = &s[..s.find(&format!("</{list}>")).unwrap()];
-            s.split("<Unknown ")
-                .skip(1)
-                .map(|u| {
-                    let attr = |n: &str| {
-                        let at = u.find(&format!("{n}=\"")).map(|a| a + n.len() + 2);
-                        at.map(|a| u[a..a + u[a..].find('"').unwrap()].to_string())
-                    };
-                    let index: usize = attr("index").unwrap().parse().unwrap();
-                    let deps = attr("dependencies")
-                        .unwrap_or_default()
-                        .split_whitespace()
-                        .map(|k| (k.parse::<usize>().unwrap() - 1).to_string())
-                        .collect::<Vec<_>>()
-                        .join(" ");
-                    (index - 1, deps)
-                })
-                .collect()
-        };
-        let fmi3 = |element: &str| -> Vec<(usize, String)> {
-            three
-                .split(&format!("<{element} "))
-                .skip(1)
-                .map(|u| {
-                    let attr = |n: &str| {
-                        let at = u.find(&format!("{n}=\"")).map(|a| a + n.len() + 2);
-                        at.map(|a| u[a..a + u[a..].find('"').unwrap()].to_string())
-                    };
-                    (
-                        attr("valueReference").unwrap().parse().unwrap(),
-                        attr("dependencies").unwrap_or_default(),
-                    )
-                })
-                .collect()
-        };
-        assert_eq!(fmi3("Output"), fmi2("Outputs"));
-        assert_eq!(fmi3("ContinuousStateDerivative"), fmi2("Derivatives"));
-        assert_eq!(
-            fmi3("InitialUnknown"),
-            fmi2("InitialUnknowns")
-                .into_iter()
-                .map(|(k, _)| (k, String::new()))
-                .collect::<Vec<_>>()
-        );
-    }
 }
