@@ -16,21 +16,33 @@ pub mod docs;
 pub mod structure;
 pub mod table;
 pub mod xml;
+pub mod xml3;
 
 #[cfg(test)]
 mod tests;
 
 pub use table::{
-    Access, BaseType, Causality, Feedthrough, FmuModel, Known, ModelDocs, UnitDefinition, Unknown,
-    Variability, Variable,
+    Access, BaseType, Causality, Feedthrough, FmuModel, Item, Known, ModelDocs, UnitDefinition,
+    Unknown, Variability, Variable,
 };
 
 /// A GUID derived from everything the table declares and the model version: it changes
 /// when a variable, its reference, type, causality, variability, unit or start value
 /// changes, and is stable otherwise.
 pub fn guid<M: FmuModel>() -> String {
+    token::<M>("fmi2")
+}
+
+/// FMI 3.0's instantiationToken: made as the GUID is, for the FMI 3.0 description, so that
+/// neither standard's XML instantiates the other's binary interface, and a serialised FMU
+/// state of one is refused by the other.
+pub fn instantiation_token<M: FmuModel>() -> String {
+    token::<M>("fmi3")
+}
+
+fn token<M: FmuModel>(standard: &str) -> String {
     let start = M::with_start_values();
-    let mut canon = format!("{}|{}|{}\n", M::MODEL_IDENTIFIER, M::VERSION, "fmi2");
+    let mut canon = format!("{}|{}|{standard}\n", M::MODEL_IDENTIFIER, M::VERSION);
     for (vr, v) in M::variables().iter().enumerate() {
         let (ty, unit) = (v.type_name(), v.unit());
         let value = v.start_text(&start).unwrap_or_default();

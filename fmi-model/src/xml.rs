@@ -16,7 +16,7 @@ pub(crate) struct Element {
 }
 
 impl Element {
-    fn new(name: &'static str) -> Self {
+    pub(crate) fn new(name: &'static str) -> Self {
         Element {
             name,
             attributes: Vec::new(),
@@ -24,36 +24,36 @@ impl Element {
         }
     }
 
-    fn attr(mut self, name: &'static str, value: impl ToString) -> Self {
+    pub(crate) fn attr(mut self, name: &'static str, value: impl ToString) -> Self {
         self.attributes.push((name, value.to_string()));
         self
     }
 
-    fn attr_opt(self, name: &'static str, value: Option<impl ToString>) -> Self {
+    pub(crate) fn attr_opt(self, name: &'static str, value: Option<impl ToString>) -> Self {
         match value {
             Some(v) => self.attr(name, v),
             None => self,
         }
     }
 
-    fn with_attributes(mut self, attributes: Attributes) -> Self {
+    pub(crate) fn with_attributes(mut self, attributes: Attributes) -> Self {
         self.attributes.extend(attributes);
         self
     }
 
-    fn child(mut self, child: Element) -> Self {
+    pub(crate) fn child(mut self, child: Element) -> Self {
         self.children.push(child);
         self
     }
 
-    fn children(mut self, children: impl IntoIterator<Item = Element>) -> Self {
+    pub(crate) fn children(mut self, children: impl IntoIterator<Item = Element>) -> Self {
         self.children.extend(children);
         self
     }
 
     /// Writes the element at `depth` levels of indentation; an element without children
     /// is empty (`<name .../>`).
-    fn write(&self, out: &mut String, depth: usize) {
+    pub(crate) fn write(&self, out: &mut String, depth: usize) {
         let indent = "  ".repeat(depth);
         out.push_str(&indent);
         out.push('<');

@@ -48,6 +48,10 @@ impl FmuModel for Hpfc {
         crate::params::domain_of(name).map(|r| (r.min, r.max))
     }
 
+    fn items(name: &str) -> &'static [fmi_model::Item] {
+        parameters::items(name)
+    }
+
     fn initialize(&mut self, t_start: f64) -> Result<(), CoreError> {
         Hpfc::initialize(self, t_start)
     }

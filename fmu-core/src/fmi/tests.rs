@@ -405,3 +405,125 @@ fn the_probe_visits_every_discrete_configuration() {
         );
     }
 }
+
+/// The enumerations' items are the values their setters take, min to max, no others,
+/// with unique names.
+#[test]
+fn items_are_the_values_the_setters_take() {
+    let mut enumerations = 0;
+    for v in Hpfc::variables() {
+        let items = Hpfc::items(v.name);
+        let Access::Integer {
+            set: Some(set),
+            min,
+            max,
+            ..
+        } = &v.access
+        else {
+            assert!(items.is_empty(), "{}", v.name);
+            continue;
+        };
+        assert!(!items.is_empty(), "{} has no items", v.name);
+        enumerations += 1;
+        let values: Vec<i32> = items.iter().map(|i| i.value).collect();
+        assert_eq!(values, (*min..=*max).collect::<Vec<_>>(), "{}", v.name);
+        for k in min - 2..=max + 2 {
+            let mut m = Hpfc::default();
+            assert_eq!(
+                set(&mut m, k).is_ok(),
+                values.contains(&k),
+                "{} = {k}",
+                v.name
+            );
+        }
+        let mut names: Vec<_> = items.iter().map(|i| i.name).collect();
+        names.sort();
+        names.dedup();
+        assert_eq!(names.len(), items.len(), "{}", v.name);
+    }
+    assert_eq!(enumerations, 3);
+}
+
+/// Every variable of the table is declared once, by its table position, with the type
+/// element FMI 3.0 gives it; `time` is the one independent variable.
+#[test]
+fn every_variable_once_with_its_fmi3_type() {
+    let xml = fmi_model::xml3::model_description_xml::<Hpfc>();
+    assert!(xml.contains(r#"fmiVersion="3.0""#));
+    assert!(xml.contains(&fmi_model::instantiation_token::<Hpfc>()));
+    assert_ne!(fmi_model::instantiation_token::<Hpfc>(), guid::<Hpfc>());
+    for (vr, v) in Hpfc::variables().iter().enumerate() {
+        let key = format!(r#"name="{}" valueReference="{vr}""#, v.name);
+        assert_eq!(xml.matches(&key).count(), 1, "{}", v.name);
+    }
+    assert_eq!(xml.matches(r#"causality="independent""#).count(), 1);
+    let element = |name: &str| {
+        let at = xml.find(&format!(r#"name="{name}" "#)).unwrap();
+        let open = xml[..at].rfind('<').unwrap();
+        xml[open + 1..at].trim().to_string()
+    };
+    assert_eq!(element("P_r"), "Float64");
+    assert_eq!(element("controller"), "Enumeration");
+    assert_eq!(element("solver"), "Enumeration");
+    assert_eq!(element("observer"), "Boolean");
+    assert!(xml.contains(r#"<Item name="PI-C" value="4""#));
+    assert!(xml.contains(r#"<DisplayUnit name="deg""#));
+    // Units through declared types, one per unit and display unit.
+    assert!(xml.contains(r#"<Float64Type name="rad in deg" unit="rad" displayUnit="deg"/>"#));
+    let p_r = &xml[xml.find(r#"name="P_r""#).unwrap()..];
+    assert!(p_r[..p_r.find('>').unwrap()].contains(r#"declaredType="pu""#));
+    assert!(!xml.contains(" unit=\"pu\" min"), "no unit on a variable");
+}
+
+/// The FMI 3.0 ModelStructure is the FMI 2.0 one with value references for indices.
+#[test]
+fn the_model_structure_is_fmi2_s_by_value_reference() {
+    let two = xml::model_description_xml::<Hpfc>();
+    let three = fmi_model::xml3::model_description_xml::<Hpfc>();
+    let fmi2 = |list: &str| -> Vec<(usize, String)> {
+        let s = &two[two.find(&format!("<{list}>")).unwrap()..];
+        let s = &s[..s.find(&format!("</{list}>")).unwrap()];
+        s.split("<Unknown ")
+            .skip(1)
+            .map(|u| {
+                let attr = |n: &str| {
+                    let at = u.find(&format!("{n}=\"")).map(|a| a + n.len() + 2);
+                    at.map(|a| u[a..a + u[a..].find('"').unwrap()].to_string())
+                };
+                let index: usize = attr("index").unwrap().parse().unwrap();
+                let deps = attr("dependencies")
+                    .unwrap_or_default()
+                    .split_whitespace()
+                    .map(|k| (k.parse::<usize>().unwrap() - 1).to_string())
+                    .collect::<Vec<_>>()
+                    .join(" ");
+                (index - 1, deps)
+            })
+            .collect()
+    };
+    let fmi3 = |element: &str| -> Vec<(usize, String)> {
+        three
+            .split(&format!("<{element} "))
+            .skip(1)
+            .map(|u| {
+                let attr = |n: &str| {
+                    let at = u.find(&format!("{n}=\"")).map(|a| a + n.len() + 2);
+                    at.map(|a| u[a..a + u[a..].find('"').unwrap()].to_string())
+                };
+                (
+                    attr("valueReference").unwrap().parse().unwrap(),
+                    attr("dependencies").unwrap_or_default(),
+                )
+            })
+            .collect()
+    };
+    assert_eq!(fmi3("Output"), fmi2("Outputs"));
+    assert_eq!(fmi3("ContinuousStateDerivative"), fmi2("Derivatives"));
+    assert_eq!(
+        fmi3("InitialUnknown"),
+        fmi2("InitialUnknowns")
+            .into_iter()
+            .map(|(k, _)| (k, String::new()))
+            .collect::<Vec<_>>()
+    );
+}
