@@ -20,6 +20,40 @@ from hpfc_grid import FederationError  # noqa: E402
 DURATION = 0.5
 
 
+def broker_pids() -> set[int]:
+    """The pids of the helics_broker processes alive on this machine (Linux /proc)."""
+    pids = set()
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                argv0 = (d / "cmdline").read_bytes().split(b"\0")[0]
+            except OSError:
+                continue
+            if argv0.endswith(b"helics_broker"):
+                pids.add(int(d.name))
+    return pids
+
+
+def new_brokers_after(before: set[int], bound_s: float = 30.0) -> set[int]:
+    """The helics_broker processes not in `before` still alive after at most `bound_s`."""
+    deadline = time.monotonic() + bound_s
+    while (left := broker_pids() - before) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    return left
+
+
+def test_the_broker_started_is_the_binary_not_the_wheels_python_wrapper():
+    """The helics wheel's console script `helics_broker` runs the binary as its child;
+    stopping the script would leave the broker running (it did, one per dying-federate
+    test)."""
+    from hpfc_grid.helics import broker_executable
+
+    exe = Path(broker_executable())
+    assert exe.exists(), exe
+    if sys.platform.startswith("linux"):
+        assert exe.read_bytes()[:4] == b"\x7fELF", exe
+
+
 def test_federation_reproduces_the_single_process_loop(fmu_path):
     fed, wall, procs = federation.run(DURATION, 0.01, fmu_path=fmu_path, timeout_s=120)
     assert all(rc == 0 for rc, _ in procs.values()), procs
@@ -50,6 +84,7 @@ def test_a_dying_federate_ends_the_federation_with_a_federation_error(fmu_path, 
 
     env = dict(os.environ, **{DIE_VARIABLE: f"{side}:{point}"})
     other = "grid" if side == "hpfc" else "hpfc"
+    before = broker_pids()
     started = time.monotonic()
     with pytest.raises(FederationError) as err:
         federation.run(DURATION, 0.01, fmu_path=fmu_path, timeout_s=240, fed_timeout_s=20,
@@ -62,6 +97,8 @@ def test_a_dying_federate_ends_the_federation_with_a_federation_error(fmu_path, 
     # every process ended by itself (none had to be killed), and within the bound
     assert "killed after" not in msg, msg
     assert elapsed < 200, elapsed
+    left = new_brokers_after(before)
+    assert not left, f"helics_broker processes left running: {sorted(left)}"
 
 
 def test_no_broker_is_an_error_not_a_hang(fmu_path):

@@ -85,7 +85,23 @@ def _on_peer_lost(signum: int, frame: Any) -> None:
                       "the end (it died or failed)")
 
 
+def _die_with_runner() -> None:
+    """In the child before exec (Linux): SIGKILL when the runner that started it dies, so
+    that a runner killed from outside (a test's timeout, Ctrl-C twice) leaves no broker or
+    federate behind; its `finally` cannot run then. Elsewhere a no-op."""
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        PR_SET_PDEATHSIG = 1
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+
+
+def _broker_child() -> None:
+    _die_with_runner()
+
+
 def _ignore_usr1() -> None:
+    _die_with_runner()
     signal.signal(signal.SIGUSR1, signal.SIG_IGN)
 
 
@@ -396,12 +412,26 @@ def wait_listening(port: int, timeout_s: float, proc: subprocess.Popen[str]) -> 
                           f"127.0.0.1:{port}: {err.strip()[-400:]}")
 
 
+def broker_executable() -> Path | str:
+    """The helics_broker binary the helics wheel ships (helics/install/bin), else the one
+    beside this interpreter or on PATH. The wheel's console script of that name is a
+    Python wrapper that runs the binary as its child: stopping the wrapper would leave the
+    broker running, so the binary itself is started."""
+    import helics as _helics_pkg
+
+    for name in ("helics_broker", "helics_broker.exe"):
+        exe = Path(_helics_pkg.__file__).parent / "install" / "bin" / name
+        if exe.exists():
+            return exe
+    exe = Path(sys.executable).with_name("helics_broker")
+    return exe if exe.exists() else "helics_broker"
+
+
 def broker_command(federates: int, port: int, interface: str = LOOPBACK,
                    loglevel: str = "warning", max_duration_s: float | None = None) -> list[str]:
     """The helics_broker command line of a zmq broker for `federates` federates, bound to
     `interface` (loopback by default; `tcp://*` or a host address to accept other machines)."""
-    exe = Path(sys.executable).with_name("helics_broker")
-    exe_name = str(exe) if exe.exists() else "helics_broker"
+    exe_name = str(broker_executable())
     return [exe_name, f"--federates={federates}", "--coretype=zmq", f"--port={port}",
             f"--local_interface={interface}", f"--loglevel={loglevel}", f"--tick={TICK_MS}ms"] + (
                 [f"--maxcosimduration={int(max_duration_s * 1000)}ms"] if max_duration_s else [])
@@ -436,7 +466,7 @@ def run_federation(grid_command: Sequence[str], hpfc_names: Sequence[str],
         # survives exec; Python's handler replaces it), so an early one cannot kill it
         procs[key] = subprocess.Popen(list(argv), stdout=stdout, stderr=errs[key],
                                       env=env, cwd=cwd, text=True,
-                                      preexec_fn=_ignore_usr1 if key != "broker" else None)
+                                      preexec_fn=_ignore_usr1 if key != "broker" else _broker_child)
 
     def stderr_of(key: str) -> str:
         errs[key].seek(0)
