@@ -3,6 +3,7 @@
 //! ([`table`]): every parameter, input and output with its FMI name (the interface of docs/model.md),
 //! unit, description and accessor. Pure data and glue: no FFI here (that is fmi-abi).
 
+mod enumerations;
 mod parameters;
 mod table;
 #[cfg(test)]
@@ -49,7 +50,7 @@ impl FmuModel for Hpfc {
     }
 
     fn items(name: &str) -> &'static [fmi_model::Item] {
-        parameters::items(name)
+        enumerations::items(name)
     }
 
     fn initialize(&mut self, t_start: f64) -> Result<(), CoreError> {
