@@ -1,6 +1,6 @@
 //! # twobus: the two-bus test network of scenario 2 as an FMI model
 //!
-//! The network of MODEL.md 10.6 and examples/scenario2/network.py ([`network`]): sources
+//! The network of scenario 2 (docs/model.md section 9) and examples/scenario2/network.py ([`network`]): sources
 //! E_s, E_r behind X_s, X_r, the HPFC branch between bus s and bus r (its P_s + j Q_s drawn
 //! at s and P_r + j Q_r delivered at r are this model's inputs), a plain line 2 in two
 //! halves, and a fault R_f from the middle of line 2 to ground on

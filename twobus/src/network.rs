@@ -1,6 +1,7 @@
-//! The phasor network of scenario 2 (MODEL.md 10.6): two sources behind reactances, the
-//! HPFC branch between bus s and bus r (as injections), line 2 in two halves with a shunt
-//! fault resistance at its middle m. Per unit of the network (S = V conj(I), 100 MVA), the
+//! The phasor network of scenario 2 (docs/model.md section 9; the network data in
+//! examples/scenario2/README.md): two sources behind reactances, the HPFC branch between
+//! bus s and bus r (as injections), line 2 in two halves with a shunt fault resistance at
+//! its middle m. Per unit of the network (S = V conj(I), 100 MVA), the
 //! same equations as examples/scenario2/network.py.
 
 use serde::{Deserialize, Serialize};

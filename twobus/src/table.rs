@@ -456,7 +456,7 @@ impl FmuModel for TwoBus {
     type Error = Error;
     const MODEL_NAME: &'static str = "twobus";
     const MODEL_IDENTIFIER: &'static str = "twobus";
-    const DESCRIPTION: &'static str = "Two-bus test network of scenario 2 (MODEL.md 10.6): sources behind reactances, the HPFC's injections, a parallel line with a fault at its middle";
+    const DESCRIPTION: &'static str = "Two-bus test network of scenario 2 (the paper's section 4.2): sources behind reactances, the HPFC's injections, a parallel line with a fault at its middle";
     const VERSION: &'static str = env!("CARGO_PKG_VERSION");
     /// Scenario 2: 0 to 0.4 s (the fault 0.2 to 0.3 s) at the HPFC's macro step.
     const DEFAULT_EXPERIMENT: (f64, f64, f64) = (0.0, 0.4, 1e-4);
