@@ -7,23 +7,34 @@
 //!     cargo run --release -p fmu-core --example fingerprint [-- --quick]
 //!
 //! `--quick` runs the three-level model for 0.1 s instead of all of scenario 1.
+//! `--ideal-devices` runs the three-level model as it was before its devices (docs/model.md
+//! section 2.3) were modelled: no computation delay, no dead time, no losses, a 10 kHz
+//! carrier - the lines of a build from before then, bit for bit.
 
 use fmu_core::scenario::{SCENARIO1_END, scenario1_inputs};
 use fmu_core::{ControllerKind, ConverterModel, Hpfc, Parameters, SolverKind};
 
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
+    let ideal = std::env::args().any(|a| a == "--ideal-devices");
     for converter_model in [ConverterModel::Average, ConverterModel::ThreeLevel] {
         for observer in [false, true] {
             for controller in ControllerKind::ALL {
                 for solver in [SolverKind::DormandPrince, SolverKind::Rosenbrock] {
-                    let p = Parameters {
+                    let mut p = Parameters {
                         converter_model,
                         observer,
                         controller,
                         solver,
                         ..Parameters::default()
                     };
+                    if ideal {
+                        p.computation_delay = false;
+                        p.t_dead = 0.0;
+                        p.v_on = 0.0;
+                        p.e_sw = 0.0;
+                        p.f_carrier = 10e3;
+                    }
                     let end = match (converter_model, quick) {
                         (ConverterModel::ThreeLevel, true) => 0.1,
                         _ => SCENARIO1_END,
