@@ -20,7 +20,7 @@
 //! there before it is read, so a foreign, freed or unreadable pointer is refused, not
 //! dereferenced.
 
-use crate::state::FmiState;
+use crate::state::{Call, FmiState};
 use fmi_model::FmuModel;
 use serde::{Deserialize, Serialize};
 use std::any::TypeId;
@@ -241,9 +241,29 @@ pub fn from_bytes<M: FmuModel>(bytes: &[u8], guid: &str) -> Result<Snapshot<M>, 
         return Err("serialized FMU state is corrupted (checksum mismatch)".into());
     }
     use bincode::Options;
-    payload_options(payload.len() as u64)
+    let snap: Snapshot<M> = payload_options(payload.len() as u64)
         .deserialize(payload)
-        .map_err(|e| format!("serialized FMU state cannot be decoded: {e}"))
+        .map_err(|e| format!("serialized FMU state cannot be decoded: {e}"))?;
+    // A state this FMU handed out was taken in a state fmi2GetFMUstate is allowed in, by
+    // an instance of its interface type; a blob that says otherwise was made elsewhere
+    // (restoring it would leave the instance where nothing, not even freeing the state,
+    // is allowed).
+    let state = snap.state;
+    if Call::GetFMUstate.allowed() & state as u32 == 0 {
+        return Err(format!(
+            "serialized FMU state claims the FMI state {state:?}, in which no FMU state can be taken"
+        ));
+    }
+    if state
+        .model_exchange_only()
+        .is_some_and(|me| me != snap.model_exchange)
+    {
+        return Err(format!(
+            "serialized FMU state claims the FMI state {state:?} for a {} instance",
+            snap.interface()
+        ));
+    }
+    Ok(snap)
 }
 
 #[cfg(test)]
@@ -352,8 +372,46 @@ mod tests {
         let mut snap: Snapshot<Hpfc> = from_bytes(&bytes, &guid).unwrap();
         assert!(!snap.model_exchange);
         snap.model_exchange = true;
+        snap.state = FmiState::EventMode;
         let again: Snapshot<Hpfc> = from_bytes(&to_bytes(&snap, &guid).unwrap(), &guid).unwrap();
         assert!(again.model_exchange);
+    }
+
+    /// A blob can claim any FMI state; only those an FMU state can be taken in, by an
+    /// instance of the blob's interface type, are accepted (fuzzing found a blob claiming
+    /// Fatal: restored, it left an instance that could not even free the state).
+    #[test]
+    fn states_no_fmu_state_can_be_taken_in_are_refused() {
+        use FmiState::*;
+        let (bytes, guid) = blob();
+        let snap: Snapshot<Hpfc> = from_bytes(&bytes, &guid).unwrap();
+        let claim = |state: FmiState, model_exchange: bool| {
+            let mut s = snap.clone();
+            s.state = state;
+            s.model_exchange = model_exchange;
+            from_bytes::<Hpfc>(&to_bytes(&s, &guid).unwrap(), &guid).map(|_| ())
+        };
+        for state in [Fatal, StepInProgress] {
+            let e = claim(state, false).unwrap_err();
+            assert!(
+                e.contains(&format!("{state:?}")) && e.contains("no FMU state"),
+                "{e}"
+            );
+        }
+        for state in [EventMode, ContinuousTimeMode] {
+            assert!(claim(state, false).unwrap_err().contains("Co-Simulation"));
+            assert!(claim(state, true).is_ok());
+        }
+        for state in [StepComplete, StepFailed, StepCanceled] {
+            assert!(claim(state, true).unwrap_err().contains("Model Exchange"));
+            assert!(claim(state, false).is_ok());
+        }
+        for state in [Instantiated, InitializationMode, Terminated, Error] {
+            assert!(
+                claim(state, false).is_ok() && claim(state, true).is_ok(),
+                "{state:?}"
+            );
+        }
     }
 
     #[test]

@@ -135,6 +135,18 @@ const fn mask(states: &[FmiState]) -> u32 {
     m
 }
 
+impl FmiState {
+    /// Whether the state belongs to Model Exchange only (`Some(true)`), to Co-Simulation
+    /// only (`Some(false)`), or to both (`None`).
+    pub fn model_exchange_only(self) -> Option<bool> {
+        match self {
+            EventMode | ContinuousTimeMode => Some(true),
+            StepComplete | StepInProgress | StepFailed | StepCanceled => Some(false),
+            Instantiated | InitializationMode | Terminated | Error | Fatal => None,
+        }
+    }
+}
+
 /// Model Exchange's two running modes.
 const ME_RUNNING: u32 = mask(&[EventMode, ContinuousTimeMode]);
 const LIVE: u32 = mask(&[
