@@ -44,6 +44,15 @@ fn main() {
         println!("cargo:rerun-if-changed={}", root.join(watched).display());
     }
     let target = root.join("target");
+    // The cross builds' output folders are watched too, so that the next cargo build
+    // packages libraries `scripts/build-win64` or `scripts/build-aarch64` just left even
+    // when no source changed. Made empty if missing: a path that does not exist would
+    // rerun this script on every build.
+    for cross in ["win64", "aarch64"] {
+        let dir = target.join(cross);
+        fs::create_dir_all(&dir).expect("create the cross builds' folder");
+        println!("cargo:rerun-if-changed={}", dir.display());
+    }
     let release = build(&root, &target.join("fmu-build"));
     let win64 = fresh_libraries(
         &root,
