@@ -1,7 +1,10 @@
 //! A byte-coded sequence of calls over the instance functions on two instances, with
 //! arguments taken from the following bytes: any order, any state, NULL and foreign
 //! pointers, bad lengths, arbitrary numbers. Nothing may crash, hang, return fmi2Fatal or
-//! read a non-finite value with fmi2OK; saved states are freed at the end.
+//! read a non-finite value with fmi2OK; saved states are freed at the end. Bit 4 of the
+//! first byte chooses the standard both instances are made through and driven in; FMI
+//! 3.0 has no fmi2SetupExperiment (its Initialization Mode takes those arguments), no
+//! status getters and no fmi2CancelStep, and reads the time as the variable `time`.
 
 #![no_main]
 
@@ -9,7 +12,6 @@ use hpfc::exports::*;
 use hpfc::ffi::*;
 use hpfc_fuzz::*;
 use libfuzzer_sys::fuzz_target;
-use std::ffi::c_char;
 use std::ptr;
 
 struct Bytes<'a>(&'a [u8]);
@@ -44,7 +46,8 @@ const SLOTS: usize = 4;
 
 fuzz_target!(|data: &[u8]| {
     let mut b = Bytes(data);
-    let fmus = [Fmu::new(false), Fmu::new(true)];
+    let std = Standard::from_mode(b.u8());
+    let fmus = [Fmu::new(std, false), Fmu::new(std, true)];
     let mut slots: [[fmi2FMUstate; SLOTS]; 2] = [[ptr::null_mut(); SLOTS]; 2];
     let mut blob: Vec<u8> = Vec::new();
     let foreign = vec![0u64; 8192];
@@ -61,18 +64,18 @@ fuzz_target!(|data: &[u8]| {
         let slot = b.u8() as usize % SLOTS;
         unsafe {
             let s = match op % 24 {
-                0 => fmi2SetupExperiment(
+                0 => std.setup(
                     c,
-                    b.u8() as i32 % 2,
+                    b.u8() % 2 == 1,
                     b.f64(),
                     b.f64(),
-                    b.u8() as i32 % 2,
+                    b.u8() % 2 == 1,
                     b.f64(),
                 ),
-                1 => fmi2EnterInitializationMode(c),
-                2 => fmi2ExitInitializationMode(c),
-                3 => fmi2Terminate(c),
-                4 => fmi2Reset(c),
+                1 => std.enter_initialization(c),
+                2 => std.exit_initialization(c),
+                3 => std.terminate(c),
+                4 => std.reset(c),
                 5 | 6 => {
                     let t = fmus[k].time().unwrap_or(0.0);
                     let t = if b.u8() % 4 == 0 { b.f64() } else { t };
@@ -83,20 +86,20 @@ fuzz_target!(|data: &[u8]| {
                     } else {
                         h
                     };
-                    fmi2DoStep(c, t, h, 1)
+                    std.do_step(c, t, h)
                 }
                 7 => {
                     let vrs = [b.vr(), b.vr()];
                     let vals = [b.f64(), b.f64()];
-                    fmi2SetReal(c, vrs.as_ptr(), (b.u8() % 3) as usize, vals.as_ptr())
+                    std.set_real(c, vrs.as_ptr(), (b.u8() % 3) as usize, vals.as_ptr())
                 }
                 8 => {
                     let vrs = [b.vr(), b.vr(), b.vr()];
                     let mut out = [f64::NAN; 3];
-                    let n = (b.u8() % 4) as usize;
-                    let s = fmi2GetReal(c, vrs.as_ptr(), n.min(3), out.as_mut_ptr());
+                    let n = ((b.u8() % 4) as usize).min(3);
+                    let s = std.get_real(c, vrs.as_ptr(), n, out.as_mut_ptr());
                     if s == OK {
-                        for v in &out[..n.min(3)] {
+                        for v in &out[..n] {
                             assert!(v.is_finite(), "GetReal OK with {v}");
                         }
                     }
@@ -106,35 +109,28 @@ fuzz_target!(|data: &[u8]| {
                     let vr = b.vr();
                     let v = i32::from_le_bytes(std::array::from_fn(|_| b.u8()));
                     if b.u8() % 2 == 0 {
-                        fmi2SetInteger(c, &vr, 1, &v)
+                        std.set_integer(c, vr, v)
                     } else {
-                        fmi2SetBoolean(c, &vr, 1, &v)
+                        std.set_boolean(c, vr, v)
                     }
                 }
                 10 => {
                     let vr = b.vr();
-                    let mut v = 0;
                     if b.u8() % 2 == 0 {
-                        fmi2GetInteger(c, &vr, 1, &mut v)
+                        std.get_integer(c, vr)
                     } else {
-                        fmi2GetBoolean(c, &vr, 1, &mut v)
+                        std.get_boolean(c, vr)
                     }
                 }
-                11 => fmi2GetFMUstate(c, &mut slots[k][slot]),
-                12 => fmi2SetFMUstate(c, slots[k][slot]),
-                13 => fmi2FreeFMUstate(c, &mut slots[k][slot]),
+                11 => std.get_state(c, &mut slots[k][slot]),
+                12 => std.set_state(c, slots[k][slot]),
+                13 => std.free_state(c, &mut slots[k][slot]),
                 14 => {
                     let mut n = 0;
-                    let s = fmi2SerializedFMUstateSize(c, slots[k][slot], &mut n);
+                    let s = std.state_size(c, slots[k][slot], &mut n);
                     if s == OK {
-                        let size = n.saturating_sub((b.u8() % 2) as usize);
-                        blob = vec![0u8; size];
-                        fmi2SerializeFMUstate(
-                            c,
-                            slots[k][slot],
-                            blob.as_mut_ptr() as *mut c_char,
-                            size,
-                        )
+                        blob = vec![0u8; n.saturating_sub((b.u8() % 2) as usize)];
+                        std.serialize(c, slots[k][slot], &mut blob)
                     } else {
                         s
                     }
@@ -145,57 +141,36 @@ fuzz_target!(|data: &[u8]| {
                         .len()
                         .saturating_sub(if cut < 200 { 0 } else { cut - 199 });
                     if !slots[k][slot].is_null() {
-                        fmi2FreeFMUstate(c, &mut slots[k][slot]);
+                        std.free_state(c, &mut slots[k][slot]);
                     }
-                    fmi2DeSerializeFMUstate(
-                        c,
-                        blob.as_ptr() as *const fmi2Byte,
-                        n,
-                        &mut slots[k][slot],
-                    )
+                    std.deserialize(c, &blob[..n], &mut slots[k][slot])
                 }
                 16 => {
-                    let on = b.u8() as i32 % 2;
+                    let on = b.u8() % 2 == 1;
                     let cats = [
                         c"logCalls".as_ptr(),
                         c"logStatusError".as_ptr(),
                         c"nonsense".as_ptr(),
                     ];
-                    fmi2SetDebugLogging(c, on, (b.u8() % 4) as usize, cats.as_ptr())
+                    std.set_debug_logging(c, on, (b.u8() % 4) as usize, cats.as_ptr())
                 }
-                17 => {
+                17 if std == Standard::Fmi2 => {
                     let mut v = f64::NAN;
                     fmi2GetRealStatus(c, b.u8() as i32 % 5, &mut v)
                 }
-                18 => {
+                18 if std == Standard::Fmi2 => {
                     let mut v = 0;
                     fmi2GetBooleanStatus(c, b.u8() as i32 % 5, &mut v)
                 }
-                19 => {
+                19 if std == Standard::Fmi2 => {
                     let mut v = fmi2Status::fmi2OK;
                     fmi2GetStatus(c, b.u8() as i32 % 5, &mut v)
                 }
-                20 => fmi2CancelStep(c),
-                21 => {
-                    let vrs = [b.vr()];
-                    let mut out = [0.0];
-                    fmi2GetDirectionalDerivative(
-                        c,
-                        vrs.as_ptr(),
-                        1,
-                        vrs.as_ptr(),
-                        1,
-                        out.as_ptr(),
-                        out.as_mut_ptr(),
-                    )
-                }
-                22 => fmi2GetReal(c, ptr::null(), 1 + b.u8() as usize, ptr::null_mut()),
-                _ => fmi2SetReal(
-                    c,
-                    [b.vr()].as_ptr(),
-                    1usize << (20 + b.u8() % 40),
-                    ptr::null(),
-                ),
+                20 if std == Standard::Fmi2 => fmi2CancelStep(c),
+                17..=20 => std.time(c).0,
+                21 => std.derivative(c, b.vr(), b.u8() % 2 == 1),
+                22 => std.get_real_into_null(c, 1 + b.u8() as usize),
+                _ => std.set_real_huge(c, b.vr(), 1usize << (20 + b.u8() % 40)),
             };
             check(s);
         }
@@ -204,7 +179,7 @@ fuzz_target!(|data: &[u8]| {
         fmu.read_outputs();
         for st in slots[k].iter_mut() {
             if !st.is_null() {
-                assert_eq!(unsafe { fmi2FreeFMUstate(fmu.c, st) }, OK);
+                assert_eq!(unsafe { std.free_state(fmu.c, st) }, OK);
             }
         }
     }

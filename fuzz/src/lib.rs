@@ -1,17 +1,21 @@
 //! Helpers shared by the fuzz targets: an instance of the FMU driven through its exported
-//! C functions (the `hpfc` rlib of fmi-abi), a logger that reads every message it gets,
-//! and the checks every target makes after every call: no fmi2Fatal (a panic inside the
-//! FMU; libFuzzer's panic hook already aborts on it), statuses in range, and finite values
-//! whenever fmi2GetReal says OK.
+//! C functions (the `hpfc` rlib of fmi-abi) in either standard ([`surface`]), a logger
+//! that reads every message it gets, and the checks every target makes after every call:
+//! no fatal status (a panic inside the FMU; libFuzzer's panic hook already aborts on it),
+//! statuses in range, and finite values whenever a getter says OK.
 
 #![allow(clippy::missing_safety_doc)]
 
+pub mod surface;
+
+use fmi_model::{Causality, FmuModel};
 use hpfc::exports::*;
 use hpfc::ffi::*;
-use fmi_model::{Causality, FmuModel};
+use hpfc::fmi3::ffi::fmi3Status;
 use std::ffi::{CStr, CString, c_char, c_void};
 use std::ptr;
 use std::sync::OnceLock;
+pub use surface::Standard;
 
 pub use hpfc::ffi::fmi2Status::{fmi2Discard as DISCARD, fmi2Error as ERROR, fmi2OK as OK};
 
@@ -56,9 +60,26 @@ unsafe extern "C" fn read_message(
     let _ = unsafe { CStr::from_ptr(arg) }.to_bytes().len();
 }
 
-/// One instance with its callbacks; freed on drop.
+/// FMI 3.0's logger: reads every string of a message.
+unsafe extern "C" fn read_message3(
+    env: *mut c_void,
+    status: fmi3Status,
+    category: *const c_char,
+    message: *const c_char,
+) {
+    let count = unsafe { &mut *(env as *mut usize) };
+    *count += 1;
+    assert!((status as i32) < 4, "log line with status {status:?}");
+    for s in [category, message] {
+        assert!(!s.is_null());
+        let _ = unsafe { CStr::from_ptr(s) }.to_bytes().len();
+    }
+}
+
+/// One instance with its callbacks, made through one standard; freed on drop.
 pub struct Fmu {
     pub c: fmi2Component,
+    pub standard: Standard,
     pub messages: Box<usize>,
     _callbacks: Box<fmi2CallbackFunctions>,
 }
@@ -66,6 +87,11 @@ pub struct Fmu {
 pub fn guid() -> &'static CString {
     static GUID: OnceLock<CString> = OnceLock::new();
     GUID.get_or_init(|| CString::new(fmi_model::guid::<Model>()).unwrap())
+}
+
+pub fn instantiation_token() -> &'static CString {
+    static TOKEN: OnceLock<CString> = OnceLock::new();
+    TOKEN.get_or_init(|| CString::new(fmi_model::instantiation_token::<Model>()).unwrap())
 }
 
 /// Value references of the outputs.
@@ -104,7 +130,7 @@ pub fn check(status: fmi2Status) -> fmi2Status {
 }
 
 impl Fmu {
-    pub fn new(logging_on: bool) -> Fmu {
+    pub fn new(standard: Standard, logging_on: bool) -> Fmu {
         let mut messages = Box::new(0usize);
         let logger: FixedLogger = read_message;
         let callbacks = Box::new(fmi2CallbackFunctions {
@@ -115,39 +141,58 @@ impl Fmu {
             step_finished: None,
             component_environment: &mut *messages as *mut usize as *mut c_void,
         });
+        let env = &mut *messages as *mut usize as *mut c_void;
         let c = unsafe {
-            fmi2Instantiate(
-                c"fuzz".as_ptr(),
-                FMI2_CO_SIMULATION,
-                guid().as_ptr(),
-                ptr::null(),
-                &*callbacks,
-                FMI2_FALSE,
-                logging_on as fmi2Boolean,
-            )
+            match standard {
+                Standard::Fmi2 => fmi2Instantiate(
+                    c"fuzz".as_ptr(),
+                    FMI2_CO_SIMULATION,
+                    guid().as_ptr(),
+                    ptr::null(),
+                    &*callbacks,
+                    FMI2_FALSE,
+                    logging_on as fmi2Boolean,
+                ),
+                Standard::Fmi3 => fmi3InstantiateCoSimulation(
+                    c"fuzz".as_ptr(),
+                    instantiation_token().as_ptr(),
+                    ptr::null(),
+                    0,
+                    logging_on as u8,
+                    0,
+                    0,
+                    ptr::null(),
+                    0,
+                    env,
+                    Some(read_message3),
+                    None,
+                ),
+            }
         };
         assert!(!c.is_null());
         Fmu {
             c,
+            standard,
             messages,
             _callbacks: callbacks,
         }
     }
 
-    /// setup(0) + enter + exit; returns the status of the exit.
+    /// Initialization Mode from t = 0 and out of it; returns the status of the exit.
     pub fn initialise(&self) -> fmi2Status {
         unsafe {
-            check(fmi2SetupExperiment(self.c, 0, 0.0, 0.0, 0, 0.0));
-            check(fmi2EnterInitializationMode(self.c));
-            check(fmi2ExitInitializationMode(self.c))
+            if self.standard == Standard::Fmi2 {
+                check(fmi2SetupExperiment(self.c, 0, 0.0, 0.0, 0, 0.0));
+            }
+            check(self.standard.enter_initialization(self.c));
+            check(self.standard.exit_initialization(self.c))
         }
     }
 
     /// The FMU's time, if it answers.
     pub fn time(&self) -> Option<f64> {
-        let mut t = f64::NAN;
-        (unsafe { check(fmi2GetRealStatus(self.c, FMI2_LAST_SUCCESSFUL_TIME, &mut t)) } == OK)
-            .then_some(t)
+        let (s, t) = unsafe { self.standard.time(self.c) };
+        (check(s) == OK).then_some(t)
     }
 
     /// Reads all outputs; when the FMU says OK, every one must be finite.
@@ -155,12 +200,10 @@ impl Fmu {
         let vrs = outputs();
         let mut out = vec![f64::NAN; vrs.len()];
         let s = unsafe {
-            check(fmi2GetReal(
-                self.c,
-                vrs.as_ptr(),
-                vrs.len(),
-                out.as_mut_ptr(),
-            ))
+            check(
+                self.standard
+                    .get_real(self.c, vrs.as_ptr(), vrs.len(), out.as_mut_ptr()),
+            )
         };
         if s == OK {
             for (vr, v) in vrs.iter().zip(&out) {
@@ -173,31 +216,26 @@ impl Fmu {
     /// A step of `h` from the FMU's own time, if it is stepping.
     pub fn step(&self, h: f64) -> fmi2Status {
         let t = self.time().unwrap_or(0.0);
-        unsafe { check(fmi2DoStep(self.c, t, h, FMI2_TRUE)) }
+        unsafe { check(self.standard.do_step(self.c, t, h)) }
     }
 
     /// Serialises the current state; None if any call fails.
     pub fn serialize(&self) -> Option<Vec<u8>> {
+        let std = self.standard;
         unsafe {
             let mut st: fmi2FMUstate = ptr::null_mut();
-            if check(fmi2GetFMUstate(self.c, &mut st)) != OK {
+            if check(std.get_state(self.c, &mut st)) != OK {
                 return None;
             }
             let mut n = 0usize;
             let mut out = None;
-            if check(fmi2SerializedFMUstateSize(self.c, st, &mut n)) == OK {
+            if check(std.state_size(self.c, st, &mut n)) == OK {
                 let mut buf = vec![0u8; n];
-                if check(fmi2SerializeFMUstate(
-                    self.c,
-                    st,
-                    buf.as_mut_ptr() as *mut c_char,
-                    n,
-                )) == OK
-                {
+                if check(std.serialize(self.c, st, &mut buf)) == OK {
                     out = Some(buf);
                 }
             }
-            assert_eq!(check(fmi2FreeFMUstate(self.c, &mut st)), OK);
+            assert_eq!(check(std.free_state(self.c, &mut st)), OK);
             assert!(st.is_null());
             out
         }
@@ -206,21 +244,19 @@ impl Fmu {
 
 impl Drop for Fmu {
     fn drop(&mut self) {
-        unsafe { fmi2FreeInstance(self.c) };
+        unsafe { self.standard.free_instance(self.c) };
     }
 }
 
-/// A serialised state of an initialised instance that has stepped a little, with the
-/// centralised mode's delay line in use.
-pub fn valid_blob() -> &'static [u8] {
-    static BLOB: OnceLock<Vec<u8>> = OnceLock::new();
-    BLOB.get_or_init(|| {
-        let fmu = Fmu::new(false);
-        let observer = [vr("observer")];
-        let delay = [vr("comm_delay")];
+/// A serialised state of an initialised instance of `standard` that has stepped a
+/// little, with the centralised mode's delay line in use.
+pub fn valid_blob(standard: Standard) -> &'static [u8] {
+    static BLOBS: [OnceLock<Vec<u8>>; 2] = [OnceLock::new(), OnceLock::new()];
+    BLOBS[standard as usize].get_or_init(|| {
+        let fmu = Fmu::new(standard, false);
         unsafe {
-            assert_eq!(fmi2SetBoolean(fmu.c, observer.as_ptr(), 1, &FMI2_FALSE), OK);
-            assert_eq!(fmi2SetReal(fmu.c, delay.as_ptr(), 1, &1e-4), OK);
+            assert_eq!(standard.set_boolean(fmu.c, vr("observer"), 0), OK);
+            assert_eq!(standard.set_real(fmu.c, &vr("comm_delay"), 1, &1e-4), OK);
         }
         assert_eq!(fmu.initialise(), OK);
         assert_eq!(fmu.step(2e-4), OK);
