@@ -41,6 +41,8 @@
 #define LIB_SUFFIX ".so"
 #endif
 
+#include "../c/master_util.h"
+
 /* The FMI 3.0 types this master uses (fmi3PlatformTypes.h, fmi3FunctionTypes.h). */
 typedef void *fmi3Instance;
 typedef void *fmi3InstanceEnvironment;
@@ -87,16 +89,6 @@ typedef struct {
     fmi3Status (*DeserializeFMUState)(fmi3Instance, const fmi3Byte *, size_t, fmi3FMUState *);
 } Fmi3;
 
-static void die(int code, const char *fmt, ...) {
-    va_list ap;
-    va_start(ap, fmt);
-    fprintf(stderr, "master (" PLATFORM "): ");
-    vfprintf(stderr, fmt, ap);
-    fputc('\n', stderr);
-    va_end(ap);
-    exit(code);
-}
-
 static void check(fmi3Status s, const char *call) {
     if (s != fmi3OK) die(3, "%s returned status %d, not fmi3OK", call, (int)s);
 }
@@ -106,21 +98,6 @@ static void logger(fmi3InstanceEnvironment env, fmi3Status status, fmi3String ca
     (void)env;
     fprintf(stderr, "[%s] (status %d): %s\n", category ? category : "", (int)status,
             message ? message : "");
-}
-
-static char *read_file(const char *path) {
-    FILE *f = fopen(path, "rb");
-    if (!f) die(2, "cannot open %s", path);
-    size_t cap = 1 << 16, n = 0, got;
-    char *buf = malloc(cap + 1);
-    while (buf && (got = fread(buf + n, 1, cap - n, f)) > 0) {
-        n += got;
-        if (n == cap) buf = realloc(buf, (cap *= 2) + 1);
-    }
-    fclose(f);
-    if (!buf) die(2, "out of memory reading %s", path);
-    buf[n] = 0;
-    return buf;
 }
 
 /* The value of attribute `name` of the element starting at `start` (up to its '>'). */
@@ -165,64 +142,8 @@ static fmi3ValueReference variable(const char *xml, const char *name, Kind *kind
     return 0;
 }
 
-typedef struct {
-    size_t columns, rows; /* columns counts `time` */
-    char (*names)[128];
-    double *values;       /* rows x columns */
-} Table;
-
-static Table read_table(const char *path) {
-    char *text = read_file(path);
-    Table t = {0};
-    char *line = strtok(text, "\r\n");
-    if (!line) die(2, "%s is empty", path);
-    for (char *p = line; p; p = strchr(p, ',')) {
-        if (*p == ',') p++;
-        t.names = realloc(t.names, ++t.columns * sizeof *t.names);
-        size_t k = strcspn(p, ",");
-        if (k >= sizeof t.names[0]) die(2, "%s: a column name is too long", path);
-        memcpy(t.names[t.columns - 1], p, k);
-        t.names[t.columns - 1][k] = 0;
-    }
-    if (strcmp(t.names[0], "time")) die(2, "%s: the first column is not time", path);
-    size_t cap = 0;
-    while ((line = strtok(NULL, "\r\n"))) {
-        if (t.rows == cap) t.values = realloc(t.values, (cap = cap ? 2 * cap : 64) * t.columns * sizeof(double));
-        char *p = line, *end;
-        for (size_t c = 0; c < t.columns; c++, p = end + 1) {
-            t.values[t.rows * t.columns + c] = strtod(p, &end);
-            if (end == p) die(2, "%s: row %zu, column %zu is not a number", path, t.rows + 1, c + 1);
-        }
-        t.rows++;
-    }
-    if (!t.rows) die(2, "%s has no rows", path);
-    return t;
-}
-
-static const double *row_at(const Table *t, double time) {
-    size_t r = 0;
-    while (r + 1 < t->rows && t->values[(r + 1) * t->columns] <= time + 1e-9) r++;
-    return &t->values[r * t->columns];
-}
-
-static void *symbol(void *lib, const char *name) {
-#ifdef _WIN32
-    void *f = (void *)GetProcAddress((HMODULE)lib, name);
-#else
-    void *f = dlsym(lib, name);
-#endif
-    if (!f) die(2, "the library does not export %s", name);
-    return f;
-}
-
 static Fmi3 load(const char *path) {
-#ifdef _WIN32
-    void *lib = (void *)LoadLibraryA(path);
-    if (!lib) die(2, "LoadLibrary(%s) failed: error %lu", path, (unsigned long)GetLastError());
-#else
-    void *lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
-    if (!lib) die(2, "dlopen(%s) failed: %s", path, dlerror());
-#endif
+    void *lib = open_library(path);
     Fmi3 f;
 #define LOAD(field) *(void **)&f.field = symbol(lib, "fmi3" #field)
     LOAD(InstantiateCoSimulation);
@@ -285,11 +206,6 @@ static void do_step(const Fmi3 *f, fmi3Instance c, double t, double h) {
     if (last != t + h) die(3, "fmi3DoStep at %g: lastSuccessfulTime %.17g, not t + h", t, last);
 }
 
-static const char *arg(int argc, char **argv, int *i) {
-    if (*i + 1 >= argc) die(2, "%s needs a value", argv[*i]);
-    return argv[++*i];
-}
-
 int main(int argc, char **argv) {
     if (argc < 4) die(2, "usage: master FMU_DIR INPUT_CSV OUT_CSV [options] (see master.c)");
     const char *dir = argv[1], *input_csv = argv[2], *out_csv = argv[3];
@@ -314,7 +230,7 @@ int main(int argc, char **argv) {
 
     char path[4096];
     snprintf(path, sizeof path, "%s/modelDescription.xml", dir);
-    char *xml = read_file(path);
+    char *xml = read_file(path, NULL);
     char token[128], id[128];
     const char *md = strstr(xml, "<fmiModelDescription"), *cs = strstr(xml, "<CoSimulation");
     if (!md || !cs || !attribute(md, "instantiationToken", token, sizeof token) ||
