@@ -527,3 +527,58 @@ fn the_model_structure_is_fmi2_s_by_value_reference() {
             .collect::<Vec<_>>()
     );
 }
+
+/// The fixed-parameter guard of the Rust API (`Hpfc::set_params`, which names the fixed
+/// parameters itself) agrees with the table's variability for every parameter: after
+/// initialisation a change of a Fixed one is `NotTunable` naming it, of a Tunable one
+/// accepted. A parameter added to the table but not to the guard fails here.
+#[test]
+fn the_rust_apis_fixed_parameters_are_the_tables() {
+    use crate::CoreError;
+    use fmi_model::Variability;
+    let mut checked = 0;
+    for v in Hpfc::variables()
+        .iter()
+        .filter(|v| v.causality == Causality::Parameter)
+    {
+        let mut m = Hpfc::default();
+        m.initialize(0.0).unwrap();
+        // A nearby valid value: the first candidate the parameter's own checks accept.
+        let outcome = match &v.access {
+            Access::Real { get, set, .. } => {
+                let x = get(&m);
+                let candidates = [x * 1.001, x * 0.999, x + 1e-6, x - 1e-6];
+                candidates
+                    .iter()
+                    .filter(|&&c| c != x)
+                    .map(|&c| set.unwrap()(&mut m, c))
+                    .find(|r| {
+                        !matches!(
+                            r,
+                            Err(CoreError::InvalidParameter { .. } | CoreError::OutOfRange { .. })
+                        )
+                    })
+            }
+            Access::Integer { get, set, min, max } => {
+                let k = get(&m);
+                let other = if k < *max { k + 1 } else { *min };
+                Some(set.unwrap()(&mut m, other))
+            }
+            Access::Boolean { get, set } => {
+                let b = get(&m);
+                Some(set.unwrap()(&mut m, !b))
+            }
+        };
+        let outcome = outcome.unwrap_or_else(|| panic!("{}: no valid nearby value", v.name));
+        match v.variability {
+            Variability::Fixed => match outcome {
+                Err(CoreError::NotTunable { name }) => assert_eq!(name, v.name),
+                other => panic!("{}: fixed, but a change gave {other:?}", v.name),
+            },
+            Variability::Tunable => assert!(outcome.is_ok(), "{}: {outcome:?}", v.name),
+            _ => unreachable!("{}: a parameter is fixed or tunable", v.name),
+        }
+        checked += 1;
+    }
+    assert!(checked > 50, "{checked} parameters");
+}
