@@ -21,7 +21,11 @@ DURATION = 0.5
 
 
 def broker_pids() -> set[int]:
-    """The pids of the helics_broker processes alive on this machine (Linux /proc)."""
+    """The pids of the helics_broker processes of this venv's helics alive on this machine
+    (Linux /proc): another checkout's test run on the same machine is not counted."""
+    import helics
+
+    ours = str(Path(helics.__file__).parent).encode()
     pids = set()
     for d in Path("/proc").iterdir():
         if d.name.isdigit():
@@ -29,7 +33,7 @@ def broker_pids() -> set[int]:
                 argv0 = (d / "cmdline").read_bytes().split(b"\0")[0]
             except OSError:
                 continue
-            if argv0.endswith(b"helics_broker"):
+            if argv0.endswith(b"helics_broker") and argv0.startswith(ours):
                 pids.add(int(d.name))
     return pids
 
