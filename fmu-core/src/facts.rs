@@ -121,3 +121,30 @@ pub const fn concat<const A: usize, const B: usize, const C: usize, const N: usi
 pub fn first_implausible(facts: &[StateFact], values: &[f64]) -> Option<usize> {
     facts.iter().zip(values).position(|(f, &v)| !f.plausible(v))
 }
+
+/// The local error estimate `err` of a step from `y0` to `y1` against `tolerance`: the
+/// largest over the weighed states of |error| / scale, each state's scale as its fact says
+/// (`dc_energy`: the DC-link energy at v_dc*, for [`ErrorScale::DcEnergyAtReference`]). A
+/// NaN error is the result, never passed over. The worst is kept as a fraction, so that
+/// there is a division only when a state beats it.
+pub fn error_norm(
+    facts: &[StateFact],
+    (y0, y1, err): (&[f64], &[f64], &[f64]),
+    dc_energy: f64,
+    tolerance: f64,
+) -> f64 {
+    let (mut num, mut den) = (0.0, 1.0);
+    for (k, fact) in facts.iter().enumerate() {
+        let scale = match fact.scale {
+            ErrorScale::DcEnergyAtReference => dc_energy,
+            ErrorScale::Fixed(s) => s,
+            ErrorScale::Magnitude => y0[k].abs().max(y1[k].abs()).max(1.0),
+            ErrorScale::Unweighed => continue,
+        };
+        let e = err[k].abs();
+        if e * den > num * scale || e.is_nan() {
+            (num, den) = (e, scale);
+        }
+    }
+    num / den / tolerance
+}

@@ -14,7 +14,7 @@ use crate::delay::DelayLine;
 use crate::dq::{abs_sum, constant, from_polar, port_power, values};
 use crate::dual::Real;
 use crate::error::CoreError;
-use crate::facts::{ErrorScale, first_implausible};
+use crate::facts::first_implausible;
 use crate::observer::{AdaptiveObserver, Hold, ObserverGains, PACKED_ESTIMATES, PACKED_STATES};
 use crate::params::{ControllerKind, Parameters};
 use crate::solver::Grid;
@@ -159,10 +159,7 @@ impl ClosedLoop {
 
     /// Whether the error-controlled solver runs (else classical RK4 on the fixed grid).
     pub fn error_controlled(&self) -> bool {
-        let p = &self.params;
-        p.solver_tolerance > 0.0
-            && p.controller != ControllerKind::DiscontinuousFiniteTime
-            && (p.observer || p.comm_delay == 0.0)
+        self.params.error_controlled()
     }
 
     /// The inputs in dq: kept from the last change of the inputs (a restored state
@@ -422,24 +419,12 @@ impl ClosedLoop {
     /// ([`LOOP_STATES`]' scales) of |error| / (tolerance x scale). The performance
     /// integrals are quadratures of the state and do not steer the step.
     pub fn error_norm(&self, y0: &State, y1: &State, err: &State) -> f64 {
-        let w_ref = self.plant_c.dc_energy(self.params.v_dc_ref);
-        // The largest |error| / scale, as a fraction (num, den): a division only when a
-        // component beats the current worst.
-        let (mut num, mut den) = (0.0, 1.0);
-        for (k, fact) in LOOP_STATES.iter().enumerate() {
-            let scale = match fact.scale {
-                ErrorScale::DcEnergyAtReference => w_ref,
-                ErrorScale::Fixed(s) => s,
-                ErrorScale::Magnitude => y0[k].abs().max(y1[k].abs()).max(1.0),
-                ErrorScale::Unweighed => continue,
-            };
-            let e = err[k].abs();
-            // A NaN error must not be passed over.
-            if e * den > num * scale || e.is_nan() {
-                (num, den) = (e, scale);
-            }
-        }
-        num / den / self.params.solver_tolerance
+        crate::facts::error_norm(
+            &LOOP_STATES,
+            (y0.as_slice(), y1.as_slice(), err.as_slice()),
+            self.plant_c.dc_energy(self.params.v_dc_ref),
+            self.params.solver_tolerance,
+        )
     }
 
     /// The average model's outputs for inputs `f`, closed-loop states `y` and the

@@ -507,14 +507,16 @@ impl ClosedLoop {
     }
 
     /// The error estimate against the tolerance: the plant's as Dormand-Prince weighs it,
-    /// the estimates' relative to max(|e|, 1).
+    /// the estimates' as their facts say ([`PACKED_STATES`]: relative to max(|e|, 1)).
     pub fn stiff_error(&self, z0: &Z, z1: &Z, est: &Z) -> f64 {
         let ((y0, e0), (y1, e1), (dy, de)) = (Self::split(z0), Self::split(z1), Self::split(est));
         let plant = self.error_norm(&y0, &y1, &dy);
-        let estimates = (0..NE)
-            .map(|k| de[k].abs() / e0[k].abs().max(e1[k].abs()).max(1.0))
-            .fold(0.0, f64::max)
-            / self.params.solver_tolerance;
+        let estimates = crate::facts::error_norm(
+            &PACKED_STATES[PACKED_ESTIMATES..],
+            (e0.as_slice(), e1.as_slice(), de.as_slice()),
+            self.plant_c.dc_energy(self.params.v_dc_ref),
+            self.params.solver_tolerance,
+        );
         // A NaN must not pass.
         if plant.is_nan() || estimates.is_nan() {
             f64::NAN

@@ -25,7 +25,7 @@ use crate::circuit::pwm::{self, HalfPeriod};
 use crate::circuit::{Circuit, NpcCircuit};
 use crate::dq::port_power;
 use crate::error::CoreError;
-use crate::facts::{ErrorScale, first_implausible};
+use crate::facts::{error_norm, first_implausible};
 use crate::observer::Hold;
 use crate::params::Parameters;
 use crate::solver::{dp5_step_t, rk4_step_t};
@@ -453,6 +453,7 @@ impl ThreeLevel {
             }
         };
         let tolerance = c.params.solver_tolerance;
+        let dc_energy = c.plant_c.dc_energy(c.params.v_dc_ref);
         let h_floor = 1e-6 * c.params.solver_step;
         let mut t = a;
         let mut y = self.y;
@@ -474,7 +475,12 @@ impl ThreeLevel {
             let last = h >= b - t;
             let step_len = if last { b - t } else { h };
             let step = dp5_step_t(&rhs_from(t), &y, &k1, step_len);
-            let err = error_norm(&y, &step.y, &step.error) / tolerance;
+            let err = error_norm(
+                &NPC_STATES,
+                (y.as_slice(), step.y.as_slice(), step.error.as_slice()),
+                dc_energy,
+                tolerance,
+            );
             if err.is_nan() {
                 return Err(CoreError::Diverged {
                     variable: "three-level circuit",
@@ -616,20 +622,6 @@ fn efficiency(delivered: [f64; 2]) -> f64 {
         true => given / drawn,
         false => 1.0,
     }
-}
-
-/// The local error estimate of a circuit step: the largest over the weighed states
-/// ([`NPC_STATES`]' scales) of |error| / max(|y0|, |y1|, 1).
-fn error_norm(y0: &Npc, y1: &Npc, err: &Npc) -> f64 {
-    let mut worst: f64 = 0.0;
-    for (k, fact) in NPC_STATES.iter().enumerate() {
-        if fact.scale == ErrorScale::Unweighed {
-            continue;
-        }
-        let scale = y0[k].abs().max(y1[k].abs()).max(1.0);
-        worst = worst.max(err[k].abs() / scale);
-    }
-    worst
 }
 
 /// The checks of a step: the divergence guard of [`NPC_STATES`], both DC halves charged.
