@@ -445,6 +445,14 @@ impl Default for Parameters {
 }
 
 impl Parameters {
+    /// Whether the average model's error-controlled solver runs (else classical RK4 on the
+    /// fixed grid): a tolerance, a continuous controller, and no delay line to sample.
+    pub fn error_controlled(&self) -> bool {
+        self.solver_tolerance > 0.0
+            && self.controller != ControllerKind::DiscontinuousFiniteTime
+            && (self.observer || self.comm_delay == 0.0)
+    }
+
     /// The scalar Real parameters with their FMU names and domains.
     fn scalars(&self) -> [(&'static str, f64, Range); 38] {
         use domain::*;

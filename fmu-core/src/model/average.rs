@@ -32,8 +32,7 @@ pub(super) struct Average {
 impl Average {
     /// The engine for parameters `p`: the solver they choose, at rest.
     pub fn new(p: &Parameters) -> Average {
-        let probe = ClosedLoop::new(p.clone());
-        let stepper = match (probe.error_controlled(), p.solver) {
+        let stepper = match (p.error_controlled(), p.solver) {
             (false, _) => Stepper::Grid,
             (true, SolverKind::DormandPrince) => Stepper::DormandPrince(Explicit::default()),
             (true, SolverKind::Rosenbrock) => Stepper::Stiff(Stiff::default()),
